@@ -1,0 +1,66 @@
+# Finds every third-party dependency for real; a missing one stops configure with the
+# Debian package that provides it (scripts/setup.sh installs them all).
+
+macro(knit_require pkg debian)
+  if(NOT ${pkg}_FOUND)
+    message(FATAL_ERROR "knitwear: dependency '${pkg}' not found; install the Debian package '${debian}' (or run scripts/setup.sh)")
+  endif()
+endmacro()
+
+# TBB before OpenVDB: FindOpenVDB defines TBB::tbb itself and a later find_package(TBB)
+# from Ceres would clash with it.
+find_package(TBB CONFIG QUIET)
+knit_require(TBB libtbb-dev)
+
+list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB /usr/lib/cmake/OpenVDB)
+find_package(OpenVDB QUIET)
+knit_require(OpenVDB "libopenvdb-dev libboost-iostreams-dev")
+
+find_package(Eigen3 3.3 CONFIG QUIET)
+knit_require(Eigen3 libeigen3-dev)
+
+find_package(embree 3 CONFIG QUIET)
+knit_require(embree libembree-dev)
+
+find_package(OpenImageIO CONFIG QUIET)
+knit_require(OpenImageIO "libopenimageio-dev python3-imath")
+
+find_package(OpenEXR CONFIG QUIET)
+knit_require(OpenEXR libopenexr-dev)
+
+find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs)
+knit_require(OpenCV libopencv-dev)
+
+find_package(CGAL CONFIG QUIET)
+knit_require(CGAL libcgal-dev)
+
+find_package(Ceres CONFIG QUIET)
+knit_require(Ceres libceres-dev)
+
+find_path(GLPK_INCLUDE_DIR glpk.h)
+find_library(GLPK_LIBRARY glpk)
+if(GLPK_INCLUDE_DIR AND GLPK_LIBRARY)
+  set(GLPK_FOUND TRUE)
+  add_library(glpk::glpk UNKNOWN IMPORTED)
+  set_target_properties(glpk::glpk PROPERTIES
+    IMPORTED_LOCATION "${GLPK_LIBRARY}"
+    INTERFACE_INCLUDE_DIRECTORIES "${GLPK_INCLUDE_DIR}")
+endif()
+knit_require(GLPK libglpk-dev)
+
+find_package(nlohmann_json 3 CONFIG QUIET)
+knit_require(nlohmann_json nlohmann-json3-dev)
+
+find_package(CLI11 CONFIG QUIET)
+knit_require(CLI11 libcli11-dev)
+
+find_package(Threads REQUIRED)
+
+if(KNIT_BUILD_TESTS)
+  find_package(GTest CONFIG QUIET)
+  knit_require(GTest libgtest-dev)
+endif()
+if(KNIT_BUILD_BENCH)
+  find_package(benchmark CONFIG QUIET)
+  knit_require(benchmark libbenchmark-dev)
+endif()

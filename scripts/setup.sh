@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Installs every system dependency of the toolkit on Debian 12 (bookworm).
+# Idempotent: packages already present are skipped, so a second run takes a second or two.
+set -euo pipefail
+
+PKGS=(
+  build-essential cmake ninja-build pkg-config
+  libopenvdb-dev libboost-iostreams-dev python3-imath
+  libembree-dev
+  libopenimageio-dev openimageio-tools
+  libopenexr-dev
+  libopencv-dev
+  libcgal-dev
+  libceres-dev
+  libeigen3-dev
+  libglpk-dev glpk-utils
+  libtbb-dev
+  libgtest-dev libbenchmark-dev
+  nlohmann-json3-dev libcli11-dev
+)
+
+missing=()
+for p in "${PKGS[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "setup: all ${#PKGS[@]} packages present"
+  exit 0
+fi
+
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+echo "setup: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+echo "setup: done"

@@ -1,0 +1,405 @@
+#include "render/integrator.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include "core/random.h"
+#include "render/microflake.h"
+
+namespace knit {
+namespace {
+
+using Vec3 = Eigen::Vector3f;
+constexpr float kInf = std::numeric_limits<float>::infinity();
+constexpr float kInv4Pi = float(1.0 / (4.0 * M_PI));
+
+struct Ray {
+  Vec3 o, d;
+  Vec3 at(float t) const { return o + t * d; }
+};
+
+float powerHeuristic(float a, float b) { return a * a / (a * a + b * b); }
+
+Vec3 uniformSphere(Rng& rng) {
+  float z = 1 - 2 * rng.uniformF(), r = std::sqrt(std::max(0.f, 1 - z * z)), phi = float(2 * M_PI) * rng.uniformF();
+  return Vec3(r * std::cos(phi), r * std::sin(phi), z);
+}
+
+/// Pinhole camera.
+struct Camera {
+  Vec3 pos, fwd, right, up;
+  float tanHalf, aspect;
+  int w, h;
+  explicit Camera(const CameraSpec& c) {
+    pos = c.position.cast<float>();
+    fwd = (c.target - c.position).normalized().cast<float>();
+    right = fwd.cross(c.up.cast<float>()).normalized();
+    up = right.cross(fwd);
+    tanHalf = float(std::tan(c.fovDeg * M_PI / 360.0));
+    w = c.width;
+    h = c.height;
+    aspect = float(w) / float(h);
+  }
+  Ray generate(float px, float py) const {
+    float x = (2 * px / w - 1) * tanHalf * aspect, y = (1 - 2 * py / h) * tanHalf;
+    return {pos, (fwd + x * right + y * up).normalized()};
+  }
+};
+
+/// Sphere light: uniform cone sampling of the directions it subtends (pbrt-v4 Sphere::Sample).
+struct SphereLight {
+  Vec3 c;
+  float r;
+  Rgb L;
+  bool intersect(const Ray& ray, float& t) const {
+    Vec3 oc = ray.o - c;
+    float b = oc.dot(ray.d), cc = oc.squaredNorm() - r * r, disc = b * b - cc;
+    if (disc < 0) return false;
+    float s = std::sqrt(disc), t0 = -b - s, t1 = -b + s;
+    t = t0 > 1e-4f ? t0 : (t1 > 1e-4f ? t1 : kInf);
+    return t < kInf;
+  }
+  float cosMax(const Vec3& x) const {
+    float d2 = (x - c).squaredNorm();
+    return d2 <= r * r ? -1.f : std::sqrt(std::max(0.f, 1 - r * r / d2));
+  }
+  float pdf(const Vec3& x) const {
+    float cm = cosMax(x);
+    return cm <= -1.f ? kInv4Pi : float(1.0 / (2 * M_PI * (1 - cm)));
+  }
+  /// Direction toward the sphere and the distance to its surface.
+  float sample(const Vec3& x, Rng& rng, Vec3& wl, float& dist) const {
+    float cm = cosMax(x);
+    Vec3 axis = (c - x).normalized(), t, b;
+    orthonormalBasis(axis, t, b);
+    float cosT = 1 - rng.uniformF() * (1 - cm), sinT = std::sqrt(std::max(0.f, 1 - cosT * cosT));
+    float phi = float(2 * M_PI) * rng.uniformF();
+    wl = (cosT * axis + sinT * std::cos(phi) * t + sinT * std::sin(phi) * b).normalized();
+    Ray ray{x, wl};
+    if (!intersect(ray, dist)) dist = (c - x).norm();
+    return pdf(x);
+  }
+};
+
+/// The fiber medium: density and direction from the voxel grid, extinction
+/// sigma_t(x, w) = k rho(x) sigma(|w . f(x)|) (Jakob et al. 2010, Eq. 5 with fiber flakes).
+struct Medium {
+  const MajorantGrid& grid;
+  float k;
+  FiberMicroflake phase;
+  Rgb albedo;
+  float majScale;  // k * sigma_max: majorant per unit of the grid's max density
+  Vec3 lo, hi;
+
+  Medium(const MajorantGrid& g, float kScale, double roughness, Rgb alb)
+      : grid(g), k(kScale), phase(roughness), albedo(alb) {
+    majScale = k * phase.sigmaMax();
+    lo = g.origin;
+    hi = g.origin + g.cellSize * g.dims.cast<float>();
+  }
+
+  /// 3D DDA over the majorant grid between tMin and tMax; fn(tA, tB, majorant) per cell,
+  /// returning false to stop.
+  template <class F>
+  void march(const Ray& ray, float tMin, float tMax, F&& fn) const {
+    if (grid.maxDensity.empty()) return;
+    float t0 = tMin, t1 = tMax;
+    for (int a = 0; a < 3; ++a) {
+      float inv = 1.0f / ray.d[a];
+      float ta = (lo[a] - ray.o[a]) * inv, tb = (hi[a] - ray.o[a]) * inv;
+      if (ta > tb) std::swap(ta, tb);
+      t0 = std::max(t0, ta);
+      t1 = std::min(t1, tb);
+      if (t0 > t1) return;
+    }
+    Vec3 g = (ray.at(t0) - lo) / grid.cellSize;
+    int cell[3], step[3], end[3];
+    float next[3], delta[3];
+    for (int a = 0; a < 3; ++a) {
+      cell[a] = std::clamp(int(std::floor(g[a])), 0, grid.dims[a] - 1);
+      float da = ray.d[a] / grid.cellSize;
+      if (da == 0) {
+        next[a] = kInf;
+        delta[a] = kInf;
+        step[a] = 0;
+        end[a] = -2;
+      } else if (da > 0) {
+        next[a] = t0 + (cell[a] + 1 - g[a]) / da;
+        delta[a] = 1 / da;
+        step[a] = 1;
+        end[a] = grid.dims[a];
+      } else {
+        next[a] = t0 + (cell[a] - g[a]) / da;
+        delta[a] = -1 / da;
+        step[a] = -1;
+        end[a] = -1;
+      }
+    }
+    float t = t0;
+    for (;;) {
+      int axis = next[0] < next[1] ? (next[0] < next[2] ? 0 : 2) : (next[1] < next[2] ? 1 : 2);
+      float tNext = std::min(next[axis], t1);
+      float m = grid.at(cell[0], cell[1], cell[2]);
+      if (m > 0 && tNext > t && !fn(t, tNext, m * majScale)) return;
+      if (next[axis] >= t1) return;
+      t = next[axis];
+      cell[axis] += step[axis];
+      if (cell[axis] == end[axis]) return;
+      next[axis] += delta[axis];
+    }
+  }
+
+  float sigmaT(FiberVolume::Sampler& vol, const Vec3& p, const Vec3& d, Vec3& fdir) const {
+    float rho = vol.lookup(p, fdir);
+    return rho > 0 ? k * rho * phase.sigma(std::abs(d.dot(fdir))) : 0.f;
+  }
+
+  /// Delta tracking: the first real collision before tMax, if any.
+  bool sampleCollision(FiberVolume::Sampler& vol, const Ray& ray, float tMax, Rng& rng, float& tHit, Vec3& fdir) const {
+    bool hit = false;
+    march(ray, 0.f, tMax, [&](float a, float b, float maj) {
+      float t = a;
+      for (;;) {
+        t -= std::log(1 - rng.uniformF()) / maj;
+        if (t >= b) return true;
+        float st = sigmaT(vol, ray.at(t), ray.d, fdir);
+        if (st > 0 && rng.uniformF() * maj < st) {
+          tHit = t;
+          hit = true;
+          return false;
+        }
+      }
+    });
+    return hit;
+  }
+
+  /// Ratio tracking with Russian roulette once the estimate drops below 0.1.
+  float transmittance(FiberVolume::Sampler& vol, const Ray& ray, float tMax, Rng& rng) const {
+    float T = 1;
+    Vec3 fdir;
+    march(ray, 0.f, tMax, [&](float a, float b, float maj) {
+      float t = a;
+      for (;;) {
+        t -= std::log(1 - rng.uniformF()) / maj;
+        if (t >= b) return true;
+        float st = sigmaT(vol, ray.at(t), ray.d, fdir);
+        T *= 1 - std::min(st / maj, 1.f);
+        if (T < 0.1f) {
+          if (rng.uniformF() < 0.5f) { T = 0; return false; }
+          T *= 2;
+        }
+      }
+    });
+    return T;
+  }
+};
+
+/// Everything a path needs, shared read-only by all threads.
+struct Context {
+  const Scene& scene;
+  Camera camera;
+  Medium medium;
+  std::vector<SphereLight> spheres;
+  bool ground;
+  float groundZ;
+  Rgb groundAlbedo;
+  int maxDepth, rrDepth;
+};
+
+float intersectGround(const Context& C, const Ray& r) {
+  if (!C.ground || r.d.z() == 0) return kInf;
+  float t = (C.groundZ - r.o.z()) / r.d.z();
+  return t > 1e-4f ? t : kInf;
+}
+
+/// Scattering at a vertex: the phase function of the medium or the ground's Lambertian BRDF
+/// (times the cosine), with its pdf for MIS.
+struct Vertex {
+  Vec3 x, wi;
+  bool surface;
+  Vec3 n;     // surface normal, facing wi
+  Vec3 fdir;  // fiber direction
+  float f(const Context& C, const Vec3& wo, float& pdf) const {
+    if (surface) {
+      float c = std::max(0.f, n.dot(wo));
+      pdf = float(c / M_PI);
+      return pdf;  // albedo applied by the caller
+    }
+    pdf = C.medium.phase.eval(wi, wo, fdir);
+    return pdf;
+  }
+};
+
+Rgb nextEvent(const Context& C, FiberVolume::Sampler& vol, const Vertex& v, Rng& rng) {
+  Rgb L = Rgb::Zero();
+  const Vec3 offset = v.surface ? Vec3(v.n * 1e-3f) : Vec3::Zero();
+  auto shadow = [&](const Vec3& wl, float dist) -> float {
+    Ray r{v.x + offset, wl};
+    if (intersectGround(C, r) < dist) return 0.f;
+    return C.medium.transmittance(vol, r, dist, rng);
+  };
+  for (const LightSpec& l : C.scene.lights) {
+    if (l.type == LightSpec::Type::Sun) {
+      Vec3 wl = l.direction.cast<float>();
+      float pdf, f = v.f(C, wl, pdf);
+      if (f > 0) L += f * shadow(wl, kInf) * l.color;
+    } else if (l.type == LightSpec::Type::Environment) {
+      Vec3 wl = uniformSphere(rng);
+      float pdf, f = v.f(C, wl, pdf);
+      if (f > 0) L += f * shadow(wl, kInf) * powerHeuristic(kInv4Pi, pdf) / kInv4Pi * l.color;
+    }
+  }
+  for (const SphereLight& s : C.spheres) {
+    Vec3 wl;
+    float dist, pl = s.sample(v.x, rng, wl, dist);
+    float pdf, f = v.f(C, wl, pdf);
+    if (f > 0) L += f * shadow(wl, dist) * powerHeuristic(pl, pdf) / pl * s.L;
+  }
+  return L;
+}
+
+Rgb tracePath(const Context& C, FiberVolume::Sampler& vol, Ray ray, Rng& rng, uint64_t& events) {
+  Rgb L = Rgb::Zero(), beta = Rgb::Ones();
+  bool fromCamera = true;
+  float prevPdf = 0;
+  for (int depth = 0;;) {
+    // Nearest surface and sphere light along the ray.
+    float tGround = intersectGround(C, ray), tLight = kInf;
+    const SphereLight* hitLight = nullptr;
+    for (const SphereLight& s : C.spheres) {
+      float t;
+      if (s.intersect(ray, t) && t < tLight) { tLight = t; hitLight = &s; }
+    }
+    float tLimit = std::min(tGround, tLight), tHit;
+    Vertex v;
+    v.wi = -ray.d;
+    if (C.medium.sampleCollision(vol, ray, tLimit, rng, tHit, v.fdir)) {
+      v.x = ray.at(tHit);
+      v.surface = false;
+      beta *= C.medium.albedo;
+    } else if (tLight < tGround) {
+      float w = fromCamera ? 1.f : powerHeuristic(prevPdf, hitLight->pdf(ray.o));
+      L += beta * w * hitLight->L;
+      break;
+    } else if (tGround < kInf) {
+      v.x = ray.at(tGround);
+      v.surface = true;
+      v.n = ray.d.z() < 0 ? Vec3::UnitZ() : Vec3(-Vec3::UnitZ());
+      beta *= C.groundAlbedo;
+    } else {
+      for (const LightSpec& l : C.scene.lights)
+        if (l.type == LightSpec::Type::Environment)
+          L += beta * (fromCamera ? 1.f : powerHeuristic(prevPdf, kInv4Pi)) * l.color;
+      break;
+    }
+    if (++depth > C.maxDepth) break;
+    ++events;
+
+    // Next-event estimation toward every light.
+    L += beta * nextEvent(C, vol, v, rng);
+
+    // Continue the path by sampling the phase function or the BRDF (weight f / pdf = 1;
+    // the albedo was applied above).
+    Vec3 wo;
+    if (v.surface) {
+      float r = std::sqrt(rng.uniformF()), phi = float(2 * M_PI) * rng.uniformF();
+      Vec3 t, b;
+      orthonormalBasis(v.n, t, b);
+      wo = (r * std::cos(phi) * t + r * std::sin(phi) * b + std::sqrt(std::max(0.f, 1 - r * r)) * v.n).normalized();
+      prevPdf = float(v.n.dot(wo) / M_PI);
+      ray = {v.x + v.n * 1e-3f, wo};
+    } else {
+      prevPdf = C.medium.phase.sample(v.wi, v.fdir, rng, wo);
+      ray = {v.x, wo};
+    }
+    fromCamera = false;
+
+    // Russian roulette.
+    if (depth >= C.rrDepth) {
+      float q = std::min(0.95f, beta.maxCoeff());
+      if (rng.uniformF() >= q) break;
+      beta /= q;
+    }
+  }
+  return L;
+}
+
+}  // namespace
+
+float fiberExtinctionScale(const YarnParams& yarn, double densityScale) {
+  return float(densityScale * 2.0 / std::sqrt(yarn.fiberRadiusX * yarn.fiberRadiusY));
+}
+
+Film renderScene(const Scene& scene, const FiberVolume& volume, const RenderOptions& opt, RenderStats* stats) {
+  auto start = std::chrono::steady_clock::now();
+  MajorantGrid grid = volume.majorants(opt.blockVoxels);
+  Context C{scene,
+            Camera(scene.camera),
+            Medium(grid, fiberExtinctionScale(scene.patch.yarn, scene.patch.densityScale), scene.patch.roughness,
+                   scene.patch.albedo),
+            {},
+            scene.ground.enabled,
+            float(scene.ground.heightMm),
+            scene.ground.albedo,
+            scene.integrator.maxDepth,
+            scene.integrator.rrDepth};
+  for (const LightSpec& l : scene.lights)
+    if (l.type == LightSpec::Type::Sphere) C.spheres.push_back({l.position.cast<float>(), float(l.radius), l.color});
+
+  const int W = scene.camera.width, H = scene.camera.height;
+  const int spp = opt.spp > 0 ? opt.spp : scene.integrator.spp;
+  Film film;
+  film.width = W;
+  film.height = H;
+  film.pixels.assign(size_t(W) * H, Rgb::Zero());
+
+  // Tiles handed out dynamically; each pixel has its own random stream, so the result does
+  // not depend on which thread renders it.
+  constexpr int kTile = 16;
+  const int tilesX = (W + kTile - 1) / kTile, tilesY = (H + kTile - 1) / kTile, tiles = tilesX * tilesY;
+  std::atomic<int> nextTile{0}, doneTiles{0};
+  std::atomic<bool> stop{false};
+  std::atomic<uint64_t> events{0};
+  auto worker = [&] {
+    FiberVolume::Sampler vol(volume);
+    uint64_t localEvents = 0;
+    for (int tile; !stop && (tile = nextTile++) < tiles;) {
+      int x0 = (tile % tilesX) * kTile, y0 = (tile / tilesX) * kTile;
+      for (int y = y0; y < std::min(y0 + kTile, H); ++y)
+        for (int x = x0; x < std::min(x0 + kTile, W); ++x) {
+          Rng rng(scene.integrator.seed, uint64_t(y) * W + x);
+          Eigen::Array3d sum = Eigen::Array3d::Zero();
+          for (int s = 0; s < spp; ++s) {
+            Ray r = C.camera.generate(x + rng.uniformF(), y + rng.uniformF());
+            Rgb L = tracePath(C, vol, r, rng, localEvents);
+            if (L.allFinite()) sum += L.cast<double>();
+          }
+          film.at(x, y) = (sum / spp).cast<float>();
+        }
+      ++doneTiles;
+    }
+    events += localEvents;
+  };
+  int nThreads = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  std::vector<std::thread> pool;
+  for (int i = 0; i < nThreads; ++i) pool.emplace_back(worker);
+  // Report progress from the calling thread.
+  while (doneTiles < tiles && !stop) {
+    if (opt.progress && !opt.progress("render", double(doneTiles) / tiles)) stop = true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  for (auto& t : pool) t.join();
+  if (stop) throw Cancelled{};
+  if (opt.progress) opt.progress("render", 1.0);
+  if (stats) {
+    stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    stats->paths = uint64_t(W) * H * spp;
+    stats->scatterEvents = events;
+  }
+  return film;
+}
+
+}  // namespace knit

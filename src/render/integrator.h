@@ -1,0 +1,47 @@
+// Volumetric path tracing of the voxelized fiber medium (with an optional diffuse ground):
+// null-collision delta tracking over a coarse majorant grid walked by a 3D DDA, next-event
+// estimation with multiple importance sampling and ratio-tracked shadow rays, Russian roulette.
+#pragma once
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "core/progress.h"
+#include "render/scene.h"
+#include "volume/fiber_volume.h"
+
+namespace knit {
+
+/// A linear-light RGB image, row-major, row 0 at the top.
+struct Film {
+  int width = 0, height = 0;
+  std::vector<Rgb> pixels;
+  Rgb& at(int x, int y) { return pixels[size_t(y) * width + x]; }
+  const Rgb& at(int x, int y) const { return pixels[size_t(y) * width + x]; }
+};
+
+struct RenderOptions {
+  int threads = 0;          ///< 0 = all hardware threads
+  int spp = 0;              ///< 0 = the scene's integrator.spp
+  int blockVoxels = 8;      ///< side of a majorant-grid cell, in voxels
+  ProgressFn progress;      ///< called from the calling thread only
+};
+
+struct RenderStats {
+  double seconds = 0;
+  uint64_t paths = 0;
+  uint64_t scatterEvents = 0;
+};
+
+/// Extinction per unit volume fraction and unit projected area (1/mm) of fibers of the
+/// given cross-section: a fiber of radius r at volume fraction rho blocks 2 rho / (pi r) per
+/// mm across its axis, which the microflake's projected area sigma = 1/pi reproduces with
+/// this factor 2 / r (r = sqrt(t_x t_y)).
+float fiberExtinctionScale(const YarnParams& yarn, double densityScale);
+
+/// Renders the scene's medium. The image depends only on the scene, the seed and spp, never
+/// on the thread count. Throws knit::Cancelled if the progress callback returns false.
+Film renderScene(const Scene& scene, const FiberVolume& volume, const RenderOptions& options,
+                 RenderStats* stats = nullptr);
+
+}  // namespace knit

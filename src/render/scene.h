@@ -1,0 +1,88 @@
+// The scene description that knitrender reads (docs/scene-format.md documents every key).
+// Geometry in millimeters, angles in degrees where the key says _deg.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "stitch/loops.h"
+#include "stitch/pattern.h"
+#include "yarn/yarn_params.h"
+
+namespace knit {
+
+using Rgb = Eigen::Array3f;
+
+struct CameraSpec {
+  Eigen::Vector3d position{0, 0, 100}, target{0, 0, 0}, up{0, 1, 0};
+  double fovDeg = 40;  ///< vertical field of view
+  int width = 512, height = 512;
+};
+
+struct LightSpec {
+  enum class Type { Sun, Environment, Sphere } type = Type::Sun;
+  Eigen::Vector3d direction{0, 0, 1};  ///< sun: unit vector toward the sun
+  Eigen::Vector3d position{0, 0, 0};   ///< sphere: centre (mm)
+  double radius = 1;                   ///< sphere: radius (mm)
+  Rgb color{1, 1, 1};                  ///< sun: irradiance; environment, sphere: radiance
+};
+
+struct IntegratorSpec {
+  int spp = 32;
+  int maxDepth = 64;       ///< scattering events per path
+  int rrDepth = 4;         ///< Russian roulette starts after this many events
+  uint64_t seed = 1;
+};
+
+struct FilmSpec {
+  double exposureEv = 0;   ///< exposure of the tone-mapped PNG, in stops
+};
+
+struct PatchSpec {
+  Pattern repeat;            ///< the pattern's repeat, tiled to `cols` x `rows`
+  std::string patternName;   ///< name, "chart" or the pattern file path, for reports
+  int cols = 12, rows = 12;  ///< size in stitches
+  double stitchWidthMm = 4.0, stitchHeightMm = 3.2;
+  YarnParams yarn;
+  Rgb albedo{0.8f, 0.8f, 0.8f};   ///< single-scattering albedo of the fibers
+  double roughness = 0.25;        ///< std. dev. of the fiber microflake lobe (Jakob et al. 2010)
+  double voxelSizeMm = 0;         ///< 0 = auto (from the camera's pixel footprint)
+  double densityScale = 1;        ///< multiplies the physical extinction
+
+  Pattern pattern() const { return repeat.tiled(rows, cols); }
+  LoopShape loopShape() const { return loopShapeFor(stitchWidthMm, stitchHeightMm, yarn.yarnRadius()); }
+};
+
+struct GroundSpec {
+  bool enabled = false;
+  double heightMm = -3;   ///< the plane z = heightMm (the patch's right side faces +z)
+  Rgb albedo{0.5f, 0.5f, 0.5f};
+};
+
+struct Scene {
+  std::filesystem::path file;
+  CameraSpec camera;
+  std::vector<LightSpec> lights;
+  FilmSpec film;
+  IntegratorSpec integrator;
+  PatchSpec patch;
+  GroundSpec ground;
+  uint64_t hash = 0;   ///< FNV-1a hash of the scene file's canonical JSON
+};
+
+/// Reads and validates a scene file. Throws knit::InputError naming the file, the JSON
+/// pointer of the offending value and what was expected.
+Scene loadScene(const std::filesystem::path& file);
+
+/// Reads a scene from JSON text; `file` is used for messages and relative paths.
+Scene parseScene(const std::string& text, const std::filesystem::path& file);
+
+/// Reads a pattern file: JSON {"chart": ["KP", ...]} (bottom row first) or chart text (one row
+/// a line, top row first, as charts are drawn). Throws knit::InputError.
+Pattern loadPatternFile(const std::filesystem::path& file);
+
+}  // namespace knit

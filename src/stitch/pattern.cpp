@@ -1,0 +1,73 @@
+#include "stitch/pattern.h"
+
+#include <stdexcept>
+
+namespace knit {
+
+Pattern Pattern::tiled(int r, int c) const {
+  Pattern p;
+  p.rows = r;
+  p.cols = c;
+  p.cells.resize(size_t(r) * c);
+  for (int i = 0; i < r; ++i)
+    for (int j = 0; j < c; ++j) p.at(i, j) = at(i % rows, j % cols);
+  return p;
+}
+
+std::vector<std::string> Pattern::chartRows() const {
+  std::vector<std::string> out;
+  for (int i = 0; i < rows; ++i) {
+    std::string s;
+    for (int j = 0; j < cols; ++j) s += at(i, j) == Stitch::Knit ? 'K' : 'P';
+    out.push_back(s);
+  }
+  return out;
+}
+
+const std::vector<std::string>& patternNames() {
+  static const std::vector<std::string> names = {"stockinette", "reverse_stockinette", "garter",
+                                                 "rib1x1", "rib2x2", "seed", "moss", "basketweave"};
+  return names;
+}
+
+Pattern namedPattern(const std::string& name) {
+  // Repeats as the RS shows them, bottom row first.
+  if (name == "stockinette") return patternFromChart({"K"});
+  if (name == "reverse_stockinette") return patternFromChart({"P"});
+  // Garter: every row knitted flat, so the RS alternates knit and purl rows.
+  if (name == "garter") return patternFromChart({"K", "P"});
+  if (name == "rib1x1") return patternFromChart({"KP"});
+  if (name == "rib2x2") return patternFromChart({"KKPP"});
+  if (name == "seed") return patternFromChart({"KP", "PK"});
+  // Moss (US convention): the seed offset every second row.
+  if (name == "moss") return patternFromChart({"KP", "KP", "PK", "PK"});
+  if (name == "basketweave")
+    return patternFromChart({"KKKKPPPP", "KKKKPPPP", "KKKKPPPP", "KKKKPPPP",
+                             "PPPPKKKK", "PPPPKKKK", "PPPPKKKK", "PPPPKKKK"});
+  throw std::invalid_argument("unknown pattern name '" + name + "'");
+}
+
+Pattern patternFromChart(const std::vector<std::string>& rowsBottomFirst) {
+  if (rowsBottomFirst.empty()) throw std::invalid_argument("chart has no rows");
+  Pattern p;
+  p.rows = int(rowsBottomFirst.size());
+  p.cols = int(rowsBottomFirst[0].size());
+  if (p.cols == 0) throw std::invalid_argument("row 1: empty row");
+  for (int i = 0; i < p.rows; ++i) {
+    const std::string& r = rowsBottomFirst[i];
+    if (int(r.size()) != p.cols)
+      throw std::invalid_argument("row " + std::to_string(i + 1) + ": " + std::to_string(r.size()) +
+                                  " stitches, expected " + std::to_string(p.cols));
+    for (int j = 0; j < p.cols; ++j) {
+      char ch = r[j];
+      if (ch == 'K' || ch == 'k') p.cells.push_back(Stitch::Knit);
+      else if (ch == 'P' || ch == 'p') p.cells.push_back(Stitch::Purl);
+      else
+        throw std::invalid_argument("row " + std::to_string(i + 1) + ", column " + std::to_string(j + 1) +
+                                    ": '" + std::string(1, ch) + "', expected K or P");
+    }
+  }
+  return p;
+}
+
+}  // namespace knit

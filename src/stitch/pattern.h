@@ -1,0 +1,39 @@
+// Knit-purl patterns: a grid of stitch types as seen on the right side (RS) of the fabric.
+// Row 0 is the bottom row (row 1 of a chart); column 0 is the leftmost column as the chart is
+// drawn. Flat knitting reads RS rows right to left; the grid stores what the RS shows.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace knit {
+
+enum class Stitch : uint8_t { Knit, Purl };
+
+struct Pattern {
+  int rows = 0, cols = 0;
+  std::vector<Stitch> cells;  ///< row-major, row 0 at the bottom
+
+  Stitch at(int row, int col) const { return cells[size_t(row) * cols + col]; }
+  Stitch& at(int row, int col) { return cells[size_t(row) * cols + col]; }
+  bool operator==(const Pattern& o) const { return rows == o.rows && cols == o.cols && cells == o.cells; }
+
+  /// The pattern tiled (repeated) to `rows` x `cols` stitches, anchored at the bottom left.
+  Pattern tiled(int rows, int cols) const;
+  /// One string per row, bottom row first, 'K' and 'P'.
+  std::vector<std::string> chartRows() const;
+};
+
+/// Names accepted by namedPattern(), for error messages and docs.
+const std::vector<std::string>& patternNames();
+
+/// The repeat of a named pattern: stockinette, reverse_stockinette, garter, rib1x1, rib2x2,
+/// seed, moss, basketweave. Throws std::invalid_argument for an unknown name.
+Pattern namedPattern(const std::string& name);
+
+/// A pattern from chart rows of 'K'/'P' (case-insensitive), bottom row first. Throws
+/// std::invalid_argument naming the row and column of a bad character or a ragged row.
+Pattern patternFromChart(const std::vector<std::string>& rowsBottomFirst);
+
+}  // namespace knit

@@ -1,0 +1,241 @@
+#include "volume/fiber_volume.h"
+
+#include <openvdb/openvdb.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <mutex>
+#include <stdexcept>
+#include <unordered_map>
+
+namespace knit {
+namespace {
+
+std::once_flag vdbInit;
+void initVdb() { std::call_once(vdbInit, [] { openvdb::initialize(); }); }
+
+constexpr int kBlock = 8;  // accumulation block side, voxels
+
+/// Per-voxel accumulator: volume and the six entries of the direction tensor.
+struct Accum {
+  float volume = 0;
+  float t[6] = {0, 0, 0, 0, 0, 0};  // xx yy zz xy xz yz
+};
+struct Block {
+  Accum v[kBlock * kBlock * kBlock];
+};
+
+int64_t floorDiv(int64_t a, int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
+
+uint64_t blockKey(int64_t bx, int64_t by, int64_t bz) {
+  auto u = [](int64_t x) { return uint64_t(x + (1 << 20)) & 0x1FFFFF; };
+  return (u(bx) << 42) | (u(by) << 21) | u(bz);
+}
+
+}  // namespace
+
+struct FiberVolume::Impl {
+  std::unordered_map<uint64_t, std::unique_ptr<Block>> blocks;
+  std::vector<std::pair<uint64_t, openvdb::Coord>> blockOrder;  // insertion order
+  uint64_t lastKey = ~0ull;
+  Block* last = nullptr;
+  openvdb::FloatGrid::Ptr density;
+  openvdb::Vec3SGrid::Ptr orientation;
+
+  Accum& voxel(int64_t i, int64_t j, int64_t k) {
+    int64_t bx = floorDiv(i, kBlock), by = floorDiv(j, kBlock), bz = floorDiv(k, kBlock);
+    uint64_t key = blockKey(bx, by, bz);
+    if (key != lastKey) {
+      auto it = blocks.find(key);
+      if (it == blocks.end()) {
+        it = blocks.emplace(key, std::make_unique<Block>()).first;
+        blockOrder.emplace_back(key, openvdb::Coord(int(bx * kBlock), int(by * kBlock), int(bz * kBlock)));
+      }
+      lastKey = key;
+      last = it->second.get();
+    }
+    int lx = int(i - bx * kBlock), ly = int(j - by * kBlock), lz = int(k - bz * kBlock);
+    return last->v[(lz * kBlock + ly) * kBlock + lx];
+  }
+};
+
+FiberVolume::FiberVolume(double voxelSizeMm) : voxelSize_(voxelSizeMm), impl_(std::make_unique<Impl>()) {
+  if (!(voxelSizeMm > 0)) throw std::invalid_argument("voxel size must be positive");
+  initVdb();
+}
+FiberVolume::~FiberVolume() = default;
+FiberVolume::FiberVolume(FiberVolume&&) noexcept = default;
+FiberVolume& FiberVolume::operator=(FiberVolume&&) noexcept = default;
+
+void FiberVolume::addFibers(const FiberSet& fibers) {
+  const double inv = 1.0 / voxelSize_;
+  for (const Fiber& f : fibers) {
+    const double area = f.crossSectionArea();
+    for (size_t s = 1; s < f.points.size(); ++s) {
+      Eigen::Vector3d a = f.points[s - 1].cast<double>() * inv, b = f.points[s].cast<double>() * inv;
+      Eigen::Vector3d d = b - a;
+      double lenIdx = d.norm();
+      if (lenIdx <= 0) continue;
+      Eigen::Vector3d t = d / lenIdx;
+      const double segVolume = lenIdx * voxelSize_ * area;
+      const int steps = std::max(1, int(std::ceil(lenIdx)));
+      const double w = segVolume / steps;
+      const float tw[6] = {float(t.x() * t.x()), float(t.y() * t.y()), float(t.z() * t.z()),
+                           float(t.x() * t.y()), float(t.x() * t.z()), float(t.y() * t.z())};
+      for (int k = 0; k < steps; ++k) {
+        // Midpoint of the step, in index space; trilinear weights onto its 8 voxels.
+        Eigen::Vector3d p = a + d * ((k + 0.5) / steps);
+        int64_t i0 = int64_t(std::floor(p.x())), j0 = int64_t(std::floor(p.y())), k0 = int64_t(std::floor(p.z()));
+        double fx = p.x() - i0, fy = p.y() - j0, fz = p.z() - k0;
+        for (int c = 0; c < 8; ++c) {
+          double wc = ((c & 1) ? fx : 1 - fx) * ((c & 2) ? fy : 1 - fy) * ((c & 4) ? fz : 1 - fz) * w;
+          if (wc <= 0) continue;
+          Accum& acc = impl_->voxel(i0 + (c & 1), j0 + ((c >> 1) & 1), k0 + ((c >> 2) & 1));
+          acc.volume += float(wc);
+          for (int q = 0; q < 6; ++q) acc.t[q] += float(wc) * tw[q];
+        }
+      }
+    }
+  }
+}
+
+void FiberVolume::finalize() {
+  auto xform = openvdb::math::Transform::createLinearTransform(voxelSize_);
+  impl_->density = openvdb::FloatGrid::create(0.0f);
+  impl_->density->setTransform(xform);
+  impl_->density->setName("density");
+  impl_->density->setGridClass(openvdb::GRID_FOG_VOLUME);
+  impl_->orientation = openvdb::Vec3SGrid::create(openvdb::Vec3s(0, 0, 0));
+  impl_->orientation->setTransform(xform->copy());
+  impl_->orientation->setName("orientation");
+  impl_->orientation->setVectorType(openvdb::VEC_INVARIANT);
+  auto dAcc = impl_->density->getAccessor();
+  auto oAcc = impl_->orientation->getAccessor();
+  const float invVoxelVolume = float(1.0 / (voxelSize_ * voxelSize_ * voxelSize_));
+  for (const auto& [key, origin] : impl_->blockOrder) {
+    const Block& blk = *impl_->blocks.at(key);
+    for (int z = 0; z < kBlock; ++z)
+      for (int y = 0; y < kBlock; ++y)
+        for (int x = 0; x < kBlock; ++x) {
+          const Accum& a = blk.v[(z * kBlock + y) * kBlock + x];
+          if (a.volume <= 0) continue;
+          openvdb::Coord ijk = origin.offsetBy(x, y, z);
+          dAcc.setValue(ijk, a.volume * invVoxelVolume);
+          // Dominant direction: principal eigenvector of the structure tensor.
+          Eigen::Matrix3f T;
+          T << a.t[0], a.t[3], a.t[4], a.t[3], a.t[1], a.t[5], a.t[4], a.t[5], a.t[2];
+          Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> es;
+          es.computeDirect(T / a.volume);
+          Eigen::Vector3f e = es.eigenvectors().col(2).normalized();
+          oAcc.setValue(ijk, openvdb::Vec3s(e.x(), e.y(), e.z()));
+        }
+  }
+  impl_->blocks.clear();
+  impl_->blockOrder.clear();
+  impl_->last = nullptr;
+  impl_->lastKey = ~0ull;
+}
+
+size_t FiberVolume::activeVoxelCount() const {
+  return impl_->density ? impl_->density->activeVoxelCount() : 0;
+}
+
+size_t FiberVolume::memoryBytes() const {
+  if (!impl_->density) return 0;
+  return impl_->density->memUsage() + impl_->orientation->memUsage();
+}
+
+double FiberVolume::totalVolume() const {
+  if (!impl_->density) return 0;
+  double sum = 0;
+  for (auto it = impl_->density->cbeginValueOn(); it; ++it) sum += double(*it) * it.getVoxelCount();
+  return sum * voxelSize_ * voxelSize_ * voxelSize_;
+}
+
+void FiberVolume::worldBounds(Eigen::Vector3f& lo, Eigen::Vector3f& hi) const {
+  lo.setConstant(1e30f);
+  hi.setConstant(-1e30f);
+  if (!impl_->density || impl_->density->activeVoxelCount() == 0) return;
+  openvdb::CoordBBox bb = impl_->density->evalActiveVoxelBoundingBox();
+  const float h = float(voxelSize_);
+  lo = Eigen::Vector3f(bb.min().x() - 0.5f, bb.min().y() - 0.5f, bb.min().z() - 0.5f) * h;
+  hi = Eigen::Vector3f(bb.max().x() + 0.5f, bb.max().y() + 0.5f, bb.max().z() + 0.5f) * h;
+}
+
+MajorantGrid FiberVolume::majorants(int block) const {
+  MajorantGrid m;
+  if (!impl_->density || impl_->density->activeVoxelCount() == 0) return m;
+  openvdb::CoordBBox bb = impl_->density->evalActiveVoxelBoundingBox();
+  auto bdiv = [&](int c) { return int(floorDiv(c, block)); };
+  openvdb::Coord b0(bdiv(bb.min().x()), bdiv(bb.min().y()), bdiv(bb.min().z()));
+  openvdb::Coord b1(bdiv(bb.max().x()), bdiv(bb.max().y()), bdiv(bb.max().z()));
+  m.dims = Eigen::Vector3i(b1.x() - b0.x() + 1, b1.y() - b0.y() + 1, b1.z() - b0.z() + 1);
+  m.cellSize = float(block * voxelSize_);
+  // Voxel i covers [i - 0.5, i + 0.5) * h, so block b covers [b*block - 0.5, (b+1)*block - 0.5).
+  m.origin = Eigen::Vector3f(b0.x() * block - 0.5f, b0.y() * block - 0.5f, b0.z() * block - 0.5f) * float(voxelSize_);
+  m.maxDensity.assign(size_t(m.dims.x()) * m.dims.y() * m.dims.z(), 0.f);
+  for (auto it = impl_->density->cbeginValueOn(); it; ++it) {
+    openvdb::CoordBBox vb;
+    it.getBoundingBox(vb);
+    for (int z = bdiv(vb.min().z()); z <= bdiv(vb.max().z()); ++z)
+      for (int y = bdiv(vb.min().y()); y <= bdiv(vb.max().y()); ++y)
+        for (int x = bdiv(vb.min().x()); x <= bdiv(vb.max().x()); ++x) {
+          float& cell = m.maxDensity[(size_t(z - b0.z()) * m.dims.y() + (y - b0.y())) * m.dims.x() + (x - b0.x())];
+          cell = std::max(cell, *it);
+        }
+  }
+  return m;
+}
+
+void FiberVolume::save(const std::filesystem::path& file, const std::map<std::string, std::string>& meta) const {
+  if (!impl_->density) throw std::logic_error("FiberVolume::save before finalize");
+  openvdb::GridPtrVec grids{impl_->density, impl_->orientation};
+  openvdb::MetaMap fileMeta;
+  for (const auto& [k, v] : meta) fileMeta.insertMeta(k, openvdb::StringMetadata(v));
+  fileMeta.insertMeta("voxel_size_mm", openvdb::DoubleMetadata(voxelSize_));
+  openvdb::io::File out(file.string());
+  out.write(grids, fileMeta);
+  out.close();
+}
+
+FiberVolume FiberVolume::load(const std::filesystem::path& file) {
+  initVdb();
+  openvdb::io::File in(file.string());
+  in.open();
+  auto d = openvdb::gridPtrCast<openvdb::FloatGrid>(in.readGrid("density"));
+  auto o = openvdb::gridPtrCast<openvdb::Vec3SGrid>(in.readGrid("orientation"));
+  in.close();
+  if (!d || !o) throw std::runtime_error(file.string() + ": expected grids 'density' (float) and 'orientation' (vec3s)");
+  FiberVolume v(d->voxelSize()[0]);
+  v.impl_->density = d;
+  v.impl_->orientation = o;
+  return v;
+}
+
+struct FiberVolume::Sampler::Impl {
+  openvdb::FloatGrid::ConstAccessor density;
+  openvdb::Vec3SGrid::ConstAccessor orientation;
+  float inv;
+  Impl(const FiberVolume::Impl& v, double h)
+      : density(v.density->getConstAccessor()), orientation(v.orientation->getConstAccessor()), inv(float(1.0 / h)) {}
+};
+
+FiberVolume::Sampler::Sampler(const FiberVolume& v) {
+  if (!v.impl_->density) throw std::logic_error("FiberVolume::Sampler before finalize");
+  impl_ = std::make_unique<Impl>(*v.impl_, v.voxelSize_);
+}
+FiberVolume::Sampler::~Sampler() = default;
+
+float FiberVolume::Sampler::lookup(const Eigen::Vector3f& p, Eigen::Vector3f& direction) {
+  openvdb::Coord ijk(int(std::floor(p.x() * impl_->inv + 0.5f)), int(std::floor(p.y() * impl_->inv + 0.5f)),
+                     int(std::floor(p.z() * impl_->inv + 0.5f)));
+  float d = impl_->density.getValue(ijk);
+  if (d > 0) {
+    const openvdb::Vec3s& o = impl_->orientation.getValue(ijk);
+    direction = Eigen::Vector3f(o.x(), o.y(), o.z());
+  }
+  return d;
+}
+
+}  // namespace knit

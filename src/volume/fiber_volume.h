@@ -1,0 +1,82 @@
+// Voxelized fibers: sparse OpenVDB grids of fiber volume fraction ("density") and dominant
+// fiber direction ("orientation"). OpenVDB stays inside this module's .cpp files.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "yarn/fiber.h"
+
+namespace knit {
+
+/// Coarse grid of maximum density per block of voxels, walked by the renderer's 3D DDA so
+/// that empty space costs nothing.
+struct MajorantGrid {
+  Eigen::Vector3f origin;   ///< world position of the grid's minimum corner (mm)
+  float cellSize = 1;       ///< world size of one block (mm)
+  Eigen::Vector3i dims{0, 0, 0};
+  std::vector<float> maxDensity;  ///< x fastest
+
+  float at(int x, int y, int z) const { return maxDensity[(size_t(z) * dims.y() + y) * dims.x() + x]; }
+};
+
+/// A voxelized fiber medium. Voxel (i, j, k) is the cube of side voxelSize centered at
+/// world position (i, j, k) * voxelSize (OpenVDB's cell-centered index space).
+class FiberVolume {
+ public:
+  explicit FiberVolume(double voxelSizeMm);
+  ~FiberVolume();
+  FiberVolume(FiberVolume&&) noexcept;
+  FiberVolume& operator=(FiberVolume&&) noexcept;
+
+  /// Accumulates fibers: each segment is cut into steps of at most one voxel and its volume
+  /// (length times pi t_x t_y) is splatted trilinearly onto the 8 nearest voxels, so the
+  /// grid's total volume equals the fibers' volume; the fiber direction is accumulated as a
+  /// structure tensor sum(w t t^T). Deterministic for a given order of calls.
+  void addFibers(const FiberSet& fibers);
+
+  /// Builds the OpenVDB grids: density = accumulated volume / voxel volume; orientation =
+  /// the principal eigenvector of the voxel's structure tensor.
+  void finalize();
+
+  double voxelSize() const { return voxelSize_; }
+  size_t activeVoxelCount() const;
+  size_t memoryBytes() const;
+  /// Sum over voxels of density times voxel volume (mm^3).
+  double totalVolume() const;
+  /// World bounds of the active voxels (mm), empty (min > max) if none.
+  void worldBounds(Eigen::Vector3f& lo, Eigen::Vector3f& hi) const;
+  /// Maximum of density over blocks of `block` voxels.
+  MajorantGrid majorants(int block) const;
+
+  /// Writes grids "density" (fog volume) and "orientation" with the given metadata.
+  void save(const std::filesystem::path& file, const std::map<std::string, std::string>& meta) const;
+  /// Reads a file written by save().
+  static FiberVolume load(const std::filesystem::path& file);
+
+  /// Per-thread point lookups (nearest voxel) with cached OpenVDB accessors.
+  class Sampler {
+   public:
+    explicit Sampler(const FiberVolume& v);
+    ~Sampler();
+    /// Density (volume fraction) at world position p (mm); direction set when density > 0.
+    float lookup(const Eigen::Vector3f& p, Eigen::Vector3f& direction);
+
+   private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+  };
+
+  struct Impl;
+
+ private:
+  double voxelSize_;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace knit

@@ -1,0 +1,125 @@
+#include "yarn/generator.h"
+
+#include <cmath>
+
+#include "core/random.h"
+
+namespace knit {
+namespace {
+
+using Vec3 = Eigen::Vector3d;
+
+/// Instance start positions of one level: Eq. 5.2 (circle) or Eq. 5.3 (disc), with jitter
+/// j_xy * R * (1, 1)^T (one normal deviate per position, as the equations write it).
+std::vector<Eigen::Vector2d> instancePositions(const YarnLevel& lv, Rng& rng) {
+  std::vector<Eigen::Vector2d> P;
+  P.reserve(lv.count);
+  for (int i = 0; i < lv.count; ++i) {
+    double r, theta;
+    if (lv.disc) {  // Eq. 5.3
+      r = lv.radius * std::pow(double(i), 0.3) / std::pow(double(lv.count), 0.3);
+      theta = 2.0 * M_PI * 0.137 * i;
+    } else {  // Eq. 5.2
+      r = lv.count == 1 ? 0.0 : lv.radius;
+      theta = 2.0 * M_PI * double(i) / lv.count;
+    }
+    double jitter = lv.jitterXY * rng.normal();
+    P.emplace_back(r * std::sin(theta) + jitter, r * std::cos(theta) + jitter);
+  }
+  return P;
+}
+
+/// Rotation matrix taking unit vector a onto unit vector b (Rodrigues).
+Eigen::Matrix3d rotationBetween(const Vec3& a, const Vec3& b) {
+  Vec3 v = a.cross(b);
+  double c = a.dot(b);
+  if (c < -0.999999) return -Eigen::Matrix3d::Identity();  // never for a helix tangent
+  Eigen::Matrix3d K;
+  K << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return Eigen::Matrix3d::Identity() + K + K * K / (1.0 + c);
+}
+
+/// One instance of the template following the helix at start position p (Eq. 5.4-5.7).
+void twistInstance(const FiberSet& tmpl, const YarnLevel& lv, const Eigen::Vector2d& p,
+                   HelixMapping mapping, Rng& rng, FiberSet& out) {
+  // Eq. 5.4: theta_0 is the angle of p in the (sin, cos) convention of Eq. 5.2/5.7, so the
+  // 0th helix vertex coincides with p.
+  const double theta0 = std::atan2(p.x(), p.y());
+  const double rh = p.norm();  // Eq. 5.5
+  const double Rh = rng.normal();  // drawn once per helix (Eq. 5.6)
+  const double migAmp = lv.migration * std::max(0.0, Rh);
+  const bool twisted = lv.pitch != 0.0;
+  const double dTheta = twisted ? 2.0 * M_PI / lv.pitch : 0.0;  // d theta / dz
+  // Rotation of the template so its short (x) axis points to the centre, at z = 0.
+  const Vec3 u0(std::sin(theta0), std::cos(theta0), 0), v0(std::cos(theta0), -std::sin(theta0), 0);
+
+  for (const Fiber& f : tmpl) {
+    Fiber g;
+    g.radiusX = f.radiusX;
+    g.radiusY = f.radiusY;
+    g.points.reserve(f.points.size());
+    for (const auto& q : f.points) {
+      const double x = q.x() * lv.ellipseRatio, y = q.y(), z = q.z();
+      // Eq. 5.6: fiber migration, a height-dependent scale of the helix radius.
+      const double phase = twisted ? z / lv.pitch : 0.0;  // i / H
+      const double s = 1.0 + migAmp * std::cos(2.0 * Rh + 2.0 * M_PI * phase * Rh);
+      const double ds = twisted ? -migAmp * std::sin(2.0 * Rh + 2.0 * M_PI * phase * Rh) *
+                                      2.0 * M_PI * Rh / lv.pitch
+                                : 0.0;
+      const double theta = theta0 + 2.0 * M_PI * phase;  // Eq. 5.4
+      const Vec3 u(std::sin(theta), std::cos(theta), 0), v(std::cos(theta), -std::sin(theta), 0);
+      // Eq. 5.7: helix vertex with axial jitter j_z * R_i.
+      Vec3 c = rh * s * u;
+      c.z() = z + lv.jitterZ * rng.normal();
+      Vec3 offU = twisted ? u : u0, offV = twisted ? v : v0;
+      if (mapping == HelixMapping::LocalFrame && rh > 0) {
+        // Fig. 5.4c: carry the cross-section in the helix's local frame, i.e. tilt the
+        // rotating frame so its axis follows the helix tangent.
+        Vec3 T = rh * ds * u + rh * s * dTheta * v + Vec3::UnitZ();
+        Eigen::Matrix3d Rm = rotationBetween(Vec3::UnitZ(), T.normalized());
+        offU = Rm * offU;
+        offV = Rm * offV;
+      }
+      Vec3 pt = c + x * offU + y * offV;
+      g.points.emplace_back(pt.cast<float>());
+    }
+    out.push_back(std::move(g));
+  }
+}
+
+}  // namespace
+
+FiberSet buildLevels(const std::vector<YarnLevel>& levels, double lengthMm, double alphaF,
+                     HelixMapping mapping, float tx, float ty, uint64_t seed) {
+  // Level 0: a straight polyline with vertex spacing alpha_f (Eq. 5.1).
+  FiberSet tmpl(1);
+  const int K = std::max(2, int(std::ceil(lengthMm / alphaF)) + 1);
+  tmpl[0].radiusX = tx;
+  tmpl[0].radiusY = ty;
+  tmpl[0].points.reserve(K);
+  for (int i = 0; i < K; ++i)
+    tmpl[0].points.emplace_back(0.f, 0.f, float(std::min(i * alphaF, lengthMm)));
+
+  // Levels 1..L (Alg. 1): N instances of the level below, each squeezed, rotated, moved to
+  // its start position and twisted along its helix.
+  for (size_t l = 0; l < levels.size(); ++l) {
+    const YarnLevel& lv = levels[l];
+    Rng placement(deriveSeed(seed, 1000003ull * (l + 1)));
+    auto P = instancePositions(lv, placement);
+    FiberSet out;
+    out.reserve(tmpl.size() * P.size());
+    for (size_t i = 0; i < P.size(); ++i) {
+      Rng rng(deriveSeed(seed, 1000003ull * (l + 1) + i + 1));
+      twistInstance(tmpl, lv, P[i], mapping, rng, out);
+    }
+    tmpl = std::move(out);
+  }
+  return tmpl;
+}
+
+FiberSet generateYarn(const YarnParams& params, double lengthMm, uint64_t seed) {
+  return buildLevels(yarnLevels(params), lengthMm, params.vertexSpacing(), params.mapping,
+                     float(params.fiberRadiusX), float(params.fiberRadiusY), seed);
+}
+
+}  // namespace knit

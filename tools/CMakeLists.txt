@@ -1,0 +1,6 @@
+# One small main per command.
+add_library(knit_cli STATIC progress_bar.cpp)
+target_include_directories(knit_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
+add_executable(knitrender knitrender.cpp)
+target_link_libraries(knitrender PRIVATE knit_render knit_cli CLI11::CLI11)

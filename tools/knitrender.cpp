@@ -1,0 +1,124 @@
+// knitrender SCENE.json [-o OUT.exr] [--spp N] [--threads N] [--seed S] [--quiet]
+// Renders a knitted patch end to end: pattern -> loops -> fibers -> voxels -> path tracing,
+// writing a float EXR (with spp, seed, time and scene hash) and a tone-mapped PNG beside it.
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "progress_bar.h"
+#include "render/image_io.h"
+#include "render/integrator.h"
+#include "render/knit_patch.h"
+#include "render/scene.h"
+
+namespace fs = std::filesystem;
+using namespace knit;
+
+namespace {
+void requireWritableDir(const fs::path& out, const char* what) {
+  fs::path dir = out.parent_path().empty() ? fs::path(".") : out.parent_path();
+  if (!fs::is_directory(dir)) throw InputError(out.string(), "", std::string(what) + ": directory '" + dir.string() + "' does not exist");
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"knitrender: physically based rendering of a knitted patch from a scene file"};
+  std::string scenePath, outPath, pngPath, vdbPath;
+  int spp = 0, threads = 0;
+  int64_t seed = -1;
+  bool quiet = false;
+  app.add_option("scene", scenePath, "scene file (JSON, see docs/scene-format.md)")->required();
+  app.add_option("-o,--output", outPath, "output EXR (default: the scene's name with .exr, in the current directory)");
+  app.add_option("--png", pngPath, "tone-mapped PNG (default: the output path with .png)");
+  app.add_option("--spp", spp, "samples per pixel (overrides integrator.spp)")->check(CLI::Range(1, 1 << 20));
+  app.add_option("--threads", threads, "render threads (default: all cores)")->check(CLI::Range(1, 1024));
+  app.add_option("--seed", seed, "random seed (overrides integrator.seed)")->check(CLI::NonNegativeNumber);
+  app.add_option("--save-vdb", vdbPath, "also write the voxel grids (density, orientation) as OpenVDB");
+  app.add_flag("-q,--quiet", quiet, "no progress output");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
+  }
+
+  ProgressBar::installInterruptHandler();
+  ProgressBar bar(quiet);
+  try {
+    Scene scene = loadScene(scenePath);
+    if (seed >= 0) scene.integrator.seed = uint64_t(seed);
+    if (spp > 0) scene.integrator.spp = spp;
+    if (outPath.empty()) outPath = fs::path(scenePath).stem().string() + ".exr";
+    if (fs::path(outPath).extension() != ".exr") throw InputError(outPath, "", "expected an output path ending in .exr");
+    if (pngPath.empty()) pngPath = fs::path(outPath).replace_extension(".png").string();
+    requireWritableDir(outPath, "output");
+    requireWritableDir(pngPath, "png");
+    if (!vdbPath.empty()) requireWritableDir(vdbPath, "save-vdb");
+
+    auto progress = [&](const std::string& stage, double f) { return bar.update(stage, f); };
+    auto t0 = std::chrono::steady_clock::now();
+    PatchStats ps;
+    FiberVolume volume = buildPatchVolume(scene, progress, &ps);
+    double buildSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    bar.finish();
+
+    RenderOptions ro;
+    ro.threads = threads;
+    ro.progress = progress;
+    RenderStats rs;
+    Film film = renderScene(scene, volume, ro, &rs);
+    bar.finish();
+
+    char hash[17];
+    std::snprintf(hash, sizeof hash, "%016llx", (unsigned long long)scene.hash);
+    std::map<std::string, std::string> meta = {
+        {"knit:scene", fs::path(scenePath).filename().string()},
+        {"knit:scene_hash", hash},
+        {"knit:spp", std::to_string(scene.integrator.spp)},
+        {"knit:seed", std::to_string(scene.integrator.seed)},
+        {"knit:render_time_s", std::to_string(rs.seconds)},
+        {"knit:voxel_size_mm", std::to_string(ps.voxelSizeMm)},
+        {"Software", "knitrender"},
+    };
+    // Write everything to temporaries first, then rename, so no half file is ever visible.
+    AtomicFile exr(outPath), png(pngPath);
+    writeExr(exr.tempPath(), film, meta);
+    writePng(png.tempPath(), film, scene.film.exposureEv);
+    std::unique_ptr<AtomicFile> vdb;
+    if (!vdbPath.empty()) {
+      vdb = std::make_unique<AtomicFile>(vdbPath);
+      volume.save(vdb->tempPath(), {{"scene", fs::path(scenePath).filename().string()}, {"scene_hash", hash}});
+    }
+    if (ProgressBar::interrupted()) throw Cancelled{};
+    exr.commit();
+    png.commit();
+    if (vdb) vdb->commit();
+
+    if (!quiet) {
+      std::fprintf(stderr,
+                   "%s: %dx%d stitches (%s), %zu fibers, voxel %.3f mm, %zu voxels (%.1f MiB), build %.2f s, "
+                   "render %.2f s (%.2f Msamples/s)\nwrote %s and %s\n",
+                   scenePath.c_str(), ps.cols, ps.rows, scene.patch.patternName.c_str(), ps.fibers, ps.voxelSizeMm,
+                   volume.activeVoxelCount(), volume.memoryBytes() / 1048576.0, buildSeconds, rs.seconds,
+                   rs.paths / rs.seconds * 1e-6, outPath.c_str(), pngPath.c_str());
+    }
+    return 0;
+  } catch (const InputError& e) {
+    bar.finish();
+    std::fprintf(stderr, "knitrender: %s\n", e.what());
+    return 2;
+  } catch (const Cancelled&) {
+    bar.finish();
+    AtomicFile::removeAllPending();
+    std::fprintf(stderr, "knitrender: interrupted, no output written\n");
+    return 130;
+  } catch (const std::exception& e) {
+    bar.finish();
+    std::fprintf(stderr, "knitrender: error: %s\n", e.what());
+    return 1;
+  }
+}
