@@ -1,1 +1,29 @@
+include(GoogleTest)
 
+# One GoogleTest executable per module, and end-to-end tests of the tools.
+function(knit_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE GTest::gtest_main)
+  gtest_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+knit_test(yarn_test yarn_test.cpp)
+target_link_libraries(yarn_test PRIVATE knit_yarn)
+
+knit_test(stitch_test stitch_test.cpp)
+target_link_libraries(stitch_test PRIVATE knit_stitch)
+
+knit_test(volume_test volume_test.cpp)
+target_link_libraries(volume_test PRIVATE knit_volume)
+
+knit_test(render_test render_test.cpp)
+target_link_libraries(render_test PRIVATE knit_render)
+
+knit_test(end_to_end_test end_to_end_test.cpp)
+target_link_libraries(end_to_end_test PRIVATE knit_render knit_analysis)
+
+knit_test(cli_test cli_test.cpp)
+target_compile_definitions(cli_test PRIVATE KNITRENDER_EXE="$<TARGET_FILE:knitrender>"
+                                            TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+add_dependencies(cli_test knitrender)
+target_link_libraries(cli_test PRIVATE knit_render)

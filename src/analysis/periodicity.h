@@ -13,9 +13,10 @@ struct GrayImage {
 };
 
 /// Dominant period (pixels) of the image's mean profile along x (axis 0, averaging columns
-/// over the rows y0..y1) or along y (axis 1, averaging over x0..x1): the peak of the profile's
-/// power spectrum within [minPeriod, maxPeriod], refined by parabolic interpolation.
-/// Returns 0 when the profile is flat.
+/// over the rows from..to) or along y (axis 1, averaging over the columns from..to): the
+/// highest local maximum of the profile's unbiased autocorrelation at lags within
+/// [minPeriod, maxPeriod], refined by parabolic interpolation. Returns 0 when the profile is
+/// flat or has no such peak.
 double dominantPeriod(const GrayImage& image, int axis, double minPeriod, double maxPeriod,
                       int from = 0, int to = -1);
 

@@ -373,6 +373,7 @@ Film renderScene(const Scene& scene, const FiberVolume& volume, const RenderOpti
           Rng rng(scene.integrator.seed, uint64_t(y) * W + x);
           Eigen::Array3d sum = Eigen::Array3d::Zero();
           for (int s = 0; s < spp; ++s) {
+            if ((s & 63) == 63 && stop) break;  // cancelled: the image is discarded
             Ray r = C.camera.generate(x + rng.uniformF(), y + rng.uniformF());
             Rgb L = tracePath(C, vol, r, rng, localEvents);
             if (L.allFinite()) sum += L.cast<double>();

@@ -8,12 +8,6 @@ namespace {
 
 double sign(Stitch s) { return s == Stitch::Knit ? 1.0 : -1.0; }
 
-/// C1 step from 0 to 1 over [-half, half].
-double smoothStep(double x, double half) {
-  double u = std::clamp((x + half) / (2 * half), 0.0, 1.0);
-  return u * u * (3 - 2 * u);
-}
-
 }  // namespace
 
 Eigen::Vector3d loopPoint(const Pattern& p, const LoopShape& s, int row, double t) {
@@ -26,21 +20,16 @@ Eigen::Vector3d loopPoint(const Pattern& p, const LoopShape& s, int row, double 
   const double head = row + 1 < p.rows ? sign(p.at(row + 1, i)) : leg;
   const double sinkL = 0.5 * (leg + (i > 0 ? sign(p.at(row, i - 1)) : leg));
   const double sinkR = 0.5 * (leg + (i + 1 < p.cols ? sign(p.at(row, i + 1)) : leg));
-  // S(tau) changes only around the zeros of cos(2 tau) (|tau| = pi/4, 3pi/4), so z stays
-  // smooth wherever the signs differ.
-  const double half = M_PI / 8;
-  const double at = std::abs(tau);
-  double S;
-  if (at < M_PI / 2) S = head + (leg - head) * smoothStep(at - M_PI / 4, half);
-  else {
-    double sink = tau < 0 ? sinkL : sinkR;
-    S = leg + (sink - leg) * smoothStep(at - 3 * M_PI / 4, half);
-  }
-
+  // Depth as a partition of unity over the parts: cos^2(tau) weighs the head (|tau| < pi/2)
+  // or the sinker (|tau| > pi/2), sin^2(tau) the legs. C1 everywhere, also where neighbouring
+  // stitch types differ, and exactly -d cos(2 tau) when they do not.
+  const double c2 = std::cos(tau) * std::cos(tau), s2 = 1 - c2;
+  const double partDepth = std::abs(tau) < M_PI / 2 ? -head : -(tau < 0 ? sinkL : sinkR);
+  const double z = s.depth * (c2 * partDepth + s2 * leg);
   Eigen::Vector3d P;
   P.x() = w * (i + 0.5 + (tau + s.bulb * std::sin(2 * tau)) / (2 * M_PI));
   P.y() = h * (row + 0.5) + b * std::cos(tau);
-  P.z() = -s.depth * std::cos(2 * tau) * S;
+  P.z() = z;
   return P;
 }
 

@@ -15,10 +15,10 @@ namespace knit {
 /// head at tau = 0 and the sinkers (the yarn between neighbouring loops) at tau = +-pi:
 ///   x = w (i + 1/2 + (tau + a sin 2 tau) / 2 pi)      (the a-term forms the head's bulb)
 ///   y = h (j + 1/2) + b cos tau
-///   z = -d cos(2 tau) S(tau)
-/// S is the depth sign of each part: +1 where it lies in front for a knit. The legs take the
-/// sign of their own stitch, the head that of the stitch above (it is pulled through this
-/// head), the sinker the mean of its two neighbours. So purl is knit seen from the back,
+///   z = d (sin^2(tau) s_leg - cos^2(tau) s_part),  s_part = s_head (|tau| < pi/2) or s_sinker
+/// with s = +1 for knit, -1 for purl: the legs take the sign of their own stitch (in front for
+/// knit), the head that of the stitch above (which is pulled through this head), the sinker
+/// the mean of its two neighbours. For stockinette this is z = -d cos(2 tau). So purl is knit seen from the back,
 /// and reverse stockinette is stockinette mirrored in depth.
 struct LoopShape {
   double stitchWidth = 4.0;   ///< w: wale spacing (mm)

@@ -1,0 +1,160 @@
+// knitrender as a user runs it: outputs and metadata, and one clear line with exit code 2
+// and no output file for every kind of bad input.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "render/image_io.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+struct Result {
+  int code;
+  std::string output;
+};
+
+Result run(const std::string& args) {
+  std::string cmd = std::string(KNITRENDER_EXE) + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 512> buf;
+  while (fgets(buf.data(), buf.size(), p)) out += buf.data();
+  int status = pclose(p);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+class Cli : public ::testing::Test {
+ protected:
+  fs::path dir;
+  void SetUp() override {
+    dir = fs::temp_directory_path() / ("knitcli_" + std::to_string(::getpid()) + "_" +
+                                       ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(dir);
+  }
+  void TearDown() override { fs::remove_all(dir); }
+
+  fs::path write(const std::string& name, const std::string& text) {
+    std::ofstream(dir / name) << text;
+    return dir / name;
+  }
+  std::string tiny() {
+    std::ifstream in(std::string(TEST_DATA_DIR) + "/tiny.json");
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  }
+  std::string replaced(const std::string& from, const std::string& to) {
+    std::string s = tiny();
+    size_t at = s.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    return s.replace(at, from.size(), to);
+  }
+  /// Runs a bad scene; expects exit 2, one line naming file and pointer, and no output.
+  void expectRejected(const std::string& scene, const std::string& fragment) {
+    fs::path s = write("bad.json", scene);
+    Result r = run(s.string() + " -q -o " + (dir / "out.exr").string());
+    EXPECT_EQ(r.code, 2) << r.output;
+    EXPECT_NE(r.output.find(s.string()), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find(fragment), std::string::npos) << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+    EXPECT_FALSE(fs::exists(dir / "out.exr"));
+    EXPECT_FALSE(fs::exists(dir / "out.png"));
+  }
+};
+}  // namespace
+
+TEST_F(Cli, RendersExrWithMetadataAndPng) {
+  fs::path s = write("tiny.json", tiny());
+  Result r = run(s.string() + " -q --spp 2 --seed 9 -o " + (dir / "t.exr").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(r.output, "");  // --quiet
+  ASSERT_TRUE(fs::exists(dir / "t.exr"));
+  ASSERT_TRUE(fs::exists(dir / "t.png"));
+  EXPECT_EQ(knit::readImageAttribute(dir / "t.exr", "knit:spp"), "2");
+  EXPECT_EQ(knit::readImageAttribute(dir / "t.exr", "knit:seed"), "9");
+  EXPECT_EQ(knit::readImageAttribute(dir / "t.exr", "knit:scene_hash").size(), 16u);
+  EXPECT_FALSE(knit::readImageAttribute(dir / "t.exr", "knit:render_time_s").empty());
+  knit::Film f = knit::readImage(dir / "t.exr");
+  EXPECT_EQ(f.width, 64);
+  EXPECT_EQ(f.height, 64);
+  // Nothing but the two outputs and the scene in the directory (no temporaries left).
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator()), 3);
+}
+
+TEST_F(Cli, ProgressLinesWhenNotATerminal) {
+  fs::path s = write("tiny.json", tiny());
+  Result r = run(s.string() + " --spp 1 -o " + (dir / "t.exr").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("render: 100%"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("eta"), std::string::npos) << r.output;
+}
+
+TEST_F(Cli, RejectsMalformedJson) { expectRejected("{ \"camera\": ", "not valid JSON"); }
+
+TEST_F(Cli, RejectsUnknownKey) {
+  expectRejected(replaced("\"albedo\": [0.9, 0.9, 0.9]", "\"albedo\": [0.9, 0.9, 0.9], \"colour\": 1"),
+                 "/objects/0/colour: unknown key");
+}
+
+TEST_F(Cli, RejectsWrongType) {
+  expectRejected(replaced("\"fibers_per_ply\": 16", "\"fibers_per_ply\": \"many\""),
+                 "/objects/0/yarn/fibers_per_ply: expected an integer, got a string");
+}
+
+TEST_F(Cli, RejectsNegativeSpp) {
+  expectRejected(replaced("\"spp\": 4", "\"spp\": -4"), "/integrator/spp: expected an integer in [1, 1048576], got -4");
+}
+
+TEST_F(Cli, RejectsFovOutOfRange) {
+  expectRejected(replaced("\"fov_deg\": 22.0", "\"fov_deg\": 190"), "/camera/fov_deg: expected a number in (0, 180), got 190");
+}
+
+TEST_F(Cli, RejectsZeroStitches) {
+  expectRejected(replaced("\"stitches\": [6, 4]", "\"stitches\": [6, 0]"), "/objects/0/stitches/1: expected rows in [1, 400], got 0");
+}
+
+TEST_F(Cli, RejectsMissingPatternFile) {
+  expectRejected(replaced("\"pattern\": \"stockinette\"", "\"pattern\": \"charts/none.json\""),
+                 "/objects/0/pattern: pattern file");
+}
+
+TEST_F(Cli, RejectsMissingSceneFile) {
+  Result r = run((dir / "nope.json").string() + " -q -o " + (dir / "out.exr").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("nope.json: cannot open the scene file"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "out.exr"));
+}
+
+TEST_F(Cli, ReadsAPatternFileBesideTheScene) {
+  write("rib.txt", "# 2x2 rib, top row first\nKKPPKK\nKKPPKK\n");
+  fs::path s = write("tiny.json", replaced("\"pattern\": \"stockinette\"", "\"pattern\": \"rib.txt\""));
+  Result r = run(s.string() + " -q --spp 1 -o " + (dir / "t.exr").string());
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(dir / "t.exr"));
+}
+
+TEST_F(Cli, InterruptLeavesNoFile) {
+  // A long render interrupted with SIGINT exits non-zero and leaves no output or temporary.
+  fs::path s = write("tiny.json", tiny());
+  std::string cmd = std::string(KNITRENDER_EXE) + " " + s.string() + " -q --spp 100000 -o " + (dir / "t.exr").string();
+  pid_t pid = fork();
+  if (pid == 0) {
+    execl("/bin/sh", "sh", "-c", ("exec " + cmd + " 2>/dev/null").c_str(), (char*)nullptr);
+    _exit(127);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  kill(pid, SIGINT);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 130);
+  EXPECT_FALSE(fs::exists(dir / "t.exr"));
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator()), 1);  // only the scene
+}

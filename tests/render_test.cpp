@@ -1,0 +1,130 @@
+// The fiber microflake phase function (Jakob et al. 2010): normalization, sampling, symmetry.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "render/microflake.h"
+#include "render/scene.h"
+#include "core/error.h"
+
+using namespace knit;
+
+namespace {
+Eigen::Vector3f sphericalDir(double theta, double phi) {
+  return Eigen::Vector3f(float(std::sin(theta) * std::cos(phi)), float(std::sin(theta) * std::sin(phi)), float(std::cos(theta)));
+}
+}  // namespace
+
+TEST(Microflake, DistributionIntegratesToOne) {
+  for (double g : {0.05, 0.2, 0.5}) {
+    FiberMicroflake mf(g);
+    // D depends on u = m.f only: integral = 2 pi * integral of D(u) du over [-1, 1].
+    const int n = 20000;
+    double sum = 0;
+    for (int i = 0; i < n; ++i) sum += mf.D(-1 + (i + 0.5) * 2.0 / n) * 2.0 / n;
+    EXPECT_NEAR(2 * M_PI * sum, 1.0, 1e-4) << g;
+  }
+}
+
+TEST(Microflake, ThinFiberLimitOfProjectedArea) {
+  // For a lobe of vanishing width, sigma(w) -> sin(theta) / pi (a cylinder's projected area).
+  FiberMicroflake mf(0.02);
+  for (double c : {0.0, 0.3, 0.6, 0.9}) EXPECT_NEAR(mf.sigma(float(c)), std::sqrt(1 - c * c) / M_PI, 3e-3) << c;
+}
+
+TEST(Microflake, PhaseFunctionIntegratesToOne) {
+  const Eigen::Vector3f f = Eigen::Vector3f(0.3f, -0.5f, 0.8f).normalized();
+  for (double g : {0.1, 0.3}) {
+    FiberMicroflake mf(g);
+    for (auto wi : {Eigen::Vector3f(1, 0, 0), Eigen::Vector3f(0, 0.6f, 0.8f), f}) {
+      wi.normalize();
+      const int nt = 800, np = 1600;
+      double sum = 0;
+      for (int i = 0; i < nt; ++i)
+        for (int j = 0; j < np; ++j) {
+          double th = (i + 0.5) * M_PI / nt, ph = (j + 0.5) * 2 * M_PI / np;
+          sum += mf.eval(wi, sphericalDir(th, ph), f) * std::sin(th) * (M_PI / nt) * (2 * M_PI / np);
+        }
+      EXPECT_NEAR(sum, 1.0, 0.01) << "g " << g << " wi " << wi.transpose();
+    }
+  }
+}
+
+TEST(Microflake, ReciprocityOfSigmaTimesPhase) {
+  // sigma(wi) f(wi -> wo) = D(h) / 4 is symmetric in wi and wo.
+  FiberMicroflake mf(0.25);
+  const Eigen::Vector3f f = Eigen::Vector3f(0.1f, 0.9f, 0.2f).normalized();
+  Rng rng(3);
+  for (int k = 0; k < 100; ++k) {
+    Eigen::Vector3f a = sphericalDir(std::acos(1 - 2 * rng.uniform()), 2 * M_PI * rng.uniform());
+    Eigen::Vector3f b = sphericalDir(std::acos(1 - 2 * rng.uniform()), 2 * M_PI * rng.uniform());
+    float ab = mf.sigma(std::abs(a.dot(f))) * mf.eval(a, b, f), ba = mf.sigma(std::abs(b.dot(f))) * mf.eval(b, a, f);
+    EXPECT_NEAR(ab, ba, 1e-4f * std::max(1.f, ab));
+  }
+}
+
+TEST(Microflake, SamplingMatchesPdfChiSquare) {
+  // Histogram of 400k sampled directions over a (cos theta, phi) grid about wi against the
+  // pdf integrated per cell; Pearson chi-square with cells of expected count < 5 pooled.
+  FiberMicroflake mf(0.3);
+  const Eigen::Vector3f f = Eigen::Vector3f(0.2f, 0.3f, 0.93f).normalized();
+  const Eigen::Vector3f wi = Eigen::Vector3f(0.8f, 0.0f, 0.6f).normalized();
+  const int nt = 20, np = 40, N = 400000;
+  std::vector<double> obs(nt * np, 0), expct(nt * np, 0);
+  Rng rng(17);
+  for (int k = 0; k < N; ++k) {
+    Eigen::Vector3f wo;
+    mf.sample(wi, f, rng, wo);
+    double ct = std::clamp(double(wo.z()), -1.0, 1.0), ph = std::atan2(wo.y(), wo.x());
+    if (ph < 0) ph += 2 * M_PI;
+    int i = std::min(nt - 1, int((ct + 1) / 2 * nt)), j = std::min(np - 1, int(ph / (2 * M_PI) * np));
+    obs[i * np + j] += 1;
+  }
+  const int sub = 12;
+  for (int i = 0; i < nt; ++i)
+    for (int j = 0; j < np; ++j) {
+      double s = 0;
+      for (int a = 0; a < sub; ++a)
+        for (int b = 0; b < sub; ++b) {
+          double ct = -1 + (i + (a + 0.5) / sub) * 2.0 / nt, ph = (j + (b + 0.5) / sub) * 2 * M_PI / np;
+          double st = std::sqrt(1 - ct * ct);
+          s += mf.eval(wi, Eigen::Vector3f(float(st * std::cos(ph)), float(st * std::sin(ph)), float(ct)), f);
+        }
+      expct[i * np + j] = s / (sub * sub) * (2.0 / nt) * (2 * M_PI / np) * N;
+    }
+  double chi2 = 0, pooledO = 0, pooledE = 0;
+  int dof = -1;
+  for (size_t c = 0; c < obs.size(); ++c) {
+    if (expct[c] < 5) { pooledO += obs[c]; pooledE += expct[c]; continue; }
+    chi2 += (obs[c] - expct[c]) * (obs[c] - expct[c]) / expct[c];
+    ++dof;
+  }
+  if (pooledE > 5) { chi2 += (pooledO - pooledE) * (pooledO - pooledE) / pooledE; ++dof; }
+  // Wilson-Hilferty: p-value of chi2 with dof degrees of freedom.
+  double z = (std::cbrt(chi2 / dof) - (1 - 2.0 / (9 * dof))) / std::sqrt(2.0 / (9 * dof));
+  double p = 0.5 * std::erfc(z / std::sqrt(2.0));
+  EXPECT_GT(p, 0.01) << "chi2 " << chi2 << " dof " << dof;
+}
+
+TEST(Scene, ErrorsNameTheJsonPointer) {
+  auto err = [](const std::string& text) {
+    try {
+      parseScene(text, "s.json");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const std::string lights = R"("lights": [{"type": "environment"}])";
+  EXPECT_EQ(err(R"({)" + lights + R"(, "objects": [{"type": "knit_patch", "yarn": {"ply_count": "three"}}]})"),
+            "s.json: /objects/0/yarn/ply_count: expected an integer, got a string");
+  EXPECT_EQ(err(R"({)" + lights + R"(, "objects": [{"type": "knit_patch", "stitches": [0, 4]}]})"),
+            "s.json: /objects/0/stitches/0: expected columns in [1, 400], got 0");
+  EXPECT_EQ(err(R"({)" + lights + R"(, "camera": {"fov_deg": 180}, "objects": [{"type": "knit_patch"}]})"),
+            "s.json: /camera/fov_deg: expected a number in (0, 180), got 180");
+  EXPECT_NE(err(R"({)" + lights + R"(, "objects": [{"type": "knit_patch", "colour": [1,0,0]}]})").find("/objects/0/colour: unknown key"),
+            std::string::npos);
+  EXPECT_EQ(err(R"({)" + lights + R"(, "objects": [{"type": "knit_patch", "pattern": ["KP", "KX"]}]})"),
+            "s.json: /objects/0/pattern: bad chart: row 2, column 2: 'X', expected K or P");
+  EXPECT_EQ(err(R"({)" + lights + R"(, "objects": [{"type": "knit_patch"}]})"), "no error");
+}

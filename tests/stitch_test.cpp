@@ -1,0 +1,150 @@
+// Properties of patterns, loop centerlines and fiber deformation.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "stitch/centerline.h"
+#include "stitch/loops.h"
+#include "stitch/pattern.h"
+#include "yarn/generator.h"
+
+using namespace knit;
+
+TEST(Pattern, NamedPatternsTileAsKnittersExpect) {
+  Pattern rib = namedPattern("rib2x2").tiled(2, 8);
+  EXPECT_EQ(rib.chartRows(), (std::vector<std::string>{"KKPPKKPP", "KKPPKKPP"}));
+  Pattern garter = namedPattern("garter").tiled(4, 3);
+  EXPECT_EQ(garter.chartRows(), (std::vector<std::string>{"KKK", "PPP", "KKK", "PPP"}));
+  Pattern seed = namedPattern("seed").tiled(2, 4);
+  EXPECT_EQ(seed.chartRows(), (std::vector<std::string>{"KPKP", "PKPK"}));
+  for (const auto& n : patternNames()) EXPECT_NO_THROW(namedPattern(n)) << n;
+  EXPECT_THROW(namedPattern("cable"), std::invalid_argument);
+}
+
+TEST(Pattern, ChartErrorsNameRowAndColumn) {
+  try {
+    patternFromChart({"KPK", "KXK"});
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "row 2, column 2: 'X', expected K or P");
+  }
+  EXPECT_THROW(patternFromChart({"KPK", "KP"}), std::invalid_argument);
+}
+
+namespace {
+Pattern mixed() { return patternFromChart({"KKPPK", "PKPKP", "KPPKK", "PPKKP"}); }
+}  // namespace
+
+TEST(Loops, CenterlineIsContinuousAndSmooth) {
+  // Samples are dense (no jump larger than a few times the mean step) and the tangent turns
+  // by little between samples (C1), also across stitch boundaries and knit/purl changes.
+  Pattern p = mixed();
+  LoopShape s = loopShapeFor(3.6, 2.9, 0.68);
+  for (int row = 0; row < p.rows; ++row) {
+    auto pts = rowCenterline(p, s, row);
+    double total = 0, maxStep = 0;
+    for (size_t i = 1; i < pts.size(); ++i) {
+      double d = (pts[i] - pts[i - 1]).norm();
+      total += d;
+      maxStep = std::max(maxStep, d);
+    }
+    EXPECT_LT(maxStep, 3.0 * total / (pts.size() - 1)) << "row " << row;
+    for (size_t i = 2; i < pts.size(); ++i) {
+      Eigen::Vector3d a = (pts[i - 1] - pts[i - 2]).normalized(), b = (pts[i] - pts[i - 1]).normalized();
+      EXPECT_GT(a.dot(b), std::cos(20 * M_PI / 180)) << "row " << row << " sample " << i;
+    }
+    // The curve is C1 at the stitch boundaries: one-sided derivatives agree.
+    for (int i = 1; i < p.cols; ++i) {
+      const double h = 1e-6;
+      Eigen::Vector3d left = (loopPoint(p, s, row, i - h) - loopPoint(p, s, row, i - 2 * h)) / h;
+      Eigen::Vector3d right = (loopPoint(p, s, row, i + 2 * h) - loopPoint(p, s, row, i + h)) / h;
+      EXPECT_LT((left - right).norm(), 1e-3 * left.norm()) << "row " << row << " boundary " << i;
+    }
+  }
+}
+
+TEST(Loops, CenterlinePassesEveryStitch) {
+  // Each row's curve enters every stitch cell of its row, and the loop head of stitch
+  // (i, j) lies above its cell's centre, within the cell's column.
+  Pattern p = namedPattern("seed").tiled(6, 7);
+  LoopShape s = loopShapeFor(3.6, 2.9, 0.68);
+  for (int row = 0; row < p.rows; ++row)
+    for (int col = 0; col < p.cols; ++col) {
+      Eigen::Vector3d head = loopPoint(p, s, row, col + 0.5);
+      EXPECT_NEAR(head.x(), (col + 0.5) * s.stitchWidth, 1e-9);
+      EXPECT_GT(head.y(), (row + 0.5) * s.stitchHeight);
+      EXPECT_LT(head.y(), (row + 1.5) * s.stitchHeight);
+    }
+}
+
+TEST(Loops, KnitLegsInFrontOfTheHeadBelowPurlBehind) {
+  // A knit loop is pulled through the loop below from back to front: where its legs cross
+  // the lower loop's head they lie in front of it (+z, the right side); for purl, behind.
+  Pattern p = patternFromChart({"KKKK", "KPKP"});  // row 2 (index 1): knit at col 0, purl at col 1
+  LoopShape s = loopShapeFor(3.6, 2.9, 0.68);
+  for (int col = 0; col < 4; ++col) {
+    double upperLeg = loopPoint(p, s, 1, col + 0.25).z();  // tau = -pi/2: the leg
+    double lowerHead = loopPoint(p, s, 0, col + 0.5).z();  // tau = 0: the head of the loop below
+    if (p.at(1, col) == Stitch::Knit) EXPECT_GT(upperLeg, lowerHead + s.depth) << col;
+    else EXPECT_LT(upperLeg, lowerHead - s.depth) << col;
+  }
+}
+
+TEST(Loops, ReverseStockinetteIsStockinetteMirroredInDepth) {
+  Pattern k = namedPattern("stockinette").tiled(3, 4), r = namedPattern("reverse_stockinette").tiled(3, 4);
+  LoopShape s = loopShapeFor(3.6, 2.9, 0.68);
+  for (int row = 0; row < 3; ++row) {
+    auto a = rowCenterline(k, s, row), b = rowCenterline(r, s, row);
+    for (size_t i = 0; i < a.size(); ++i) {
+      EXPECT_DOUBLE_EQ(a[i].x(), b[i].x());
+      EXPECT_DOUBLE_EQ(a[i].y(), b[i].y());
+      EXPECT_DOUBLE_EQ(a[i].z(), -b[i].z());
+    }
+  }
+}
+
+TEST(Centerline, FramesAreOrthonormalAndRotationMinimizing) {
+  // Along a helix, an RMF's normal has no angular velocity about the tangent (N' . B = 0),
+  // where the Frenet frame turns at the torsion c / (r^2 + c^2) = 0.275 per mm; allow 2% of it
+  // for the sampling of the polyline.
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i <= 2000; ++i) {
+    double t = i * 0.01;
+    pts.emplace_back(std::cos(t), std::sin(t), 0.3 * t);
+  }
+  Centerline c(pts);
+  Eigen::Vector3d p0, T0, N0, B0, p1, T1, N1, B1;
+  for (double s = 0.1; s < c.length() - 0.2; s += 0.37) {
+    c.frame(s, p0, T0, N0, B0);
+    c.frame(s + 0.01, p1, T1, N1, B1);
+    EXPECT_NEAR(T0.dot(N0), 0, 1e-9);
+    EXPECT_NEAR(N0.norm(), 1, 1e-9);
+    EXPECT_NEAR((N1 - N0).dot(B0) / 0.01, 0, 0.02 * 0.3 / 1.09);
+  }
+}
+
+TEST(Centerline, DeformedFibersKeepTheirDistanceToTheCenterline) {
+  // Each straight-yarn fiber at distance r from the axis stays at distance r from the
+  // deformed centerline (within 1%), measured against the curve's own closest sample.
+  Pattern p = namedPattern("stockinette").tiled(2, 3);
+  LoopShape s = loopShapeFor(3.6, 2.9, 0.68);
+  s.samplesPerStitch = 400;
+  Centerline c(rowCenterline(p, s, 0));
+  YarnParams y;
+  y.fibersPerPly = 8;
+  FiberSet straight = generateYarn(y, c.length(), 2);
+  FiberSet bent = deformAlong(straight, c);
+  Eigen::Vector3d pos, T, N, B;
+  int checked = 0;
+  for (size_t f = 0; f < straight.size(); f += 3)
+    for (size_t i = 5; i + 5 < straight[f].points.size(); i += 17) {
+      const auto& q = straight[f].points[i];
+      double r = std::hypot(q.x(), q.y());
+      c.frame(q.z(), pos, T, N, B);
+      Eigen::Vector3d d = bent[f].points[i].cast<double>() - pos;
+      EXPECT_NEAR(d.norm(), r, 0.01 * r + 1e-6);
+      EXPECT_NEAR(d.dot(T), 0, 0.01 * r + 1e-6);  // in the cross-section plane
+      ++checked;
+    }
+  EXPECT_GT(checked, 100);
+}

@@ -1,0 +1,90 @@
+// Voxelization: conservation of fiber volume, orientation, and .vdb round trips.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "volume/fiber_volume.h"
+#include "yarn/generator.h"
+
+using namespace knit;
+
+namespace {
+FiberSet bentYarn() {
+  YarnParams y;
+  y.fibersPerPly = 24;
+  FiberSet f = generateYarn(y, 12.0, 4);
+  // Bend it into an arc so fibers cross voxels at all angles.
+  for (auto& fib : f)
+    for (auto& p : fib.points) {
+      double a = p.z() / 10.0, r = 10.0 + p.x();
+      p = Eigen::Vector3f(float(r * std::cos(a)), p.y(), float(r * std::sin(a)));
+    }
+  return f;
+}
+}  // namespace
+
+TEST(Volume, TotalDensityEqualsFiberVolume) {
+  FiberSet f = bentYarn();
+  for (double h : {0.05, 0.1, 0.3}) {
+    FiberVolume v(h);
+    v.addFibers(f);
+    v.finalize();
+    EXPECT_NEAR(v.totalVolume(), totalVolume(f), 0.02 * totalVolume(f)) << "voxel " << h;
+    EXPECT_GT(v.activeVoxelCount(), 0u);
+  }
+}
+
+TEST(Volume, OrientationFollowsTheFibers) {
+  // Parallel straight fibers along x: every voxel's dominant direction is +-x.
+  FiberSet f(10);
+  for (int i = 0; i < 10; ++i) {
+    f[i].radiusX = f[i].radiusY = 0.01f;
+    for (int k = 0; k <= 40; ++k) f[i].points.emplace_back(0.1f * k, 0.03f * i, 0.f);
+  }
+  FiberVolume v(0.1);
+  v.addFibers(f);
+  v.finalize();
+  FiberVolume::Sampler s(v);
+  Eigen::Vector3f dir;
+  for (float x = 0.5f; x < 3.5f; x += 0.3f) {
+    ASSERT_GT(s.lookup(Eigen::Vector3f(x, 0.1f, 0.f), dir), 0.f);
+    EXPECT_NEAR(std::abs(dir.x()), 1.0f, 1e-4f);
+  }
+}
+
+TEST(Volume, VdbRoundTripKeepsGridsAndMetadata) {
+  FiberSet f = bentYarn();
+  FiberVolume v(0.1);
+  v.addFibers(f);
+  v.finalize();
+  auto path = std::filesystem::temp_directory_path() / "knit_volume_test.vdb";
+  v.save(path, {{"scene", "test"}});
+  FiberVolume w = FiberVolume::load(path);
+  EXPECT_EQ(w.activeVoxelCount(), v.activeVoxelCount());
+  EXPECT_DOUBLE_EQ(w.voxelSize(), 0.1);
+  EXPECT_NEAR(w.totalVolume(), v.totalVolume(), 1e-9 * v.totalVolume());
+  std::filesystem::remove(path);
+}
+
+TEST(Volume, MajorantsBoundEveryVoxel) {
+  FiberSet f = bentYarn();
+  FiberVolume v(0.1);
+  v.addFibers(f);
+  v.finalize();
+  MajorantGrid m = v.majorants(8);
+  FiberVolume::Sampler s(v);
+  Eigen::Vector3f dir, lo, hi;
+  v.worldBounds(lo, hi);
+  int checked = 0;
+  for (float x = lo.x(); x < hi.x(); x += 0.137f)
+    for (float y = lo.y(); y < hi.y(); y += 0.111f)
+      for (float z = lo.z(); z < hi.z(); z += 0.173f) {
+        float d = s.lookup(Eigen::Vector3f(x, y, z), dir);
+        if (d <= 0) continue;
+        Eigen::Vector3i c = ((Eigen::Vector3f(x, y, z) - m.origin) / m.cellSize).array().floor().cast<int>();
+        ASSERT_TRUE((c.array() >= 0).all() && (c.array() < m.dims.array()).all());
+        EXPECT_GE(m.at(c.x(), c.y(), c.z()), d);
+        ++checked;
+      }
+  EXPECT_GT(checked, 100);
+}
