@@ -1,1 +1,4 @@
-
+# Stage timings of the forward path on the default scene (Google Benchmark).
+add_executable(bench_stages bench_stages.cpp)
+target_link_libraries(bench_stages PRIVATE knit_render benchmark::benchmark)
+target_compile_definitions(bench_stages PRIVATE KNIT_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
