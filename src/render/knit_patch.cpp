@@ -34,7 +34,7 @@ FiberVolume buildPatchVolume(const Scene& sc, const ProgressFn& progress, PatchS
   st.voxelSizeMm = patchVoxelSize(sc);
   FiberVolume volume(st.voxelSizeMm);
   for (int row = 0; row < pattern.rows; ++row) {
-    if (progress && !progress("yarn", double(row) / pattern.rows)) throw Cancelled{};
+    if (progress && !progress("build", double(row) / pattern.rows)) throw Cancelled{};
     Centerline centerline(rowCenterline(pattern, shape, row));
     auto t0 = std::chrono::steady_clock::now();
     FiberSet straight = generateYarn(ps.yarn, centerline.length(), deriveSeed(ps.yarn.seed, uint64_t(row)));
@@ -53,7 +53,7 @@ FiberVolume buildPatchVolume(const Scene& sc, const ProgressFn& progress, PatchS
   auto t0 = std::chrono::steady_clock::now();
   volume.finalize();
   st.secondsVoxelize += since(t0);
-  if (progress) progress("yarn", 1.0);
+  if (progress) progress("build", 1.0);
   if (stats) *stats = st;
   return volume;
 }
