@@ -157,21 +157,29 @@ struct Medium {
     return rho > 0 ? k * rho * phase.sigma(std::abs(d.dot(fdir))) : 0.f;
   }
 
+  /// Null-collision tracking: tentative collisions at rate `maj` within each majorant cell;
+  /// fn(t, sigma_t, majorant, fiber direction) returns false to stop.
+  template <class F>
+  void track(FiberVolume::Sampler& vol, const Ray& ray, float tMax, Rng& rng, F&& fn) const {
+    Vec3 fdir;
+    march(ray, 0.f, tMax, [&](float a, float b, float maj) {
+      for (float t = a;;) {
+        t -= std::log(1 - rng.uniformF()) / maj;
+        if (t >= b) return true;
+        if (!fn(t, sigmaT(vol, ray.at(t), ray.d, fdir), maj, fdir)) return false;
+      }
+    });
+  }
+
   /// Delta tracking: the first real collision before tMax, if any.
   bool sampleCollision(FiberVolume::Sampler& vol, const Ray& ray, float tMax, Rng& rng, float& tHit, Vec3& fdir) const {
     bool hit = false;
-    march(ray, 0.f, tMax, [&](float a, float b, float maj) {
-      float t = a;
-      for (;;) {
-        t -= std::log(1 - rng.uniformF()) / maj;
-        if (t >= b) return true;
-        float st = sigmaT(vol, ray.at(t), ray.d, fdir);
-        if (st > 0 && rng.uniformF() * maj < st) {
-          tHit = t;
-          hit = true;
-          return false;
-        }
-      }
+    track(vol, ray, tMax, rng, [&](float t, float st, float maj, const Vec3& dir) {
+      if (st <= 0 || rng.uniformF() * maj >= st) return true;
+      tHit = t;
+      fdir = dir;
+      hit = true;
+      return false;
     });
     return hit;
   }
@@ -179,19 +187,16 @@ struct Medium {
   /// Ratio tracking with Russian roulette once the estimate drops below 0.1.
   float transmittance(FiberVolume::Sampler& vol, const Ray& ray, float tMax, Rng& rng) const {
     float T = 1;
-    Vec3 fdir;
-    march(ray, 0.f, tMax, [&](float a, float b, float maj) {
-      float t = a;
-      for (;;) {
-        t -= std::log(1 - rng.uniformF()) / maj;
-        if (t >= b) return true;
-        float st = sigmaT(vol, ray.at(t), ray.d, fdir);
-        T *= 1 - std::min(st / maj, 1.f);
-        if (T < 0.1f) {
-          if (rng.uniformF() < 0.5f) { T = 0; return false; }
-          T *= 2;
+    track(vol, ray, tMax, rng, [&](float, float st, float maj, const Vec3&) {
+      T *= 1 - std::min(st / maj, 1.f);
+      if (T < 0.1f) {
+        if (rng.uniformF() < 0.5f) {
+          T = 0;
+          return false;
         }
+        T *= 2;
       }
+      return true;
     });
     return T;
   }
