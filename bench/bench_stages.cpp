@@ -6,7 +6,7 @@
 
 #include "core/random.h"
 #include "render/integrator.h"
-#include "render/knit_patch.h"
+#include "render/fiber_object.h"
 #include "stitch/centerline.h"
 #include "yarn/generator.h"
 
@@ -18,7 +18,7 @@ const Scene& defaultScene() {
   return s;
 }
 const Centerline& firstRow() {
-  static Centerline c(rowCenterline(defaultScene().patch.pattern(), defaultScene().patch.loopShape(), 0));
+  static Centerline c(rowCenterline(defaultScene().object.pattern(), defaultScene().object.loopShape(), 0));
   return c;
 }
 void peakMemory(benchmark::State& state) {
@@ -29,7 +29,7 @@ void peakMemory(benchmark::State& state) {
 }  // namespace
 
 static void BM_YarnRow(benchmark::State& state) {
-  const YarnParams& y = defaultScene().patch.yarn;
+  const YarnParams& y = defaultScene().object.yarn;
   size_t vertices = 0;
   for (auto _ : state) {
     FiberSet f = generateYarn(y, firstRow().length(), 1);
@@ -43,7 +43,7 @@ static void BM_YarnRow(benchmark::State& state) {
 BENCHMARK(BM_YarnRow)->Unit(benchmark::kMillisecond);
 
 static void BM_DeformRow(benchmark::State& state) {
-  FiberSet f = generateYarn(defaultScene().patch.yarn, firstRow().length(), 1);
+  FiberSet f = generateYarn(defaultScene().object.yarn, firstRow().length(), 1);
   for (auto _ : state) {
     FiberSet g = deformAlong(f, firstRow());
     benchmark::DoNotOptimize(g.data());
@@ -52,10 +52,10 @@ static void BM_DeformRow(benchmark::State& state) {
 BENCHMARK(BM_DeformRow)->Unit(benchmark::kMillisecond);
 
 static void BM_BuildPatch(benchmark::State& state) {
-  PatchStats st;
+  BuildStats st;
   size_t voxels = 0, bytes = 0;
   for (auto _ : state) {
-    FiberVolume v = buildPatchVolume(defaultScene(), {}, &st);
+    FiberVolume v = buildFiberVolume(defaultScene(), {}, &st);
     voxels = v.activeVoxelCount();
     bytes = v.memoryBytes();
   }
@@ -70,7 +70,7 @@ static void BM_BuildPatch(benchmark::State& state) {
 BENCHMARK(BM_BuildPatch)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 static void BM_Render1spp(benchmark::State& state) {
-  static FiberVolume v = buildPatchVolume(defaultScene());
+  static FiberVolume v = buildFiberVolume(defaultScene());
   RenderOptions o;
   o.spp = 1;
   o.threads = int(state.range(0));

@@ -104,7 +104,7 @@ TEST_F(Cli, RejectsUnknownKey) {
 }
 
 TEST_F(Cli, RejectsWrongType) {
-  expectRejected(replaced("\"fibers_per_ply\": 16", "\"fibers_per_ply\": \"many\""),
+  expectRejected(replaced("\"fibers_per_ply\": 20", "\"fibers_per_ply\": \"many\""),
                  "/objects/0/yarn/fibers_per_ply: expected an integer, got a string");
 }
 

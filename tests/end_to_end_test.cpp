@@ -3,7 +3,7 @@
 
 #include "analysis/periodicity.h"
 #include "render/integrator.h"
-#include "render/knit_patch.h"
+#include "render/fiber_object.h"
 #include "render/scene.h"
 
 using namespace knit;
@@ -11,7 +11,7 @@ using namespace knit;
 namespace {
 struct Rendered {
   Scene scene;
-  PatchStats stats;
+  BuildStats stats;
   Film film1, film2;
 };
 
@@ -19,7 +19,7 @@ const Rendered& tiny() {
   static Rendered r = [] {
     Rendered out;
     out.scene = loadScene("data/tiny.json");
-    FiberVolume v = buildPatchVolume(out.scene, {}, &out.stats);
+    FiberVolume v = buildFiberVolume(out.scene, {}, &out.stats);
     RenderOptions o;
     o.threads = 1;
     out.film1 = renderScene(out.scene, v, o);
@@ -67,15 +67,16 @@ TEST(EndToEnd, WalePitchInTheImageEqualsTheStitchWidth) {
     for (int x = x0; x < x1; ++x) g.pixels.push_back(f.at(x, y).matrix().dot(Eigen::Vector3f(0.2126f, 0.7152f, 0.0722f)));
   const CameraSpec& c = r.scene.camera;
   double pxPerMm = c.height / (2 * c.position.z() * std::tan(c.fovDeg * M_PI / 360));
-  double expected = r.scene.patch.stitchWidthMm * pxPerMm;
+  double expected = r.scene.object.stitchWidthMm * pxPerMm;
   double measured = dominantPeriod(g, 0, 0.6 * expected, 1.6 * expected, 20, 44);
   EXPECT_NEAR(measured, expected, 0.05 * expected);
 }
 
 TEST(EndToEnd, VoxelsHoldTheFibersVolume) {
-  const PatchStats& s = tiny().stats;
+  const BuildStats& s = tiny().stats;
   EXPECT_EQ(s.rows, 4);
   EXPECT_EQ(s.cols, 6);
-  EXPECT_EQ(s.fibers, size_t(4 * 3 * 16));
+  EXPECT_EQ(s.fibers - s.flyaways, size_t(4 * 3 * 20));  // raw fibers: rows x plies x fibers per ply
+  EXPECT_GT(s.flyaways, 0u);
   EXPECT_GT(s.fiberVolumeMm3, 0);
 }

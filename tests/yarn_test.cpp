@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include "yarn/flyaways.h"
 #include "yarn/generator.h"
 
 using namespace knit;
@@ -28,8 +29,12 @@ Eigen::Vector3d plyCentre(const FiberSet& f, int ply, int perPly, size_t i) {
 
 TEST(Yarn, FiberAndPlyCounts) {
   YarnParams p = testYarn();
-  FiberSet f = generateYarn(p, 10.0, 1);
+  FiberSet f = generateRawYarn(p, 10.0, 1);
   ASSERT_EQ(f.size(), size_t(p.plyCount * p.fibersPerPly));
+  FlyawayStats st;
+  FiberSet g = generateYarn(p, 48.0, 1, &st);  // g = 120 per 24 mm: 240 flyaways
+  EXPECT_EQ(st.loops + st.hairs + st.rejected, 240);
+  EXPECT_EQ(g.size(), f.size() + size_t(st.loops + st.hairs));
   for (const auto& fib : f) {
     EXPECT_FLOAT_EQ(fib.radiusX, float(p.fiberRadiusX));
     EXPECT_EQ(fib.points.size(), f[0].points.size());
@@ -41,7 +46,7 @@ TEST(Yarn, SameSeedSameFibers) {
   p.jitterXY = 0.02;
   p.jitterZ = 0.01;
   p.migration = 0.2;
-  FiberSet a = generateYarn(p, 5.0, 42), b = generateYarn(p, 5.0, 42), c = generateYarn(p, 5.0, 43);
+  FiberSet a = generateRawYarn(p, 5.0, 42), b = generateRawYarn(p, 5.0, 42), c = generateRawYarn(p, 5.0, 43);
   ASSERT_EQ(a.size(), b.size());
   for (size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].points, b[i].points);
   EXPECT_NE(a[5].points, c[5].points);
@@ -52,7 +57,7 @@ TEST(Yarn, PlyPitchAndRadiusMatchParameters) {
   // alpha_ply of height (Eq. 5.4-5.7).
   YarnParams p = testYarn();
   const double length = 3 * p.plyPitch;
-  FiberSet f = generateYarn(p, length, 5);
+  FiberSet f = generateRawYarn(p, length, 5);
   const size_t n = f[0].points.size();
   double radiusSum = 0, unwrapped = 0, prev = 0;
   for (size_t i = 0; i < n; ++i) {
@@ -81,7 +86,7 @@ TEST(Yarn, FiberPitchInsideThePlyMatchesAlpha) {
   YarnParams p = testYarn();
   p.fibersPerPly = 40;
   const double length = 3 * std::abs(p.fiberPitch);
-  FiberSet f = generateYarn(p, length, 11);
+  FiberSet f = generateRawYarn(p, length, 11);
   const int outer = p.fibersPerPly - 1;  // on the disc's rim (Eq. 5.3, r_i = r at i = N)
   const size_t n = f[0].points.size();
   double unwrapped = 0, prev = 0;
@@ -117,7 +122,7 @@ TEST(Yarn, PlyCrossSectionIsEllipseWithRatio) {
   p.fibersPerPly = 200;
   p.plyRadiusX = 0.3;
   p.plyRadiusY = 0.15;
-  FiberSet f = generateYarn(p, 1.0, 3);
+  FiberSet f = generateRawYarn(p, 1.0, 3);
   Eigen::Vector3d c = plyCentre(f, 0, p.fibersPerPly, 1);
   Eigen::Vector3d T = (plyCentre(f, 0, p.fibersPerPly, 2) - plyCentre(f, 0, p.fibersPerPly, 0)).normalized();
   Eigen::Vector3d radial = Eigen::Vector3d(c.x(), c.y(), 0).normalized(), tangential = radial.cross(T);

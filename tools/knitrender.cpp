@@ -12,7 +12,7 @@
 #include "progress_bar.h"
 #include "render/image_io.h"
 #include "render/integrator.h"
-#include "render/knit_patch.h"
+#include "render/fiber_object.h"
 #include "render/scene.h"
 
 namespace fs = std::filesystem;
@@ -50,6 +50,7 @@ int main(int argc, char** argv) {
   ProgressBar bar(quiet);
   try {
     Scene scene = loadScene(scenePath);
+    for (const auto& w : scene.warnings) std::fprintf(stderr, "knitrender: warning: %s\n", w.c_str());
     if (seed >= 0) scene.integrator.seed = uint64_t(seed);
     if (spp > 0) scene.integrator.spp = spp;
     if (outPath.empty()) outPath = fs::path(scenePath).stem().string() + ".exr";
@@ -61,8 +62,8 @@ int main(int argc, char** argv) {
 
     auto progress = [&](const std::string& stage, double f) { return bar.update(stage, f); };
     auto t0 = std::chrono::steady_clock::now();
-    PatchStats ps;
-    FiberVolume volume = buildPatchVolume(scene, progress, &ps);
+    BuildStats ps;
+    FiberVolume volume = buildFiberVolume(scene, progress, &ps);
     double buildSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     bar.finish();
 
@@ -100,9 +101,9 @@ int main(int argc, char** argv) {
 
     if (!quiet) {
       std::fprintf(stderr,
-                   "%s: %dx%d stitches (%s), %zu fibers, voxel %.3f mm, %zu voxels (%.1f MiB), build %.2f s, "
+                   "%s: %dx%d stitches (%s), %zu fibers (%zu flyaways), voxel %.3f mm, %zu voxels (%.1f MiB), build %.2f s, "
                    "render %.2f s (%.2f Msamples/s)\nwrote %s and %s\n",
-                   scenePath.c_str(), ps.cols, ps.rows, scene.patch.patternName.c_str(), ps.fibers, ps.voxelSizeMm,
+                   scenePath.c_str(), ps.cols, ps.rows, scene.object.patternName.c_str(), ps.fibers, ps.flyaways, ps.voxelSizeMm,
                    volume.activeVoxelCount(), volume.memoryBytes() / 1048576.0, buildSeconds, rs.seconds,
                    rs.paths / rs.seconds * 1e-6, outPath.c_str(), pngPath.c_str());
     }

@@ -343,8 +343,8 @@ Film renderScene(const Scene& scene, const FiberVolume& volume, const RenderOpti
   MajorantGrid grid = volume.majorants(opt.blockVoxels);
   Context C{scene,
             Camera(scene.camera),
-            Medium(grid, fiberExtinctionScale(scene.patch.yarn, scene.patch.densityScale), scene.patch.roughness,
-                   scene.patch.albedo),
+            Medium(grid, fiberExtinctionScale(scene.object.yarn, scene.object.densityScale), scene.object.roughness,
+                   scene.object.albedo),
             {},
             scene.ground.enabled,
             float(scene.ground.heightMm),

@@ -1,153 +1,20 @@
 #include "render/scene.h"
 
 #include <fstream>
-#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 
 #include "core/error.h"
+#include "core/json_object.h"
+#include "yarn/yarn_io.h"
 
 namespace knit {
 namespace {
 
 using json = nlohmann::json;
-
-const char* typeName(const json& v) {
-  switch (v.type()) {
-    case json::value_t::null: return "null";
-    case json::value_t::object: return "an object";
-    case json::value_t::array: return "an array";
-    case json::value_t::string: return "a string";
-    case json::value_t::boolean: return "a boolean";
-    case json::value_t::number_integer:
-    case json::value_t::number_unsigned: return "an integer";
-    case json::value_t::number_float: return "a number";
-    default: return "a value";
-  }
-}
-
-/// Walks one JSON object: typed reads with defaults and ranges, and a final check that no
-/// key was left unread (unknown keys are errors).
-class Obj {
- public:
-  Obj(const json& j, std::string ptr, const std::string& file) : j_(j), ptr_(std::move(ptr)), file_(file) {
-    if (!j_.is_object()) fail(ptr_.empty() ? "/" : ptr_, std::string("expected an object, got ") + typeName(j_));
-  }
-  ~Obj() noexcept(false) {
-    if (std::uncaught_exceptions()) return;
-    for (auto it = j_.begin(); it != j_.end(); ++it)
-      if (!seen_.count(it.key())) {
-        std::string allowed;
-        for (const auto& k : seen_) allowed += (allowed.empty() ? "" : ", ") + k;
-        fail(path(it.key()), "unknown key, expected one of: " + allowed);
-      }
-  }
-
-  std::string path(const std::string& key) const { return ptr_ + "/" + key; }
-  [[noreturn]] void fail(const std::string& where, const std::string& what) const {
-    throw InputError(file_, where, what);
-  }
-  bool has(const std::string& key) { seen_.insert(key); return j_.contains(key); }
-  const json& raw(const std::string& key) { seen_.insert(key); return j_.at(key); }
-  void allow(const std::string& key) { seen_.insert(key); }
-
-  double num(const std::string& key, double def, double lo, double hi, bool loOpen = false, bool hiOpen = false) {
-    if (!has(key)) return def;
-    const json& v = j_.at(key);
-    if (!v.is_number()) fail(path(key), std::string("expected a number, got ") + typeName(v));
-    return checkRange(path(key), v.get<double>(), lo, hi, loOpen, hiOpen);
-  }
-  int integer(const std::string& key, int def, int lo, int hi) {
-    if (!has(key)) return def;
-    const json& v = j_.at(key);
-    if (!v.is_number_integer()) fail(path(key), std::string("expected an integer, got ") + typeName(v));
-    long long x = v.get<long long>();
-    if (x < lo || x > hi) fail(path(key), "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + std::to_string(x));
-    return int(x);
-  }
-  uint64_t u64(const std::string& key, uint64_t def) {
-    if (!has(key)) return def;
-    const json& v = j_.at(key);
-    if (!v.is_number_integer() || v.get<long long>() < 0) fail(path(key), std::string("expected a non-negative integer, got ") + v.dump());
-    return v.get<uint64_t>();
-  }
-  std::string str(const std::string& key, const std::string& def, const std::vector<std::string>& choices = {}) {
-    if (!has(key)) return def;
-    const json& v = j_.at(key);
-    if (!v.is_string()) fail(path(key), std::string("expected a string, got ") + typeName(v));
-    std::string s = v.get<std::string>();
-    if (!choices.empty() && std::find(choices.begin(), choices.end(), s) == choices.end()) {
-      std::string list;
-      for (const auto& c : choices) list += (list.empty() ? "" : ", ") + c;
-      fail(path(key), "expected one of " + list + ", got '" + s + "'");
-    }
-    return s;
-  }
-  Eigen::Vector3d vec3(const std::string& key, const Eigen::Vector3d& def) {
-    if (!has(key)) return def;
-    const json& v = j_.at(key);
-    if (!v.is_array() || v.size() != 3) fail(path(key), "expected an array of 3 numbers");
-    Eigen::Vector3d out;
-    for (int i = 0; i < 3; ++i) {
-      if (!v[i].is_number()) fail(path(key) + "/" + std::to_string(i), std::string("expected a number, got ") + typeName(v[i]));
-      out[i] = v[i].get<double>();
-    }
-    return out;
-  }
-  Rgb rgb(const std::string& key, const Rgb& def, double hi) {
-    if (!has(key)) return def;
-    Eigen::Vector3d v = vec3(key, def.cast<double>().matrix());
-    for (int i = 0; i < 3; ++i) checkRange(path(key) + "/" + std::to_string(i), v[i], 0, hi, false, false);
-    return v.cast<float>().array();
-  }
-  bool boolean(const std::string& key, bool def) {
-    if (!has(key)) return def;
-    const json& v = j_.at(key);
-    if (!v.is_boolean()) fail(path(key), std::string("expected true or false, got ") + typeName(v));
-    return v.get<bool>();
-  }
-
-  double checkRange(const std::string& where, double x, double lo, double hi, bool loOpen, bool hiOpen) const {
-    bool ok = (loOpen ? x > lo : x >= lo) && (hiOpen ? x < hi : x <= hi);
-    if (!ok) {
-      std::ostringstream os;
-      os << "expected a number in " << (loOpen ? "(" : "[") << lo << ", " << hi << (hiOpen ? ")" : "]") << ", got " << x;
-      fail(where, os.str());
-    }
-    return x;
-  }
-
- private:
-  const json& j_;
-  std::string ptr_;
-  const std::string& file_;
-  std::set<std::string> seen_;
-};
+using Obj = JsonObject;
 
 constexpr double kInf = 1e300;
-
-YarnParams readYarn(Obj o) {
-  YarnParams y;
-  y.plyCount = o.integer("ply_count", y.plyCount, 1, 64);
-  y.fibersPerPly = o.integer("fibers_per_ply", y.fibersPerPly, 1, 2000);
-  y.fiberRadiusX = o.num("fiber_radius_x_mm", y.fiberRadiusX, 0, 1, true);
-  y.fiberRadiusY = o.num("fiber_radius_y_mm", y.fiberRadiusY, 0, 1, true);
-  y.fiberPitch = o.num("fiber_pitch_mm", y.fiberPitch, -1000, 1000);
-  y.plyRadiusX = o.num("ply_radius_x_mm", y.plyRadiusX, 0, 50, true);
-  y.plyRadiusY = o.num("ply_radius_y_mm", y.plyRadiusY, 0, 50, true);
-  y.plyPitch = o.num("ply_pitch_mm", y.plyPitch, -1000, 1000);
-  y.plyTwistRadius = o.num("ply_twist_radius_mm", y.plyTwistRadius, 0, 50);
-  y.migration = o.num("migration", y.migration, 0, 1);
-  y.jitterZ = o.num("jitter_z_mm", y.jitterZ, 0, 10);
-  y.jitterXY = o.num("jitter_xy_mm", y.jitterXY, 0, 10);
-  y.helixResolution = o.integer("helix_resolution", y.helixResolution, 4, 512);
-  y.mapping = o.str("helix_mapping", "local", {"local", "global"}) == "global" ? HelixMapping::GlobalAxis
-                                                                             : HelixMapping::LocalFrame;
-  y.seed = o.u64("seed", y.seed);
-  if (y.fiberPitch == 0 && y.plyPitch == 0)
-    o.fail(o.path("ply_pitch_mm"), "expected a non-zero pitch for the fiber or the ply helix");
-  return y;
-}
 
 Pattern readPattern(const json& v, const std::string& where, const std::filesystem::path& sceneFile,
                     std::string& name) {
@@ -184,9 +51,44 @@ Pattern readPattern(const json& v, const std::string& where, const std::filesyst
   return loadPatternFile(p);
 }
 
+/// Keys shared by both fiber objects: yarn (inline or a file), appearance, voxel size.
+void readFiberCommon(Obj& o, Scene& sc) {
+  FiberObject& p = sc.object;
+  if (o.has("yarn")) {
+    const json& y = o.raw("yarn");
+    if (y.is_string()) {
+      std::filesystem::path f = y.get<std::string>();
+      if (f.is_relative()) f = sc.file.parent_path() / f;
+      if (!std::filesystem::exists(f)) o.fail(o.path("yarn"), "yarn file '" + f.string() + "' does not exist");
+      p.yarn = loadYarnFile(f, &sc.warnings);
+    } else {
+      Obj yo(y, o.path("yarn"), sc.file.string());
+      p.yarn = readYarnParams(yo, &sc.warnings);
+    }
+  }
+  p.albedo = o.rgb("albedo", p.albedo, 1.0);
+  p.roughness = o.num("roughness", p.roughness, 0.02, 1.0);
+  p.densityScale = o.num("density_scale", p.densityScale, 0, 1000, true);
+  if (o.has("voxel_size_mm")) {
+    const json& v = o.raw("voxel_size_mm");
+    if (v.is_string() && v.get<std::string>() == "auto") p.voxelSizeMm = 0;
+    else if (v.is_number()) p.voxelSizeMm = o.checkRange(o.path("voxel_size_mm"), v.get<double>(), 0.005, 10, false, false);
+    else o.fail(o.path("voxel_size_mm"), "expected \"auto\" or a number of millimeters");
+  }
+}
+
+void readStraightYarn(Obj o, Scene& sc) {
+  o.str("type", "straight_yarn");
+  sc.object.kind = FiberObject::Kind::StraightYarn;
+  sc.object.patternName = "straight yarn";
+  sc.object.lengthMm = o.num("length_mm", sc.object.lengthMm, 0, 10000, true);
+  readFiberCommon(o, sc);
+}
+
 void readPatch(Obj o, Scene& sc) {
-  PatchSpec& p = sc.patch;
+  FiberObject& p = sc.object;
   o.str("type", "knit_patch");
+  p.kind = FiberObject::Kind::KnitPatch;
   if (o.has("pattern")) p.repeat = readPattern(o.raw("pattern"), o.path("pattern"), sc.file, p.patternName);
   else { p.repeat = namedPattern("stockinette"); p.patternName = "stockinette"; }
   if (o.has("stitches")) {
@@ -200,16 +102,7 @@ void readPatch(Obj o, Scene& sc) {
   }
   p.stitchWidthMm = o.num("stitch_width_mm", p.stitchWidthMm, 0, 100, true);
   p.stitchHeightMm = o.num("stitch_height_mm", p.stitchHeightMm, 0, 100, true);
-  if (o.has("yarn")) p.yarn = readYarn(Obj(o.raw("yarn"), o.path("yarn"), sc.file.string()));
-  p.albedo = o.rgb("albedo", p.albedo, 1.0);
-  p.roughness = o.num("roughness", p.roughness, 0.02, 1.0);
-  p.densityScale = o.num("density_scale", p.densityScale, 0, 1000, true);
-  if (o.has("voxel_size_mm")) {
-    const json& v = o.raw("voxel_size_mm");
-    if (v.is_string() && v.get<std::string>() == "auto") p.voxelSizeMm = 0;
-    else if (v.is_number()) p.voxelSizeMm = o.checkRange(o.path("voxel_size_mm"), v.get<double>(), 0.005, 10, false, false);
-    else o.fail(o.path("voxel_size_mm"), "expected \"auto\" or a number of millimeters");
-  }
+  readFiberCommon(o, sc);
 }
 
 void readGround(Obj o, Scene& sc) {
@@ -248,6 +141,11 @@ uint64_t fnv1a(const std::string& s) {
 }
 
 }  // namespace
+
+Eigen::Vector3d FiberObject::centre() const {
+  if (kind == Kind::StraightYarn) return Eigen::Vector3d::Zero();
+  return Eigen::Vector3d(0.5 * cols * stitchWidthMm, 0.5 * rows * stitchHeightMm, 0);
+}
 
 Scene parseScene(const std::string& text, const std::filesystem::path& file) {
   Scene sc;
@@ -302,26 +200,27 @@ Scene parseScene(const std::string& text, const std::filesystem::path& file) {
   }
   if (sc.lights.empty()) top.fail("/lights", "expected at least one light");
 
-  if (!top.has("objects")) top.fail("/objects", "expected an array of objects with one knit_patch");
+  if (!top.has("objects")) top.fail("/objects", "expected an array of objects with one knit_patch or straight_yarn");
   const json& objs = top.raw("objects");
   if (!objs.is_array()) top.fail("/objects", "expected an array of objects");
-  int patches = 0;
+  int fiberObjects = 0;
   for (size_t i = 0; i < objs.size(); ++i) {
     std::string ptr = "/objects/" + std::to_string(i);
     const json& o = objs[i];
     if (!o.is_object() || !o.contains("type") || !o["type"].is_string())
-      throw InputError(fname, ptr + "/type", "expected an object with a type: knit_patch or ground");
+      throw InputError(fname, ptr + "/type", "expected an object with a type: knit_patch, straight_yarn or ground");
     std::string type = o["type"].get<std::string>();
-    if (type == "knit_patch") {
-      if (++patches > 1) throw InputError(fname, ptr, "expected a single knit_patch per scene");
-      readPatch(Obj(o, ptr, fname), sc);
+    if (type == "knit_patch" || type == "straight_yarn") {
+      if (++fiberObjects > 1) throw InputError(fname, ptr, "expected a single knit_patch or straight_yarn per scene");
+      if (type == "knit_patch") readPatch(Obj(o, ptr, fname), sc);
+      else readStraightYarn(Obj(o, ptr, fname), sc);
     } else if (type == "ground") {
       readGround(Obj(o, ptr, fname), sc);
     } else {
-      throw InputError(fname, ptr + "/type", "expected knit_patch or ground, got '" + type + "'");
+      throw InputError(fname, ptr + "/type", "expected knit_patch, straight_yarn or ground, got '" + type + "'");
     }
   }
-  if (patches == 0) top.fail("/objects", "expected one object of type knit_patch");
+  if (fiberObjects == 0) top.fail("/objects", "expected one object of type knit_patch or straight_yarn");
   return sc;
 }
 

@@ -42,11 +42,18 @@ struct FilmSpec {
   double exposureEv = 0;   ///< exposure of the tone-mapped PNG, in stops
 };
 
-struct PatchSpec {
+/// The scene's fiber object: a knit patch, or a straight yarn across the frame (the yarn
+/// photographs of Fig. 5.10). Both are voxelized into one medium.
+struct FiberObject {
+  enum class Kind { KnitPatch, StraightYarn } kind = Kind::KnitPatch;
+  // knit_patch
   Pattern repeat;            ///< the pattern's repeat, tiled to `cols` x `rows`
   std::string patternName;   ///< name, "chart" or the pattern file path, for reports
   int cols = 12, rows = 12;  ///< size in stitches
   double stitchWidthMm = 4.0, stitchHeightMm = 3.2;
+  // straight_yarn: along x, centred on the origin
+  double lengthMm = 24;
+  // both
   YarnParams yarn;
   Rgb albedo{0.8f, 0.8f, 0.8f};   ///< single-scattering albedo of the fibers
   double roughness = 0.25;        ///< std. dev. of the fiber microflake lobe (Jakob et al. 2010)
@@ -55,6 +62,8 @@ struct PatchSpec {
 
   Pattern pattern() const { return repeat.tiled(rows, cols); }
   LoopShape loopShape() const { return loopShapeFor(stitchWidthMm, stitchHeightMm, yarn.yarnRadius()); }
+  /// Centre of the object (mm): the patch's middle, or the origin for a straight yarn.
+  Eigen::Vector3d centre() const;
 };
 
 struct GroundSpec {
@@ -69,9 +78,10 @@ struct Scene {
   std::vector<LightSpec> lights;
   FilmSpec film;
   IntegratorSpec integrator;
-  PatchSpec patch;
+  FiberObject object;
   GroundSpec ground;
   uint64_t hash = 0;   ///< FNV-1a hash of the scene file's canonical JSON
+  std::vector<std::string> warnings;  ///< e.g. yarn parameters outside Table 5.B.1
 };
 
 /// Reads and validates a scene file. Throws knit::InputError naming the file, the JSON

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "core/random.h"
+#include "yarn/flyaways.h"
 
 namespace knit {
 namespace {
@@ -27,16 +28,6 @@ std::vector<Eigen::Vector2d> instancePositions(const YarnLevel& lv, Rng& rng) {
     P.emplace_back(r * std::sin(theta) + jitter, r * std::cos(theta) + jitter);
   }
   return P;
-}
-
-/// Rotation matrix taking unit vector a onto unit vector b (Rodrigues).
-Eigen::Matrix3d rotationBetween(const Vec3& a, const Vec3& b) {
-  Vec3 v = a.cross(b);
-  double c = a.dot(b);
-  if (c < -0.999999) return -Eigen::Matrix3d::Identity();  // never for a helix tangent
-  Eigen::Matrix3d K;
-  K << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return Eigen::Matrix3d::Identity() + K + K * K / (1.0 + c);
 }
 
 /// One instance of the template following the helix at start position p (Eq. 5.4-5.7).
@@ -72,13 +63,14 @@ void twistInstance(const FiberSet& tmpl, const YarnLevel& lv, const Eigen::Vecto
       Vec3 c = rh * s * u;
       c.z() = z + lv.jitterZ * rng.normal();
       Vec3 offU = twisted ? u : u0, offV = twisted ? v : v0;
-      if (mapping == HelixMapping::LocalFrame && rh > 0) {
-        // Fig. 5.4c: carry the cross-section in the helix's local frame, i.e. tilt the
-        // rotating frame so its axis follows the helix tangent.
-        Vec3 T = rh * ds * u + rh * s * dTheta * v + Vec3::UnitZ();
-        Eigen::Matrix3d Rm = rotationBetween(Vec3::UnitZ(), T.normalized());
-        offU = Rm * offU;
-        offV = Rm * offV;
+      if (mapping == HelixMapping::LocalFrame && rh > 0 && twisted) {
+        // Fig. 5.4c: carry the cross-section in the helix's local frame: the frame's axis is
+        // the helix tangent T, its x axis the radial direction made perpendicular to T, so a
+        // ply's cross-section stays perpendicular to its own path (without migration u is
+        // already perpendicular to T and this is the rotation taking z onto T).
+        const Vec3 T = (rh * ds * u + rh * s * dTheta * v + Vec3::UnitZ()).normalized();
+        offU = (u - u.dot(T) * T).normalized();
+        offV = offU.cross(T);
       }
       Vec3 pt = c + x * offU + y * offV;
       g.points.emplace_back(pt.cast<float>());
@@ -117,9 +109,17 @@ FiberSet buildLevels(const std::vector<YarnLevel>& levels, double lengthMm, doub
   return tmpl;
 }
 
-FiberSet generateYarn(const YarnParams& params, double lengthMm, uint64_t seed) {
+FiberSet generateRawYarn(const YarnParams& params, double lengthMm, uint64_t seed) {
   return buildLevels(yarnLevels(params), lengthMm, params.vertexSpacing(), params.mapping,
                      float(params.fiberRadiusX), float(params.fiberRadiusY), seed);
+}
+
+FiberSet generateYarn(const YarnParams& params, double lengthMm, uint64_t seed, FlyawayStats* stats) {
+  FiberSet fibers = generateRawYarn(params, lengthMm, seed);
+  Rng rng(deriveSeed(seed, 0xF1A7A4A5ull));
+  FlyawayStats st = addFlyaways(fibers, params.flyaways, flyawayCountFor(params.flyaways, lengthMm, rng), rng);
+  if (stats) *stats = st;
+  return fibers;
 }
 
 }  // namespace knit

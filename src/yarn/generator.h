@@ -8,9 +8,15 @@
 
 namespace knit {
 
-/// Builds a straight raw yarn of the given axial length (mm) along +z, starting at z = 0,
-/// centered on the z axis. Every random choice comes from `seed`.
-FiberSet generateYarn(const YarnParams& params, double lengthMm, uint64_t seed);
+struct FlyawayStats;
+
+/// Builds a straight raw yarn (Alg. 1) of the given axial length (mm) along +z, starting at
+/// z = 0, centered on the z axis. Every random choice comes from `seed`.
+FiberSet generateRawYarn(const YarnParams& params, double lengthMm, uint64_t seed);
+
+/// The raw yarn plus its flyaways (Alg. 2): g flyaways per reference length, appended after
+/// the raw fibers.
+FiberSet generateYarn(const YarnParams& params, double lengthMm, uint64_t seed, FlyawayStats* stats = nullptr);
 
 /// Alg. 1 over explicit levels (any depth): level 0 is a straight line with vertex spacing
 /// alphaF (Eq. 5.1); each entry of `levels` is one more level. Fibers get radii (tx, ty).

@@ -1,8 +1,11 @@
-// Parameters of the procedural yarn of Chapter 5.4 (Table 5.1 / 5.B.1), fiber -> ply -> yarn.
-// Lengths in millimeters; pitches are signed (the sign is the twist direction).
+// Parameters of the procedural yarn of Chapter 5.4 (Table 5.1 / 5.B.1): fiber -> ply -> yarn,
+// optionally -> cord (a fourth level of several yarns), plus flyaways (Alg. 2).
+// Lengths in millimeters, angles in radians; pitches are signed (the sign is the twist
+// direction).
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 namespace knit {
@@ -13,8 +16,27 @@ enum class HelixMapping {
   GlobalAxis,  ///< (b) Zhao et al. 2016: shifted orthogonally to the global vertical axis
 };
 
-/// Raw-yarn parameters of Table 5.1 (the three-level fiber-ply-yarn model). Flyaways follow
-/// in the full model.
+/// Flyaway parameters of Alg. 2 (Table 5.1, bottom).
+struct FlyawayParams {
+  int count = 120;                ///< g: flyaways per reference length of yarn
+  double referenceLengthMm = 24;  ///< the yarn length g refers to: what a 2000x600 photo shows
+  double loopProbability = 0.5;   ///< p_l: probability that a flyaway is a loop
+  double hairAngle = 0.85;        ///< beta: rotation of a hair about its lowest point (rad)
+  double hairLength = 2.4;        ///< l_hair: mean hair length (mm); std 0.05
+  double squeeze = 0.6;           ///< s: scale of a hair along the yarn axis before rotation
+  double loopLength = 4.5;        ///< l_loop: mean loop length (mm); std 0.01
+  double loopDistanceMean = 1.0;  ///< d_mean: mean radial scale of a loop (Eq. 5.8)
+  double loopDistanceStd = 0.3;   ///< d_std: its standard deviation
+};
+
+/// A fourth level (Fig. 5.17 d-e): `count` yarns twisted into a cord.
+struct CordParams {
+  int count = 1;              ///< yarns in the cord; 1 = no fourth level
+  double pitch = 12.0;        ///< pitch of the yarn helix in the cord (mm)
+  double twistRadius = 0.6;   ///< radius of the yarn helix in the cord (mm)
+};
+
+/// The learnable parameters of Table 5.1 plus the generator's own settings.
 struct YarnParams {
   int plyCount = 3;            ///< n: plies in the yarn
   int fibersPerPly = 64;       ///< m: fibers in each ply
@@ -30,10 +52,13 @@ struct YarnParams {
   double jitterXY = 0.015;     ///< j_xy: jitter of fiber start positions (mm)
   int helixResolution = 24;    ///< H: vertices per helix turn
   HelixMapping mapping = HelixMapping::LocalFrame;
+  FlyawayParams flyaways;
+  CordParams cord;
   uint64_t seed = 1;
 
-  /// Radius of the whole yarn's envelope (mm): ply helix radius plus the ply's long radius.
-  double yarnRadius() const { return plyTwistRadius + plyRadiusX; }
+  /// Radius of the raw yarn's envelope (mm): ply helix radius plus the ply's long radius,
+  /// and for a cord the yarn helix radius on top.
+  double yarnRadius() const;
   /// Vertex spacing alpha_f of the level-0 line (Eq. 5.1), fine enough for every helix.
   double vertexSpacing() const;
 };
@@ -50,10 +75,24 @@ struct YarnLevel {
   double jitterZ = 0;        ///< j_z (mm)
 };
 
-/// The levels of Alg. 1 for the fiber-ply-yarn model (Table 5.B.1 mapping):
-/// level 1 places m fibers on a disc of radius r_x (Eq. 5.3) twisted with pitch alpha;
-/// level 2 places n plies, squeezed to r_y / r_x, on a circle of radius R_ply (Eq. 5.2)
-/// twisted with pitch alpha_ply.
+/// The levels of Alg. 1 (Table 5.B.1 mapping): level 1 places m fibers on a disc of radius
+/// r_x (Eq. 5.3) twisted with pitch alpha; level 2 places n plies, squeezed to r_y / r_x, on a
+/// circle of radius R_ply (Eq. 5.2) twisted with pitch alpha_ply; level 3, for a cord, places
+/// the yarns on a circle of the cord's twist radius.
 std::vector<YarnLevel> yarnLevels(const YarnParams& p);
+
+/// A problem with a parameter: `key` is its JSON key (see docs/yarn-format.md).
+struct ParamIssue {
+  std::string key;
+  std::string message;
+  bool fatal;  ///< impossible (an error) rather than outside the Table 5.B.1 interval (a warning)
+};
+
+/// Checks every parameter: impossible values are fatal; values outside the intervals of
+/// Table 5.B.1 (the synthetic database's range) are warnings.
+std::vector<ParamIssue> checkYarnParams(const YarnParams& p);
+
+/// The Table 5.B.1 interval of a learnable parameter, by JSON key; false if it has none.
+bool tableInterval(const std::string& key, double& lo, double& hi);
 
 }  // namespace knit

@@ -1,0 +1,85 @@
+#include "render/fiber_object.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "core/random.h"
+#include "stitch/centerline.h"
+#include "stitch/loops.h"
+#include "yarn/flyaways.h"
+#include "yarn/generator.h"
+
+namespace knit {
+namespace {
+double since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+void count(const FiberSet& fibers, const FlyawayStats& fly, BuildStats& st) {
+  st.fibers += fibers.size();
+  st.flyaways += size_t(fly.loops + fly.hairs);
+  for (const auto& f : fibers) st.fiberVertices += f.points.size();
+  st.fiberVolumeMm3 += totalVolume(fibers);
+}
+}  // namespace
+
+double objectVoxelSize(const Scene& sc) {
+  if (sc.object.voxelSizeMm > 0) return sc.object.voxelSizeMm;
+  double dist = (sc.object.centre() - sc.camera.position).norm();
+  double footprint = 2 * dist * std::tan(sc.camera.fovDeg * M_PI / 360.0) / sc.camera.height;
+  return std::clamp(footprint, 0.005, 1.0);
+}
+
+FiberVolume buildFiberVolume(const Scene& sc, const ProgressFn& progress, BuildStats* stats) {
+  const FiberObject& obj = sc.object;
+  BuildStats st;
+  st.voxelSizeMm = objectVoxelSize(sc);
+  FiberVolume volume(st.voxelSizeMm);
+  FlyawayStats fly;
+
+  if (obj.kind == FiberObject::Kind::StraightYarn) {
+    // A yarn across the frame: the generator's +z axis laid along +x, centred on the origin.
+    st.rows = st.cols = 1;
+    if (progress && !progress("build", 0.0)) throw Cancelled{};
+    auto t0 = std::chrono::steady_clock::now();
+    FiberSet fibers = generateYarn(obj.yarn, obj.lengthMm, obj.yarn.seed, &fly);
+    const float half = float(0.5 * obj.lengthMm);
+    for (auto& f : fibers)
+      for (auto& p : f.points) p = Eigen::Vector3f(p.z() - half, p.y(), -p.x());
+    st.secondsYarn += since(t0);
+    t0 = std::chrono::steady_clock::now();
+    volume.addFibers(fibers);
+    st.secondsVoxelize += since(t0);
+    st.yarnLengthMm = obj.lengthMm;
+    count(fibers, fly, st);
+  } else {
+    const Pattern pattern = obj.pattern();
+    const LoopShape shape = obj.loopShape();
+    st.rows = pattern.rows;
+    st.cols = pattern.cols;
+    for (int row = 0; row < pattern.rows; ++row) {
+      if (progress && !progress("build", double(row) / pattern.rows)) throw Cancelled{};
+      Centerline centerline(rowCenterline(pattern, shape, row));
+      auto t0 = std::chrono::steady_clock::now();
+      FiberSet straight = generateYarn(obj.yarn, centerline.length(), deriveSeed(obj.yarn.seed, uint64_t(row)), &fly);
+      st.secondsYarn += since(t0);
+      t0 = std::chrono::steady_clock::now();
+      FiberSet fibers = deformAlong(straight, centerline);
+      st.secondsDeform += since(t0);
+      t0 = std::chrono::steady_clock::now();
+      volume.addFibers(fibers);
+      st.secondsVoxelize += since(t0);
+      st.yarnLengthMm += centerline.length();
+      count(fibers, fly, st);
+    }
+  }
+  auto t0 = std::chrono::steady_clock::now();
+  volume.finalize();
+  st.secondsVoxelize += since(t0);
+  if (progress) progress("build", 1.0);
+  if (stats) *stats = st;
+  return volume;
+}
+
+}  // namespace knit

@@ -1,0 +1,29 @@
+// The forward path from a scene's fiber object to a voxel medium. For a knit patch: pattern
+// -> loop centerlines -> straight yarn fibers with flyaways (Ch. 5.4) -> fibers deformed
+// along each row -> voxel grids; for a straight yarn, the fibers laid along x.
+#pragma once
+
+#include "core/progress.h"
+#include "render/scene.h"
+#include "volume/fiber_volume.h"
+
+namespace knit {
+
+struct BuildStats {
+  int rows = 0, cols = 0;      ///< stitches (1 x 1 for a straight yarn)
+  size_t fibers = 0, flyaways = 0, fiberVertices = 0;
+  double yarnLengthMm = 0;     ///< total centerline length
+  double fiberVolumeMm3 = 0;   ///< volume of all fibers (length x cross-section)
+  double voxelSizeMm = 0;
+  double secondsYarn = 0, secondsDeform = 0, secondsVoxelize = 0;
+};
+
+/// The voxel size the object is modeled at: the scene's value, or for "auto" the camera's
+/// pixel footprint at the object's centre (one voxel per pixel), clamped to [0.005, 1] mm.
+double objectVoxelSize(const Scene& scene);
+
+/// Builds and finalizes the object's voxel medium. A patch is built one row at a time, each
+/// row from its own seed derived from the yarn seed, so memory stays bounded by one row.
+FiberVolume buildFiberVolume(const Scene& scene, const ProgressFn& progress = {}, BuildStats* stats = nullptr);
+
+}  // namespace knit
