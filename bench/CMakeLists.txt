@@ -2,3 +2,6 @@
 add_executable(bench_stages bench_stages.cpp)
 target_link_libraries(bench_stages PRIVATE knit_render benchmark::benchmark)
 target_compile_definitions(bench_stages PRIVATE KNIT_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
+
+add_executable(bench_yarn bench_yarn.cpp)
+target_link_libraries(bench_yarn PRIVATE knit_yarn benchmark::benchmark)

@@ -27,3 +27,6 @@ target_compile_definitions(cli_test PRIVATE KNITRENDER_EXE="$<TARGET_FILE:knitre
                                             TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 add_dependencies(cli_test knitrender)
 target_link_libraries(cli_test PRIVATE knit_render)
+
+knit_test(yarn_model_test yarn_model_test.cpp)
+target_link_libraries(yarn_model_test PRIVATE knit_yarn)

@@ -4,3 +4,6 @@ target_include_directories(knit_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
 add_executable(knitrender knitrender.cpp)
 target_link_libraries(knitrender PRIVATE knit_render knit_cli CLI11::CLI11)
+
+add_executable(knityarn knityarn.cpp)
+target_link_libraries(knityarn PRIVATE knit_yarn CLI11::CLI11)

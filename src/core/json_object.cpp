@@ -70,7 +70,8 @@ int JsonObject::integer(const std::string& key, int def, int lo, int hi) {
 uint64_t JsonObject::u64(const std::string& key, uint64_t def) {
   if (!has(key)) return def;
   const json& v = j_.at(key);
-  if (!v.is_number_integer() || v.get<long long>() < 0) fail(path(key), "expected a non-negative integer, got " + v.dump());
+  if (!v.is_number_unsigned() && !(v.is_number_integer() && v.get<long long>() >= 0))
+    fail(path(key), "expected a non-negative integer, got " + v.dump());
   return v.get<uint64_t>();
 }
 

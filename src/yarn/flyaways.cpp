@@ -63,15 +63,17 @@ FlyawayStats addFlyaways(FiberSet& fibers, const FlyawayParams& p, int count, Rn
       ++st.loops;
     } else {
       // Hair (Fig. 5.3 b-c): squeeze along the vertical axis by s about the lowest vertex,
-      // then rotate by beta about that vertex, tilting the hair away from the yarn axis.
-      size_t low = seg.points.front().z() <= seg.points.back().z() ? 0 : j - 1;
-      const Eigen::Vector3f base = seg.points[low];
+      // then rotate by beta about that vertex, tilting the hair away from the yarn axis
+      // toward the side where its free end lies.
+      const size_t low = seg.points.front().z() <= seg.points.back().z() ? 0 : j - 1;
+      const Eigen::Vector3f base = seg.points[low], tip = seg.points[j - 1 - low];
       for (auto& v : seg.points) v.z() = base.z() + float(p.squeeze) * (v.z() - base.z());
-      Eigen::Vector3f radial(base.x(), base.y(), 0.f);
+      Eigen::Vector3f radial(tip.x(), tip.y(), 0.f);
+      if (radial.norm() < 1e-9f) radial = Eigen::Vector3f(base.x(), base.y(), 0.f);
       if (radial.norm() < 1e-9f) radial = Eigen::Vector3f::UnitX();
       radial.normalize();
-      Eigen::Vector3f axis = Eigen::Vector3f::UnitZ().cross(radial);  // rotates +z toward +radial
-      Eigen::AngleAxisf R(float(p.hairAngle), axis);
+      const Eigen::Vector3f axis = Eigen::Vector3f::UnitZ().cross(radial);  // turns +z toward +radial
+      const Eigen::AngleAxisf R(float(p.hairAngle), axis);
       for (auto& v : seg.points) v = base + R * (v - base);
       ++st.hairs;
     }

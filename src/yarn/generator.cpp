@@ -30,8 +30,23 @@ std::vector<Eigen::Vector2d> instancePositions(const YarnLevel& lv, Rng& rng) {
   return P;
 }
 
+/// sin and cos of the helix phase 2 pi z / alpha_h at every template vertex: the same for
+/// all N instances of a level, so computed once.
+using PhaseTable = std::vector<std::vector<std::pair<double, double>>>;
+PhaseTable helixPhases(const FiberSet& tmpl, const YarnLevel& lv) {
+  PhaseTable t(tmpl.size());
+  for (size_t f = 0; f < tmpl.size(); ++f) {
+    t[f].resize(tmpl[f].points.size());
+    for (size_t i = 0; i < tmpl[f].points.size(); ++i) {
+      double phi = lv.pitch != 0.0 ? 2.0 * M_PI * tmpl[f].points[i].z() / lv.pitch : 0.0;
+      ::sincos(phi, &t[f][i].first, &t[f][i].second);
+    }
+  }
+  return t;
+}
+
 /// One instance of the template following the helix at start position p (Eq. 5.4-5.7).
-void twistInstance(const FiberSet& tmpl, const YarnLevel& lv, const Eigen::Vector2d& p,
+void twistInstance(const FiberSet& tmpl, const PhaseTable& phases, const YarnLevel& lv, const Eigen::Vector2d& p,
                    HelixMapping mapping, Rng& rng, FiberSet& out) {
   // Eq. 5.4: theta_0 is the angle of p in the (sin, cos) convention of Eq. 5.2/5.7, so the
   // 0th helix vertex coincides with p.
@@ -44,36 +59,53 @@ void twistInstance(const FiberSet& tmpl, const YarnLevel& lv, const Eigen::Vecto
   // Rotation of the template so its short (x) axis points to the centre, at z = 0.
   const Vec3 u0(std::sin(theta0), std::cos(theta0), 0), v0(std::cos(theta0), -std::sin(theta0), 0);
 
-  for (const Fiber& f : tmpl) {
+  // Without migration the tilted frame is the same for every height up to the rotation
+  // about the axis: T = (r_h theta' v + z) / n, x axis u, y axis u x T = (v - r_h theta' z) / n.
+  const bool local = mapping == HelixMapping::LocalFrame && rh > 0 && twisted;
+  const double slope = rh * dTheta, invN = 1.0 / std::sqrt(1.0 + slope * slope);
+
+  const double sin0 = std::sin(theta0), cos0 = std::cos(theta0);
+  for (size_t fi = 0; fi < tmpl.size(); ++fi) {
+    const Fiber& f = tmpl[fi];
     Fiber g;
     g.radiusX = f.radiusX;
     g.radiusY = f.radiusY;
     g.points.reserve(f.points.size());
-    for (const auto& q : f.points) {
+    for (size_t vi = 0; vi < f.points.size(); ++vi) {
+      const auto& q = f.points[vi];
       const double x = q.x() * lv.ellipseRatio, y = q.y(), z = q.z();
-      // Eq. 5.6: fiber migration, a height-dependent scale of the helix radius.
       const double phase = twisted ? z / lv.pitch : 0.0;  // i / H
-      const double s = 1.0 + migAmp * std::cos(2.0 * Rh + 2.0 * M_PI * phase * Rh);
-      const double ds = twisted ? -migAmp * std::sin(2.0 * Rh + 2.0 * M_PI * phase * Rh) *
-                                      2.0 * M_PI * Rh / lv.pitch
-                                : 0.0;
-      const double theta = theta0 + 2.0 * M_PI * phase;  // Eq. 5.4
-      const Vec3 u(std::sin(theta), std::cos(theta), 0), v(std::cos(theta), -std::sin(theta), 0);
+      // Eq. 5.4: theta = theta_0 + 2 pi i / H, by the angle-sum identities.
+      const auto [sinP, cosP] = phases[fi][vi];
+      const double sinT = sin0 * cosP + cos0 * sinP, cosT = cos0 * cosP - sin0 * sinP;
+      const Vec3 u(sinT, cosT, 0), v(cosT, -sinT, 0);
+      // Eq. 5.6: fiber migration, a height-dependent scale of the helix radius.
+      double s = 1.0, ds = 0.0;
+      if (migAmp > 0 && twisted) {
+        double sm, cm;
+        ::sincos(2.0 * Rh + 2.0 * M_PI * phase * Rh, &sm, &cm);
+        s = 1.0 + migAmp * cm;
+        ds = -migAmp * sm * 2.0 * M_PI * Rh / lv.pitch;
+      }
       // Eq. 5.7: helix vertex with axial jitter j_z * R_i.
       Vec3 c = rh * s * u;
-      c.z() = z + lv.jitterZ * rng.normal();
+      c.z() = lv.jitterZ > 0 ? z + lv.jitterZ * rng.normal() : z;
       Vec3 offU = twisted ? u : u0, offV = twisted ? v : v0;
-      if (mapping == HelixMapping::LocalFrame && rh > 0 && twisted) {
+      if (local) {
         // Fig. 5.4c: carry the cross-section in the helix's local frame: the frame's axis is
         // the helix tangent T, its x axis the radial direction made perpendicular to T, so a
         // ply's cross-section stays perpendicular to its own path (without migration u is
         // already perpendicular to T and this is the rotation taking z onto T).
-        const Vec3 T = (rh * ds * u + rh * s * dTheta * v + Vec3::UnitZ()).normalized();
-        offU = (u - u.dot(T) * T).normalized();
-        offV = offU.cross(T);
+        if (ds == 0.0) {
+          offV = Vec3(v.x() * invN, v.y() * invN, -slope * invN);
+        } else {
+          const Vec3 T = (rh * ds * u + rh * s * dTheta * v + Vec3::UnitZ()).normalized();
+          offU = (u - u.dot(T) * T).normalized();
+          offV = offU.cross(T);
+        }
       }
-      Vec3 pt = c + x * offU + y * offV;
-      g.points.emplace_back(pt.cast<float>());
+      const Vec3 pt = c + x * offU + y * offV;
+      g.points.emplace_back(float(pt.x()), float(pt.y()), float(pt.z()));
     }
     out.push_back(std::move(g));
   }
@@ -98,11 +130,12 @@ FiberSet buildLevels(const std::vector<YarnLevel>& levels, double lengthMm, doub
     const YarnLevel& lv = levels[l];
     Rng placement(deriveSeed(seed, 1000003ull * (l + 1)));
     auto P = instancePositions(lv, placement);
+    const PhaseTable phases = helixPhases(tmpl, lv);
     FiberSet out;
     out.reserve(tmpl.size() * P.size());
     for (size_t i = 0; i < P.size(); ++i) {
       Rng rng(deriveSeed(seed, 1000003ull * (l + 1) + i + 1));
-      twistInstance(tmpl, lv, P[i], mapping, rng, out);
+      twistInstance(tmpl, phases, lv, P[i], mapping, rng, out);
     }
     tmpl = std::move(out);
   }
