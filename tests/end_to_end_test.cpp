@@ -80,3 +80,34 @@ TEST(EndToEnd, VoxelsHoldTheFibersVolume) {
   EXPECT_GT(s.flyaways, 0u);
   EXPECT_GT(s.fiberVolumeMm3, 0);
 }
+
+TEST(EndToEnd, StraightYarnShowsItsPlyPitchAndThickness) {
+  // A 3-ply yarn across the frame (the yarn photographs of Fig. 5.10): along the yarn the
+  // image repeats every alpha_ply / n (each ply comes round once per pitch), and the bright
+  // band across it is about one yarn diameter, 2 (R_ply + r_x), wide.
+  Scene sc = loadScene("data/yarn_tiny.json");
+  EXPECT_EQ(sc.warnings.size(), 1u);  // flyaway_count 0 is outside Table 5.B.1
+  FiberVolume v = buildFiberVolume(sc);
+  RenderOptions o;
+  o.threads = 2;
+  Film f = renderScene(sc, v, o);
+  const CameraSpec& c = sc.camera;
+  const double pxPerMm = c.height / (2 * c.position.z() * std::tan(c.fovDeg * M_PI / 360));
+  GrayImage g;
+  g.width = f.width;
+  g.height = f.height;
+  for (const auto& p : f.pixels) g.pixels.push_back(p.matrix().dot(Eigen::Vector3f(0.2126f, 0.7152f, 0.0722f)));
+  const YarnParams& y = sc.object.yarn;
+  double expectedPeriod = y.plyPitch / y.plyCount * pxPerMm;
+  double period = dominantPeriod(g, 0, 0.6 * expectedPeriod, 1.6 * expectedPeriod, 12, 20);
+  EXPECT_NEAR(period, expectedPeriod, 0.08 * expectedPeriod);
+  // The yarn's envelope: the rows in which some pixel stands out from the plain background
+  // (by 5% of the peak contrast), i.e. where a ply crest passes somewhere along the yarn.
+  std::vector<double> rows(f.height, 0);
+  for (int yy = 0; yy < f.height; ++yy)
+    for (int x = 0; x < f.width; ++x) rows[yy] = std::max(rows[yy], double(g.pixels[size_t(yy) * f.width + x]));
+  double peak = *std::max_element(rows.begin(), rows.end()), bg = *std::min_element(rows.begin(), rows.end());
+  int above = int(std::count_if(rows.begin(), rows.end(), [&](double r) { return r > bg + 0.05 * (peak - bg); }));
+  double diameter = 2 * y.yarnRadius() * pxPerMm;
+  EXPECT_NEAR(above, diameter, 0.2 * diameter);
+}
