@@ -24,8 +24,9 @@ target_link_libraries(end_to_end_test PRIVATE knit_render knit_analysis)
 
 knit_test(cli_test cli_test.cpp)
 target_compile_definitions(cli_test PRIVATE KNITRENDER_EXE="$<TARGET_FILE:knitrender>"
+                                            KNITYARN_EXE="$<TARGET_FILE:knityarn>"
                                             TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
-add_dependencies(cli_test knitrender)
+add_dependencies(cli_test knitrender knityarn)
 target_link_libraries(cli_test PRIVATE knit_render)
 
 knit_test(yarn_model_test yarn_model_test.cpp)

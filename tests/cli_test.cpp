@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "render/image_io.h"
+#include "yarn/yarn_io.h"
 
 namespace fs = std::filesystem;
 
@@ -22,8 +23,8 @@ struct Result {
   std::string output;
 };
 
-Result run(const std::string& args) {
-  std::string cmd = std::string(KNITRENDER_EXE) + " " + args + " 2>&1";
+Result run(const std::string& args, const char* exe = KNITRENDER_EXE) {
+  std::string cmd = std::string(exe) + " " + args + " 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
   std::string out;
   std::array<char, 512> buf;
@@ -157,4 +158,37 @@ TEST_F(Cli, InterruptLeavesNoFile) {
   EXPECT_EQ(WEXITSTATUS(status), 130);
   EXPECT_FALSE(fs::exists(dir / "t.exr"));
   EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator()), 1);  // only the scene
+}
+
+TEST_F(Cli, KnityarnSamplesSetsThatGenerateAndRender) {
+  Result r = run("sample --seed 5 -n 3 -o " + (dir / "sets").string(), KNITYARN_EXE);
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* name : {"yarn_0000.json", "yarn_0001.json", "yarn_0002.json"}) {
+    fs::path f = dir / "sets" / name;
+    ASSERT_TRUE(fs::exists(f)) << name;
+    Result c = run("check " + f.string(), KNITYARN_EXE);
+    EXPECT_EQ(c.code, 0) << c.output;
+    EXPECT_NE(c.output.find("inside Table 5.B.1"), std::string::npos) << c.output;
+  }
+  Result g = run("generate " + (dir / "sets" / "yarn_0001.json").string() + " --length 5 -o " + (dir / "y.bcc").string(), KNITYARN_EXE);
+  ASSERT_EQ(g.code, 0) << g.output;
+  knit::FiberSet f = knit::readFibersBcc(dir / "y.bcc");
+  knit::YarnParams p = knit::loadYarnFile(dir / "sets" / "yarn_0001.json", nullptr);
+  EXPECT_GE(f.size(), size_t(p.plyCount * p.fibersPerPly));
+  // The sampled file is a yarn knitrender uses, here in the tiny knit patch.
+  fs::path s = write("yarn.json", replaced("\"yarn\": { \"fibers_per_ply\": 20, \"seed\": 2 }", "\"yarn\": \"sets/yarn_0001.json\""));
+  Result k = run(s.string() + " -q --spp 1 -o " + (dir / "t.exr").string());
+  EXPECT_EQ(k.code, 0) << k.output;
+}
+
+TEST_F(Cli, KnityarnRejectsImpossibleValuesAndWarnsOnOddOnes) {
+  fs::path bad = write("bad.json", "{\"fibers_per_ply\": 0}");
+  Result r = run("generate " + bad.string() + " -o " + (dir / "y.bcc").string(), KNITYARN_EXE);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("bad.json: /fibers_per_ply: expected an integer in [1, 5000], got 0"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "y.bcc"));
+  fs::path odd = write("odd.json", "{\"ply_count\": 8, \"fibers_per_ply\": 10}");
+  Result c = run("check " + odd.string(), KNITYARN_EXE);
+  EXPECT_EQ(c.code, 0);
+  EXPECT_NE(c.output.find("/ply_count: 8 is outside the interval [2, 6] of Table 5.B.1"), std::string::npos) << c.output;
 }
