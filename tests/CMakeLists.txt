@@ -31,3 +31,6 @@ target_link_libraries(cli_test PRIVATE knit_render)
 
 knit_test(yarn_model_test yarn_model_test.cpp)
 target_link_libraries(yarn_model_test PRIVATE knit_yarn)
+
+knit_test(pattern_io_test pattern_io_test.cpp)
+target_link_libraries(pattern_io_test PRIVATE knit_stitch)

@@ -7,6 +7,7 @@
 #include "core/random.h"
 #include "stitch/centerline.h"
 #include "stitch/loops.h"
+#include "stitch/stitch_mesh.h"
 #include "yarn/flyaways.h"
 #include "yarn/generator.h"
 
@@ -58,8 +59,18 @@ FiberVolume buildFiberVolume(const Scene& sc, const ProgressFn& progress, BuildS
     const LoopShape shape = obj.loopShape();
     st.rows = pattern.rows;
     st.cols = pattern.cols;
+    // Level of detail: only rows with a stitch in (or just outside) the view.
+    const StitchMesh mesh = buildStitchMesh(pattern, obj.stitchWidthMm, obj.stitchHeightMm);
+    const ViewFrustum frustum = ViewFrustum::perspective(sc.camera.position, sc.camera.target, sc.camera.up, sc.camera.fovDeg,
+                                                         double(sc.camera.width) / sc.camera.height);
+    std::vector<bool> rowSeen(pattern.rows, false);
+    for (int f : visibleStitches(mesh, shape, obj.yarn.yarnRadius(), frustum, 2 * obj.stitchHeightMm)) rowSeen[mesh.faces[f].row] = true;
     for (int row = 0; row < pattern.rows; ++row) {
       if (progress && !progress("build", double(row) / pattern.rows)) throw Cancelled{};
+      if (!rowSeen[row]) {
+        ++st.rowsCulled;
+        continue;
+      }
       Centerline centerline(rowCenterline(pattern, shape, row));
       auto t0 = std::chrono::steady_clock::now();
       FiberSet straight = generateYarn(obj.yarn, centerline.length(), deriveSeed(obj.yarn.seed, uint64_t(row)), &fly);

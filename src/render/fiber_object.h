@@ -11,6 +11,7 @@ namespace knit {
 
 struct BuildStats {
   int rows = 0, cols = 0;      ///< stitches (1 x 1 for a straight yarn)
+  int rowsCulled = 0;          ///< patch rows with no stitch in the camera's view, not generated
   size_t fibers = 0, flyaways = 0, fiberVertices = 0;
   double yarnLengthMm = 0;     ///< total centerline length
   double fiberVolumeMm3 = 0;   ///< volume of all fibers (length x cross-section)
@@ -23,7 +24,9 @@ struct BuildStats {
 double objectVoxelSize(const Scene& scene);
 
 /// Builds and finalizes the object's voxel medium. A patch is built one row at a time, each
-/// row from its own seed derived from the yarn seed, so memory stays bounded by one row.
+/// row from its own seed derived from the yarn seed, so memory stays bounded by one row;
+/// rows none of whose stitches (widened by two stitch heights, for the shadows they cast) is
+/// in the camera's view are not generated.
 FiberVolume buildFiberVolume(const Scene& scene, const ProgressFn& progress = {}, BuildStats* stats = nullptr);
 
 }  // namespace knit

@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "core/json_object.h"
+#include "stitch/pattern_io.h"
 #include "yarn/yarn_io.h"
 
 namespace knit {
@@ -48,7 +49,7 @@ Pattern readPattern(const json& v, const std::string& where, const std::filesyst
   }
   if (!std::filesystem::exists(p)) throw InputError(file, where, "pattern file '" + p.string() + "' does not exist");
   name = s;
-  return loadPatternFile(p);
+  return loadPattern(p);
 }
 
 /// Keys shared by both fiber objects: yarn (inline or a file), appearance, voxel size.
@@ -230,45 +231,6 @@ Scene loadScene(const std::filesystem::path& file) {
   std::stringstream ss;
   ss << in.rdbuf();
   return parseScene(ss.str(), file);
-}
-
-Pattern loadPatternFile(const std::filesystem::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file.string(), "", "cannot open the pattern file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  std::string text = ss.str();
-  size_t first = text.find_first_not_of(" \t\r\n");
-  try {
-    if (first != std::string::npos && text[first] == '{') {
-      json j;
-      try { j = json::parse(text); } catch (const json::parse_error& e) {
-        throw InputError(file.string(), "byte " + std::to_string(e.byte), "not valid JSON");
-      }
-      Obj o(j, "", file.string());
-      o.allow("name");
-      if (!o.has("chart") || !o.raw("chart").is_array()) o.fail("/chart", "expected an array of K/P rows, bottom row first");
-      std::vector<std::string> rows;
-      for (const auto& r : o.raw("chart")) {
-        if (!r.is_string()) o.fail("/chart", "expected strings of K and P");
-        rows.push_back(r.get<std::string>());
-      }
-      return patternFromChart(rows);
-    }
-    // Chart text: one row a line, top row first as drawn; blank lines and '#' comments skipped.
-    std::vector<std::string> rows;
-    std::string line;
-    std::istringstream ls(text);
-    while (std::getline(ls, line)) {
-      if (!line.empty() && line.back() == '\r') line.pop_back();
-      if (line.empty() || line[0] == '#') continue;
-      rows.push_back(line);
-    }
-    std::reverse(rows.begin(), rows.end());
-    return patternFromChart(rows);
-  } catch (const std::invalid_argument& e) {
-    throw InputError(file.string(), "", std::string("bad chart: ") + e.what());
-  }
 }
 
 }  // namespace knit

@@ -91,8 +91,4 @@ Scene loadScene(const std::filesystem::path& file);
 /// Reads a scene from JSON text; `file` is used for messages and relative paths.
 Scene parseScene(const std::string& text, const std::filesystem::path& file);
 
-/// Reads a pattern file: JSON {"chart": ["KP", ...]} (bottom row first) or chart text (one row
-/// a line, top row first, as charts are drawn). Throws knit::InputError.
-Pattern loadPatternFile(const std::filesystem::path& file);
-
 }  // namespace knit

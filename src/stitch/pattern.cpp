@@ -1,5 +1,7 @@
 #include "stitch/pattern.h"
 
+#include <algorithm>
+#include <cstdlib>
 #include <stdexcept>
 
 namespace knit {
@@ -8,9 +10,12 @@ Pattern Pattern::tiled(int r, int c) const {
   Pattern p;
   p.rows = r;
   p.cols = c;
+  p.repeatRows = std::min(repeatHeight(), r);
+  p.repeatCols = std::min(repeatWidth(), c);
+  p.inTheRound = inTheRound;
   p.cells.resize(size_t(r) * c);
   for (int i = 0; i < r; ++i)
-    for (int j = 0; j < c; ++j) p.at(i, j) = at(i % rows, j % cols);
+    for (int j = 0; j < c; ++j) p.at(i, j) = at(i % p.repeatRows, j % p.repeatCols);
   return p;
 }
 
@@ -26,7 +31,7 @@ std::vector<std::string> Pattern::chartRows() const {
 
 const std::vector<std::string>& patternNames() {
   static const std::vector<std::string> names = {"stockinette", "reverse_stockinette", "garter",
-                                                 "rib1x1", "rib2x2", "seed", "moss", "basketweave"};
+                                                 "rib1x1", "rib2x2", "seed", "moss", "basketweave", "checkerboard", "diamond"};
   return names;
 }
 
@@ -44,6 +49,19 @@ Pattern namedPattern(const std::string& name) {
   if (name == "basketweave")
     return patternFromChart({"KKKKPPPP", "KKKKPPPP", "KKKKPPPP", "KKKKPPPP",
                              "PPPPKKKK", "PPPPKKKK", "PPPPKKKK", "PPPPKKKK"});
+  // Checkerboard: 3x3 blocks of knit and purl.
+  if (name == "checkerboard")
+    return patternFromChart({"KKKPPP", "KKKPPP", "KKKPPP", "PPPKKK", "PPPKKK", "PPPKKK"});
+  // Diamond: a purl diamond outline, |x - 4| + |y - 4| = 4, on a knit ground (9 x 9 repeat).
+  if (name == "diamond") {
+    std::vector<std::string> rows;
+    for (int y = 0; y < 9; ++y) {
+      std::string r;
+      for (int x = 0; x < 9; ++x) r += std::abs(x - 4) + std::abs(y - 4) == 4 ? 'P' : 'K';
+      rows.push_back(r);
+    }
+    return patternFromChart(rows);
+  }
   throw std::invalid_argument("unknown pattern name '" + name + "'");
 }
 

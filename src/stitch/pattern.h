@@ -14,12 +14,20 @@ enum class Stitch : uint8_t { Knit, Purl };
 struct Pattern {
   int rows = 0, cols = 0;
   std::vector<Stitch> cells;  ///< row-major, row 0 at the bottom
+  int repeatRows = 0, repeatCols = 0;  ///< the repeat, anchored at the bottom left (0: the whole grid)
+  bool inTheRound = false;             ///< worked in the round: every row from the RS, right to left
 
   Stitch at(int row, int col) const { return cells[size_t(row) * cols + col]; }
   Stitch& at(int row, int col) { return cells[size_t(row) * cols + col]; }
-  bool operator==(const Pattern& o) const { return rows == o.rows && cols == o.cols && cells == o.cells; }
+  int repeatHeight() const { return repeatRows > 0 ? repeatRows : rows; }
+  int repeatWidth() const { return repeatCols > 0 ? repeatCols : cols; }
+  bool operator==(const Pattern& o) const {
+    return rows == o.rows && cols == o.cols && cells == o.cells && repeatHeight() == o.repeatHeight() &&
+           repeatWidth() == o.repeatWidth() && inTheRound == o.inTheRound;
+  }
 
-  /// The pattern tiled (repeated) to `rows` x `cols` stitches, anchored at the bottom left.
+  /// The pattern's repeat tiled to `rows` x `cols` stitches, anchored at the bottom left;
+  /// the result records the repeat.
   Pattern tiled(int rows, int cols) const;
   /// One string per row, bottom row first, 'K' and 'P'.
   std::vector<std::string> chartRows() const;
@@ -29,7 +37,8 @@ struct Pattern {
 const std::vector<std::string>& patternNames();
 
 /// The repeat of a named pattern: stockinette, reverse_stockinette, garter, rib1x1, rib2x2,
-/// seed, moss, basketweave. Throws std::invalid_argument for an unknown name.
+/// seed, moss, basketweave, checkerboard, diamond. Throws std::invalid_argument for an
+/// unknown name.
 Pattern namedPattern(const std::string& name);
 
 /// A pattern from chart rows of 'K'/'P' (case-insensitive), bottom row first. Throws

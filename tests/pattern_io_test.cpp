@@ -1,0 +1,188 @@
+// Text forms of patterns (JSON, chart text, written instructions, SVG, knitout), the stitch
+// mesh and the view query.
+#include <gtest/gtest.h>
+
+#include <regex>
+#include <sstream>
+
+#include "core/error.h"
+#include "core/random.h"
+#include "stitch/pattern_io.h"
+#include "stitch/stitch_mesh.h"
+
+using namespace knit;
+
+namespace {
+std::vector<Pattern> samples() {
+  std::vector<Pattern> out;
+  for (const auto& n : patternNames()) {
+    out.push_back(namedPattern(n).tiled(7, 11));  // sizes the repeats do not divide
+    Pattern r = namedPattern(n).tiled(8, 8);
+    r.inTheRound = true;
+    out.push_back(r);
+  }
+  Rng rng(4);
+  for (int k = 0; k < 20; ++k) {
+    Pattern p;
+    p.rows = rng.uniformInt(1, 9);
+    p.cols = rng.uniformInt(1, 13);
+    for (int i = 0; i < p.rows * p.cols; ++i) p.cells.push_back(rng.uniform() < 0.5 ? Stitch::Knit : Stitch::Purl);
+    p.inTheRound = k % 3 == 0;
+    out.push_back(p);
+  }
+  return out;
+}
+
+std::string errorOf(const std::string& text) {
+  try {
+    patternFromInstructions(text, "p.txt");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+}  // namespace
+
+TEST(PatternForms, EveryTextFormRoundTrips) {
+  for (const Pattern& p : samples()) {
+    EXPECT_EQ(patternFromJson(patternJson(p), "p.json"), p) << patternJson(p);
+    EXPECT_EQ(patternFromChartText(chartText(p), "p.txt"), p) << chartText(p);
+    Pattern q = patternFromInstructions(writtenInstructions(p), "p.txt");
+    // Written instructions carry no repeat box; compare the stitches and the construction.
+    EXPECT_EQ(q.cells, p.cells) << writtenInstructions(p);
+    EXPECT_EQ(q.inTheRound, p.inTheRound);
+  }
+}
+
+TEST(PatternForms, InstructionsReadAsKnittersWriteThem) {
+  EXPECT_EQ(writtenInstructions(namedPattern("stockinette").tiled(2, 10)),
+            "Cast on 10 sts.\nRow 1 (RS): k to end.\nRow 2 (WS): p to end.\n");
+  // Garter is knit every row, flat.
+  EXPECT_EQ(writtenInstructions(namedPattern("garter").tiled(2, 6)), "Cast on 6 sts.\nRow 1 (RS): k to end.\nRow 2 (WS): k to end.\n");
+  // 2x2 rib over 10 sts: the chart KKPPKKPPKK is worked from the right on the RS.
+  EXPECT_EQ(writtenInstructions(patternFromChart({"KKPPKKPPKK", "KKPPKKPPKK"})),
+            "Cast on 10 sts.\nRow 1 (RS): *k2, p2; rep from * to last 2 sts, k2.\nRow 2 (WS): *p2, k2; rep from * to last 2 sts, p2.\n");
+  Pattern seed = namedPattern("seed").tiled(2, 8);
+  seed.inTheRound = true;
+  EXPECT_EQ(writtenInstructions(seed), "Cast on 8 sts and join in the round.\nRnd 1: *p1, k1; rep from * to end.\nRnd 2: *k1, p1; rep from * to end.\n");
+  // A hand-written pattern parses to the chart it describes.
+  Pattern p = patternFromInstructions("Cast on 6 sts.\nRow 1 (RS): *k1, p1; rep from * to end.\nRow 2 (WS): k1, p5.\n", "p.txt");
+  EXPECT_EQ(p.chartRows(), (std::vector<std::string>{"PKPKPK", "PKKKKK"}));
+}
+
+TEST(PatternForms, MalformedRowsNameLineAndColumn) {
+  EXPECT_EQ(errorOf("Cast on 4 sts.\nRow 1 (RS): k4.\nRow 2 (WS): k2, x2.\n"),
+            "p.txt: line 3, column 17: expected k or p followed by a count, got 'x2.'");
+  EXPECT_EQ(errorOf("Cast on 4 sts.\nRow 1 (RS): k3.\n"), "p.txt: line 2, column 12: 3 stitches, expected 4");
+  EXPECT_EQ(errorOf("Cast on 4 sts.\nRow 2 (RS): k4.\n"), "p.txt: line 2, column 6: expected row 1");
+  EXPECT_EQ(errorOf("Cast on 4 sts.\nRow 1 (RS): k4\n"), "p.txt: line 2, column 15: expected '.', got ''");
+  EXPECT_EQ(errorOf("Cast on 5 sts.\nRow 1 (RS): *k2, p2; rep from * to end.\n"),
+            "p.txt: line 2, column 39: the repeat of 4 sts does not divide the 5 sts of the row");
+  EXPECT_EQ(errorOf("Row 1 (RS): k4.\n"), "p.txt: line 1, column 1: expected 'Cast on', got 'Row 1 (RS): '");
+}
+
+TEST(PatternForms, ChartTextPutsRowNumbersWhereRowsStart) {
+  std::string t = chartText(patternFromChart({"KKPP", "PPKK", "KPKP"}));
+  EXPECT_NE(t.find("\n  |-|- 3\n"), std::string::npos) << t;  // RS row 3 starts at the right
+  EXPECT_NE(t.find("\n2 --||\n"), std::string::npos) << t;     // WS row 2 starts at the left
+  try {
+    patternFromChartText("||--\n|x--\n", "c.txt");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "c.txt: line 2, column 2: 'x', expected | or K (knit), - or P (purl)");
+  }
+}
+
+TEST(PatternForms, KnitoutHasOneKnitPerStitchPerRow) {
+  Pattern p = namedPattern("rib2x2").tiled(5, 10);
+  std::istringstream is(knitout(p));
+  std::string line;
+  std::getline(is, line);
+  EXPECT_EQ(line, ";!knitout-2");
+  const std::regex knit(R"(knit ([+-]) ([fb])(\d+) 3)"), xfer(R"(xfer ([fb])(\d+) ([fb])(\d+))"),
+      tuck(R"(tuck [+-] f(\d+) 3)");
+  int row = 0, tucks = 0;
+  std::vector<int> knits(p.rows, 0), back(p.rows, 0);
+  std::vector<std::vector<int>> onBack(p.rows + 1, std::vector<int>(p.cols + 1, 0));
+  std::smatch m;
+  while (std::getline(is, line)) {
+    if (line.rfind("; row ", 0) == 0) row = std::stoi(line.substr(6));
+    else if (std::regex_match(line, m, tuck)) ++tucks;
+    else if (std::regex_match(line, m, knit)) {
+      ASSERT_GE(row, 1) << line;
+      int n = std::stoi(m[3]);
+      ASSERT_TRUE(n >= 1 && n <= p.cols) << line;
+      ++knits[row - 1];
+      // Row 1 leftward, then alternating; back-bed knits are the purls of the chart.
+      EXPECT_EQ(m[1], row % 2 == 1 ? "-" : "+") << line;
+      EXPECT_EQ(m[2] == "b", p.at(row - 1, n - 1) == Stitch::Purl) << line;
+      back[row - 1] += m[2] == "b";
+    } else if (std::regex_match(line, m, xfer)) {
+      EXPECT_EQ(m[2], m[4]) << line;  // transfers go straight across
+      onBack[row][std::stoi(m[2])] += m[1] == "f" ? 1 : -1;
+    }
+  }
+  EXPECT_EQ(tucks, p.cols);
+  for (int r = 0; r < p.rows; ++r) {
+    EXPECT_EQ(knits[r], p.cols) << "row " << r + 1;
+    int purls = 0;
+    for (int c = 0; c < p.cols; ++c) purls += p.at(r, c) == Stitch::Purl;
+    EXPECT_EQ(back[r], purls);
+    for (int c = 1; c <= p.cols; ++c) EXPECT_EQ(onBack[r + 1][c], 0) << "every loop returns to the front bed";
+  }
+}
+
+TEST(PatternForms, SvgChartHasASquarePerStitchADotPerPurlAndTheRepeatBoxed) {
+  Pattern p = namedPattern("diamond").tiled(9, 18);
+  std::string svg = chartSvg(p, "diamond");
+  auto count = [&](const std::string& needle) {
+    size_t n = 0;
+    for (size_t at = svg.find(needle); at != std::string::npos; at = svg.find(needle, at + 1)) ++n;
+    return n;
+  };
+  EXPECT_EQ(count("stroke=\"#888\" stroke-width=\"1\"/>"), size_t(9 * 18));
+  EXPECT_EQ(count("fill=\"black\"/>"), size_t(2 * 16));  // 16 purls per 9x9 diamond repeat
+  EXPECT_EQ(count("stroke=\"#d00\" stroke-width=\"3\"/>"), 2u);  // the box and its key entry
+  EXPECT_NE(svg.find("width=\"180\" height=\"180\" fill=\"none\" stroke=\"#d00\""), std::string::npos);
+}
+
+TEST(StitchMesh, FacesEdgesAndNeighboursOfADisc) {
+  Pattern p = namedPattern("seed").tiled(4, 6);
+  StitchMesh m = buildStitchMesh(p, 3.6, 2.9);
+  EXPECT_EQ(m.faces.size(), 24u);
+  EXPECT_EQ(m.vertices.size(), size_t(7 * 5));
+  EXPECT_EQ(m.edges.size(), size_t(5 * 6 + 4 * 7));
+  EXPECT_EQ(int(m.vertices.size()) - int(m.edges.size()) + int(m.faces.size()), 1);  // Euler: a disc
+  for (int i = 0; i < int(m.faces.size()); ++i) {
+    const StitchFace& f = m.faces[i];
+    EXPECT_EQ(f.type, p.at(f.row, f.col));
+    if (f.right >= 0) EXPECT_EQ(m.faces[f.right].left, i);
+    if (f.above >= 0) EXPECT_EQ(m.faces[f.above].below, i);
+  }
+  int course = 0;
+  for (const auto& e : m.edges) {
+    course += e.course;
+    EXPECT_TRUE(e.faceA >= 0 || e.faceB >= 0);
+  }
+  EXPECT_EQ(course, 5 * 6);
+}
+
+TEST(StitchMesh, ViewQueryKeepsTheStitchesACameraSees) {
+  Pattern p = namedPattern("stockinette").tiled(40, 40);
+  StitchMesh m = buildStitchMesh(p, 3.6, 2.9);
+  LoopShape s = loopShapeFor(3.6, 2.9, 0.68);
+  // The whole patch in view.
+  Eigen::Vector3d centre(72, 58, 0);
+  auto all = visibleStitches(m, s, 0.68, ViewFrustum::perspective(centre + Eigen::Vector3d(0, 0, 300), centre, {0, 1, 0}, 40, 1), 0);
+  EXPECT_EQ(all.size(), m.faces.size());
+  // A close-up of the stitch at row 10, column 10: a few stitches around it, never the far corner.
+  Eigen::Vector3d at(10.5 * 3.6, 10.5 * 2.9, 0);
+  auto some = visibleStitches(m, s, 0.68, ViewFrustum::perspective(at + Eigen::Vector3d(0, 0, 30), at, {0, 1, 0}, 20, 1), 0);
+  EXPECT_LT(some.size(), 80u);
+  EXPECT_GT(some.size(), 4u);
+  EXPECT_NE(std::find(some.begin(), some.end(), m.face(10, 10)), some.end());
+  EXPECT_EQ(std::find(some.begin(), some.end(), m.face(39, 39)), some.end());
+  // Looking away from the patch: nothing.
+  auto none = visibleStitches(m, s, 0.68, ViewFrustum::perspective(centre + Eigen::Vector3d(0, 0, 30), centre + Eigen::Vector3d(0, 0, 60), {0, 1, 0}, 40, 1), 0);
+  EXPECT_TRUE(none.empty());
+}
