@@ -34,3 +34,6 @@ target_link_libraries(yarn_model_test PRIVATE knit_yarn)
 
 knit_test(pattern_io_test pattern_io_test.cpp)
 target_link_libraries(pattern_io_test PRIVATE knit_stitch)
+
+knit_test(transport_test transport_test.cpp)
+target_link_libraries(transport_test PRIVATE knit_render)

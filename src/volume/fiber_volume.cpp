@@ -137,6 +137,18 @@ void FiberVolume::finalize() {
   impl_->lastKey = ~0ull;
 }
 
+FiberVolume FiberVolume::uniformBox(double h, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, float density,
+                                    const Eigen::Vector3f& direction) {
+  FiberVolume v(h);
+  v.finalize();  // empty grids with the transform
+  const Eigen::Vector3f d = direction.normalized();
+  openvdb::CoordBBox box(openvdb::Coord(int(std::ceil(lo.x() / h)), int(std::ceil(lo.y() / h)), int(std::ceil(lo.z() / h))),
+                         openvdb::Coord(int(std::floor(hi.x() / h)), int(std::floor(hi.y() / h)), int(std::floor(hi.z() / h))));
+  v.impl_->density->denseFill(box, density, true);
+  v.impl_->orientation->denseFill(box, openvdb::Vec3s(d.x(), d.y(), d.z()), true);
+  return v;
+}
+
 size_t FiberVolume::activeVoxelCount() const {
   return impl_->density ? impl_->density->activeVoxelCount() : 0;
 }

@@ -54,6 +54,11 @@ class FiberVolume {
   /// Maximum of density over blocks of `block` voxels.
   MajorantGrid majorants(int block) const;
 
+  /// A box of constant density and fiber direction over the voxels whose centres lie in
+  /// [lo, hi] (mm): the homogeneous medium of validation scenes (Beer-Lambert, furnace).
+  static FiberVolume uniformBox(double voxelSizeMm, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, float density,
+                                const Eigen::Vector3f& direction);
+
   /// Writes grids "density" (fog volume) and "orientation" with the given metadata.
   void save(const std::filesystem::path& file, const std::map<std::string, std::string>& meta) const;
   /// Reads a file written by save().
