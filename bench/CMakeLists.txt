@@ -5,3 +5,6 @@ target_compile_definitions(bench_stages PRIVATE KNIT_SCENES_DIR="${CMAKE_SOURCE_
 
 add_executable(bench_yarn bench_yarn.cpp)
 target_link_libraries(bench_yarn PRIVATE knit_yarn benchmark::benchmark)
+
+add_executable(bench_layout bench_layout.cpp)
+target_link_libraries(bench_layout PRIVATE knit_stitch benchmark::benchmark)

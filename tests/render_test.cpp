@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "render/microflake.h"
+#include "render/sggx.h"
 #include "render/scene.h"
 #include "core/error.h"
 
@@ -32,24 +33,6 @@ TEST(Microflake, ThinFiberLimitOfProjectedArea) {
   for (double c : {0.0, 0.3, 0.6, 0.9}) EXPECT_NEAR(mf.sigma(float(c)), std::sqrt(1 - c * c) / M_PI, 3e-3) << c;
 }
 
-TEST(Microflake, PhaseFunctionIntegratesToOne) {
-  const Eigen::Vector3f f = Eigen::Vector3f(0.3f, -0.5f, 0.8f).normalized();
-  for (double g : {0.1, 0.3}) {
-    FiberMicroflake mf(g);
-    for (auto wi : {Eigen::Vector3f(1, 0, 0), Eigen::Vector3f(0, 0.6f, 0.8f), f}) {
-      wi.normalize();
-      const int nt = 800, np = 1600;
-      double sum = 0;
-      for (int i = 0; i < nt; ++i)
-        for (int j = 0; j < np; ++j) {
-          double th = (i + 0.5) * M_PI / nt, ph = (j + 0.5) * 2 * M_PI / np;
-          sum += mf.eval(wi, sphericalDir(th, ph), f) * std::sin(th) * (M_PI / nt) * (2 * M_PI / np);
-        }
-      EXPECT_NEAR(sum, 1.0, 0.01) << "g " << g << " wi " << wi.transpose();
-    }
-  }
-}
-
 TEST(Microflake, ReciprocityOfSigmaTimesPhase) {
   // sigma(wi) f(wi -> wo) = D(h) / 4 is symmetric in wi and wo.
   FiberMicroflake mf(0.25);
@@ -63,24 +46,20 @@ TEST(Microflake, ReciprocityOfSigmaTimesPhase) {
   }
 }
 
-TEST(Microflake, SamplingMatchesPdfChiSquare) {
-  // Histogram of 400k sampled directions over a (cos theta, phi) grid about wi against the
-  // pdf integrated per cell; Pearson chi-square with cells of expected count < 5 pooled.
-  FiberMicroflake mf(0.3);
-  const Eigen::Vector3f f = Eigen::Vector3f(0.2f, 0.3f, 0.93f).normalized();
-  const Eigen::Vector3f wi = Eigen::Vector3f(0.8f, 0.0f, 0.6f).normalized();
-  const int nt = 20, np = 40, N = 400000;
+/// Pearson chi-square p-value of N sampled directions against a pdf over a (cos theta, phi)
+/// grid (cells of expected count < 5 pooled; Wilson-Hilferty approximation), as pbrt and
+/// Mitsuba test their BSDFs and phase functions.
+template <class SampleFn, class PdfFn>
+double chiSquarePValue(SampleFn&& sample, PdfFn&& pdf, int N) {
+  const int nt = 20, np = 40, sub = 12;
   std::vector<double> obs(nt * np, 0), expct(nt * np, 0);
-  Rng rng(17);
   for (int k = 0; k < N; ++k) {
-    Eigen::Vector3f wo;
-    mf.sample(wi, f, rng, wo);
+    Eigen::Vector3f wo = sample();
     double ct = std::clamp(double(wo.z()), -1.0, 1.0), ph = std::atan2(wo.y(), wo.x());
     if (ph < 0) ph += 2 * M_PI;
     int i = std::min(nt - 1, int((ct + 1) / 2 * nt)), j = std::min(np - 1, int(ph / (2 * M_PI) * np));
     obs[i * np + j] += 1;
   }
-  const int sub = 12;
   for (int i = 0; i < nt; ++i)
     for (int j = 0; j < np; ++j) {
       double s = 0;
@@ -88,7 +67,7 @@ TEST(Microflake, SamplingMatchesPdfChiSquare) {
         for (int b = 0; b < sub; ++b) {
           double ct = -1 + (i + (a + 0.5) / sub) * 2.0 / nt, ph = (j + (b + 0.5) / sub) * 2 * M_PI / np;
           double st = std::sqrt(1 - ct * ct);
-          s += mf.eval(wi, Eigen::Vector3f(float(st * std::cos(ph)), float(st * std::sin(ph)), float(ct)), f);
+          s += pdf(Eigen::Vector3f(float(st * std::cos(ph)), float(st * std::sin(ph)), float(ct)));
         }
       expct[i * np + j] = s / (sub * sub) * (2.0 / nt) * (2 * M_PI / np) * N;
     }
@@ -100,10 +79,81 @@ TEST(Microflake, SamplingMatchesPdfChiSquare) {
     ++dof;
   }
   if (pooledE > 5) { chi2 += (pooledO - pooledE) * (pooledO - pooledE) / pooledE; ++dof; }
-  // Wilson-Hilferty: p-value of chi2 with dof degrees of freedom.
   double z = (std::cbrt(chi2 / dof) - (1 - 2.0 / (9 * dof))) / std::sqrt(2.0 / (9 * dof));
-  double p = 0.5 * std::erfc(z / std::sqrt(2.0));
-  EXPECT_GT(p, 0.01) << "chi2 " << chi2 << " dof " << dof;
+  return 0.5 * std::erfc(z / std::sqrt(2.0));
+}
+
+/// Integral of f(wi -> wo) over all wo (midpoint rule in theta, phi).
+template <class EvalFn>
+double integrateSphere(EvalFn&& f) {
+  const int nt = 800, np = 1600;
+  double sum = 0;
+  for (int i = 0; i < nt; ++i)
+    for (int j = 0; j < np; ++j) {
+      double th = (i + 0.5) * M_PI / nt, ph = (j + 0.5) * 2 * M_PI / np;
+      sum += f(sphericalDir(th, ph)) * std::sin(th) * (M_PI / nt) * (2 * M_PI / np);
+    }
+  return sum;
+}
+
+TEST(Microflake, PhaseFunctionIntegratesToOne) {
+  const Eigen::Vector3f f = Eigen::Vector3f(0.3f, -0.5f, 0.8f).normalized();
+  for (double g : {0.1, 0.3}) {
+    FiberMicroflake mf(g);
+    for (auto wi : {Eigen::Vector3f(1, 0, 0), Eigen::Vector3f(0, 0.6f, 0.8f), f}) {
+      wi.normalize();
+      EXPECT_NEAR(integrateSphere([&](const Eigen::Vector3f& wo) { return mf.eval(wi, wo, f); }), 1.0, 0.01)
+          << "g " << g << " wi " << wi.transpose();
+    }
+  }
+}
+
+TEST(Microflake, SamplingMatchesPdfChiSquare) {
+  FiberMicroflake mf(0.3);
+  const Eigen::Vector3f f = Eigen::Vector3f(0.2f, 0.3f, 0.93f).normalized();
+  const Eigen::Vector3f wi = Eigen::Vector3f(0.8f, 0.0f, 0.6f).normalized();
+  Rng rng(17);
+  double p = chiSquarePValue([&] { Eigen::Vector3f wo; mf.sample(wi, f, rng, wo); return wo; },
+                             [&](const Eigen::Vector3f& wo) { return mf.eval(wi, wo, f); }, 400000);
+  EXPECT_GT(p, 0.01);
+}
+
+TEST(Sggx, ProjectedAreaIsTheIntegralOfTheVisibleFlakes) {
+  // sigma(w) = integral of <w.m> D(m) dm = sqrt(w^T S w) (Heitz et al. 2015, Eq. 4 and 7).
+  Eigen::Matrix3f S;
+  S << 0.8f, 0.1f, 0.05f, 0.1f, 0.5f, -0.1f, 0.05f, -0.1f, 0.3f;
+  Sggx sg(S);
+  for (auto w : {Eigen::Vector3f(0, 0, 1), Eigen::Vector3f(0.6f, -0.8f, 0), Eigen::Vector3f(1, 1, 1).normalized()}) {
+    double I = integrateSphere([&](const Eigen::Vector3f& m) { return std::max(0.f, w.dot(m)) * sg.D(m); });
+    EXPECT_NEAR(I, sg.sigma(w), 0.01 * sg.sigma(w)) << w.transpose();
+  }
+}
+
+TEST(Sggx, SpecularPhaseIntegratesToOneSamplesItsPdfAndIsReciprocal) {
+  Sggx sg = Sggx::fiber(Eigen::Vector3f(0.3f, -0.5f, 0.8f).normalized(), 0.3f);
+  const Eigen::Vector3f wi = Eigen::Vector3f(0.1f, 0.7f, 0.7f).normalized();
+  EXPECT_NEAR(integrateSphere([&](const Eigen::Vector3f& wo) { return sg.eval(wi, wo); }), 1.0, 0.01);
+  Rng rng(5);
+  double p = chiSquarePValue([&] { Eigen::Vector3f wo; sg.sample(wi, rng, wo); return wo; },
+                             [&](const Eigen::Vector3f& wo) { return sg.eval(wi, wo); }, 400000);
+  EXPECT_GT(p, 0.01);
+  for (int k = 0; k < 100; ++k) {
+    Eigen::Vector3f a = sphericalDir(std::acos(1 - 2 * rng.uniform()), 2 * M_PI * rng.uniform());
+    Eigen::Vector3f b = sphericalDir(std::acos(1 - 2 * rng.uniform()), 2 * M_PI * rng.uniform());
+    float ab = sg.sigma(a) * sg.eval(a, b), ba = sg.sigma(b) * sg.eval(b, a);
+    EXPECT_NEAR(ab, ba, 1e-4f * std::max(1.f, ab));
+  }
+}
+
+TEST(Sggx, ThinFiberMatchesTheFiberMicroflakesProjectedArea) {
+  // Both distributions give a thin fiber the projected area of a cylinder, up to Jakob's
+  // 1/pi normalization of D: sigma_sggx = pi sigma_jakob.
+  FiberMicroflake mf(0.02);
+  Sggx sg = Sggx::fiber(Eigen::Vector3f(0, 0, 1), 0.02f);
+  for (double c : {0.0, 0.4, 0.8}) {
+    Eigen::Vector3f w(float(std::sqrt(1 - c * c)), 0, float(c));
+    EXPECT_NEAR(sg.sigma(w), M_PI * mf.sigma(float(c)), 0.01) << c;
+  }
 }
 
 TEST(Scene, ErrorsNameTheJsonPointer) {

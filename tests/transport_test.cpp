@@ -11,8 +11,9 @@
 using namespace knit;
 
 namespace {
-Scene slabScene(float albedo, int res, int spp) {
+Scene slabScene(float albedo, int res, int spp, FiberObject::PhaseFunction phase) {
   Scene sc;
+  sc.object.phaseFunction = phase;
   sc.camera.position = Eigen::Vector3d(0, 0, 100);
   sc.camera.target = Eigen::Vector3d(0, 0, 0);
   sc.camera.fovDeg = 2.0;
@@ -43,18 +44,25 @@ Stats imageStats(const Film& f) {
 }
 }  // namespace
 
-TEST(Transport, TransmittanceThroughASlabIsBeerLambert) {
+class Transport : public ::testing::TestWithParam<FiberObject::PhaseFunction> {};
+INSTANTIATE_TEST_SUITE_P(PhaseFunctions, Transport,
+                         ::testing::Values(FiberObject::PhaseFunction::FiberMicroflake, FiberObject::PhaseFunction::Sggx));
+
+TEST_P(Transport, TransmittanceThroughASlabIsBeerLambert) {
   // Albedo 0: a camera ray reaches the environment only if it is not absorbed, so the image
   // is the slab's transmittance exp(-k rho sigma(|w.f|) L), for fibers across the view and
   // tilted 45 degrees toward it.
   const double h = 0.05;
   for (Eigen::Vector3f f : {Eigen::Vector3f(1, 0, 0), Eigen::Vector3f(0, 1, 1).normalized()}) {
-    Scene sc = slabScene(0.0f, 32, 32);
+    Scene sc = slabScene(0.0f, 32, 32, GetParam());
     const float rho = 0.015f;
     FiberVolume v = FiberVolume::uniformBox(h, Eigen::Vector3f(-5, -5, -0.5f), Eigen::Vector3f(5, 5, 0.5f), rho, f);
     const double L = 21 * h;  // voxel centres at z = -0.5 .. 0.5: 21 voxels
-    FiberMicroflake mf(sc.object.roughness);
-    const double sigmaT = fiberExtinctionScale(sc.object.yarn, 1.0) * rho * mf.sigma(std::abs(f.z()));
+    // The projected area across the view direction z, from the phase function's own model.
+    const double c = std::abs(f.z()), g = sc.object.roughness;
+    const double sigma = GetParam() == FiberObject::PhaseFunction::Sggx ? std::sqrt(g * g * c * c + 1 - c * c) / M_PI
+                                                                         : FiberMicroflake(g).sigma(float(c));
+    const double sigmaT = fiberExtinctionScale(sc.object.yarn, 1.0) * rho * sigma;
     const double expected = std::exp(-sigmaT * L);
     RenderOptions o;
     o.threads = 2;
@@ -64,11 +72,11 @@ TEST(Transport, TransmittanceThroughASlabIsBeerLambert) {
   }
 }
 
-TEST(Transport, FurnaceAlbedoOneMediumReturnsTheEnvironment) {
+TEST_P(Transport, FurnaceAlbedoOneMediumReturnsTheEnvironment) {
   // Every pixel's expectation is exactly the environment's radiance 1, however often light
   // scatters: next-event estimation with MIS, phase sampling, ratio tracking and roulette
   // must add up without gain or loss.
-  Scene sc = slabScene(1.0f, 24, 64);
+  Scene sc = slabScene(1.0f, 24, 64, GetParam());
   FiberVolume v = FiberVolume::uniformBox(0.05, Eigen::Vector3f(-3, -3, -1), Eigen::Vector3f(3, 3, 1), 0.02f,
                                           Eigen::Vector3f(1, 0.3f, 0.2f));
   RenderOptions o;

@@ -8,6 +8,7 @@
 
 #include "core/random.h"
 #include "render/microflake.h"
+#include "render/sggx.h"
 
 namespace knit {
 namespace {
@@ -84,18 +85,41 @@ struct SphereLight {
   }
 };
 
+/// The phase function of the fibers at a voxel of fiber direction f: the fiber microflake
+/// of Jakob et al. 2010, or the fiber-like SGGX of Heitz et al. 2015 (S = g^2 f f^T + I - f f^T),
+/// whose projected area is divided by pi to match the fiber microflake's normalization (both
+/// give a thin fiber the cross-section of a cylinder).
+struct Phase {
+  bool sggx;
+  float g;
+  FiberMicroflake jakob;
+  Phase(FiberObject::PhaseFunction kind, double roughness)
+      : sggx(kind == FiberObject::PhaseFunction::Sggx), g(float(roughness)), jakob(roughness) {}
+  float sigma(float absCos) const {
+    if (!sggx) return jakob.sigma(absCos);
+    return std::sqrt(std::max(0.f, g * g * absCos * absCos + 1 - absCos * absCos)) * float(1 / M_PI);
+  }
+  float sigmaMax() const { return sggx ? float(1 / M_PI) : jakob.sigmaMax(); }
+  float eval(const Vec3& wi, const Vec3& wo, const Vec3& f) const {
+    return sggx ? Sggx::fiber(f, g).eval(wi, wo) : jakob.eval(wi, wo, f);
+  }
+  float sample(const Vec3& wi, const Vec3& f, Rng& rng, Vec3& wo) const {
+    return sggx ? Sggx::fiber(f, g).sample(wi, rng, wo) : jakob.sample(wi, f, rng, wo);
+  }
+};
+
 /// The fiber medium: density and direction from the voxel grid, extinction
 /// sigma_t(x, w) = k rho(x) sigma(|w . f(x)|) (Jakob et al. 2010, Eq. 5 with fiber flakes).
 struct Medium {
   const MajorantGrid& grid;
   float k;
-  FiberMicroflake phase;
+  Phase phase;
   Rgb albedo;
   float majScale;  // k * sigma_max: majorant per unit of the grid's max density
   Vec3 lo, hi;
 
-  Medium(const MajorantGrid& g, float kScale, double roughness, Rgb alb)
-      : grid(g), k(kScale), phase(roughness), albedo(alb) {
+  Medium(const MajorantGrid& g, float kScale, const FiberObject& obj)
+      : grid(g), k(kScale), phase(obj.phaseFunction, obj.roughness), albedo(obj.albedo) {
     majScale = k * phase.sigmaMax();
     lo = g.origin;
     hi = g.origin + g.cellSize * g.dims.cast<float>();
@@ -343,8 +367,7 @@ Film renderScene(const Scene& scene, const FiberVolume& volume, const RenderOpti
   MajorantGrid grid = volume.majorants(opt.blockVoxels);
   Context C{scene,
             Camera(scene.camera),
-            Medium(grid, fiberExtinctionScale(scene.object.yarn, scene.object.densityScale), scene.object.roughness,
-                   scene.object.albedo),
+            Medium(grid, fiberExtinctionScale(scene.object.yarn, scene.object.densityScale), scene.object),
             {},
             scene.ground.enabled,
             float(scene.ground.heightMm),

@@ -69,6 +69,9 @@ void readFiberCommon(Obj& o, Scene& sc) {
   }
   p.albedo = o.rgb("albedo", p.albedo, 1.0);
   p.roughness = o.num("roughness", p.roughness, 0.02, 1.0);
+  p.phaseFunction = o.str("phase_function", "fiber_microflake", {"fiber_microflake", "sggx"}) == "sggx"
+                        ? FiberObject::PhaseFunction::Sggx
+                        : FiberObject::PhaseFunction::FiberMicroflake;
   p.densityScale = o.num("density_scale", p.densityScale, 0, 1000, true);
   if (o.has("voxel_size_mm")) {
     const json& v = o.raw("voxel_size_mm");

@@ -56,7 +56,8 @@ struct FiberObject {
   // both
   YarnParams yarn;
   Rgb albedo{0.8f, 0.8f, 0.8f};   ///< single-scattering albedo of the fibers
-  double roughness = 0.25;        ///< std. dev. of the fiber microflake lobe (Jakob et al. 2010)
+  double roughness = 0.25;        ///< width of the fiber flakes' lobe (Jakob et al. 2010; SGGX's g)
+  enum class PhaseFunction { FiberMicroflake, Sggx } phaseFunction = PhaseFunction::FiberMicroflake;
   double voxelSizeMm = 0;         ///< 0 = auto (from the camera's pixel footprint)
   double densityScale = 1;        ///< multiplies the physical extinction
 
