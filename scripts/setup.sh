@@ -5,7 +5,7 @@ set -euo pipefail
 
 PKGS=(
   build-essential cmake ninja-build pkg-config
-  libopenvdb-dev libboost-iostreams-dev python3-imath
+  libopenvdb-dev libopenvdb-tools libboost-iostreams-dev python3-imath
   libembree-dev
   libopenimageio-dev openimageio-tools
   libopenexr-dev

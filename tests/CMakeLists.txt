@@ -22,9 +22,16 @@ target_link_libraries(render_test PRIVATE knit_render)
 knit_test(end_to_end_test end_to_end_test.cpp)
 target_link_libraries(end_to_end_test PRIVATE knit_render knit_analysis)
 
+find_program(VDB_PRINT vdb_print)
+if(NOT VDB_PRINT)
+  message(FATAL_ERROR "knitwear: 'vdb_print' not found; install the Debian package 'libopenvdb-tools' (or run scripts/setup.sh)")
+endif()
+
 knit_test(cli_test cli_test.cpp)
 target_compile_definitions(cli_test PRIVATE KNITRENDER_EXE="$<TARGET_FILE:knitrender>"
                                             KNITYARN_EXE="$<TARGET_FILE:knityarn>"
+                                            VDB_PRINT_EXE="${VDB_PRINT}"
+                                            SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes"
                                             TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 add_dependencies(cli_test knitrender knityarn)
 target_link_libraries(cli_test PRIVATE knit_render)

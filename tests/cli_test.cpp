@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "render/image_io.h"
+#include "render/scene.h"
 #include "yarn/yarn_io.h"
 
 namespace fs = std::filesystem;
@@ -191,4 +192,32 @@ TEST_F(Cli, KnityarnRejectsImpossibleValuesAndWarnsOnOddOnes) {
   Result c = run("check " + odd.string(), KNITYARN_EXE);
   EXPECT_EQ(c.code, 0);
   EXPECT_NE(c.output.find("/ply_count: 8 is outside the interval [2, 6] of Table 5.B.1"), std::string::npos) << c.output;
+}
+
+TEST_F(Cli, SavedGridsOpenInOpenVdbsOwnTools) {
+  fs::path s = write("tiny.json", tiny());
+  Result r = run(s.string() + " -q --spp 1 -o " + (dir / "t.exr").string() + " --save-vdb " + (dir / "t.vdb").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  Result p = run("-l " + (dir / "t.vdb").string(), VDB_PRINT_EXE);
+  ASSERT_EQ(p.code, 0) << p.output;
+  EXPECT_NE(p.output.find("Name: density"), std::string::npos) << p.output;
+  EXPECT_NE(p.output.find("Name: orientation"), std::string::npos) << p.output;
+  EXPECT_NE(p.output.find("class: fog volume"), std::string::npos) << p.output;
+  EXPECT_NE(p.output.find("voxel_size_mm: 0.25"), std::string::npos) << p.output;
+}
+
+TEST_F(Cli, EveryExampleSceneIsValid) {
+  // Each scene in scenes/ parses and validates (rendering them is the README's job).
+  int n = 0;
+  for (const auto& e : fs::directory_iterator(SCENES_DIR)) {
+    if (e.path().extension() != ".json") continue;
+    try {
+      knit::Scene sc = knit::loadScene(e.path());
+      EXPECT_TRUE(sc.warnings.empty()) << e.path() << ": " << sc.warnings.front();
+    } catch (const std::exception& ex) {
+      ADD_FAILURE() << ex.what();
+    }
+    ++n;
+  }
+  EXPECT_GE(n, 6);
 }
