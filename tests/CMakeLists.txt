@@ -44,3 +44,6 @@ target_link_libraries(pattern_io_test PRIVATE knit_stitch)
 
 knit_test(transport_test transport_test.cpp)
 target_link_libraries(transport_test PRIVATE knit_render)
+
+knit_test(regression_test regression_test.cpp)
+target_link_libraries(regression_test PRIVATE knit_render)

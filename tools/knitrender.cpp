@@ -38,6 +38,8 @@ int main(int argc, char** argv) {
   app.add_option("--threads", threads, "render threads (default: all cores)")->check(CLI::Range(1, 1024));
   app.add_option("--seed", seed, "random seed (overrides integrator.seed)")->check(CLI::NonNegativeNumber);
   app.add_option("--save-vdb", vdbPath, "also write the voxel grids (density, orientation) as OpenVDB");
+  std::string varPath;
+  app.add_option("--variance", varPath, "also write each pixel's variance of the mean as EXR (for regression references)");
   app.add_flag("-q,--quiet", quiet, "no progress output");
   try {
     app.parse(argc, argv);
@@ -59,6 +61,7 @@ int main(int argc, char** argv) {
     requireWritableDir(outPath, "output");
     requireWritableDir(pngPath, "png");
     if (!vdbPath.empty()) requireWritableDir(vdbPath, "save-vdb");
+    if (!varPath.empty()) requireWritableDir(varPath, "variance");
 
     auto progress = [&](const std::string& stage, double f) { return bar.update(stage, f); };
     auto t0 = std::chrono::steady_clock::now();
@@ -71,6 +74,8 @@ int main(int argc, char** argv) {
     ro.threads = threads;
     ro.progress = progress;
     RenderStats rs;
+    Film varianceFilm;
+    if (!varPath.empty()) ro.variance = &varianceFilm;
     Film film = renderScene(scene, volume, ro, &rs);
     bar.finish();
 
@@ -94,8 +99,14 @@ int main(int argc, char** argv) {
       vdb = std::make_unique<AtomicFile>(vdbPath);
       volume.save(vdb->tempPath(), {{"scene", fs::path(scenePath).filename().string()}, {"scene_hash", hash}});
     }
+    std::unique_ptr<AtomicFile> var;
+    if (!varPath.empty()) {
+      var = std::make_unique<AtomicFile>(varPath);
+      writeExr(var->tempPath(), varianceFilm, meta);
+    }
     if (ProgressBar::interrupted()) throw Cancelled{};
     exr.commit();
+    if (var) var->commit();
     png.commit();
     if (vdb) vdb->commit();
 

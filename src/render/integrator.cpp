@@ -383,6 +383,12 @@ Film renderScene(const Scene& scene, const FiberVolume& volume, const RenderOpti
   film.width = W;
   film.height = H;
   film.pixels.assign(size_t(W) * H, Rgb::Zero());
+  Film* variance = opt.variance;
+  if (variance) {
+    variance->width = W;
+    variance->height = H;
+    variance->pixels.assign(size_t(W) * H, Rgb::Zero());
+  }
 
   // Tiles handed out dynamically; each pixel has its own random stream, so the result does
   // not depend on which thread renders it.
@@ -399,14 +405,20 @@ Film renderScene(const Scene& scene, const FiberVolume& volume, const RenderOpti
       for (int y = y0; y < std::min(y0 + kTile, H); ++y)
         for (int x = x0; x < std::min(x0 + kTile, W); ++x) {
           Rng rng(scene.integrator.seed, uint64_t(y) * W + x);
-          Eigen::Array3d sum = Eigen::Array3d::Zero();
+          Eigen::Array3d sum = Eigen::Array3d::Zero(), sum2 = Eigen::Array3d::Zero();
           for (int s = 0; s < spp; ++s) {
             if ((s & 63) == 63 && stop) break;  // cancelled: the image is discarded
             Ray r = C.camera.generate(x + rng.uniformF(), y + rng.uniformF());
             Rgb L = tracePath(C, vol, r, rng, localEvents);
-            if (L.allFinite()) sum += L.cast<double>();
+            if (!L.allFinite()) continue;
+            sum += L.cast<double>();
+            sum2 += L.cast<double>().square();
           }
-          film.at(x, y) = (sum / spp).cast<float>();
+          const Eigen::Array3d mean = sum / spp;
+          film.at(x, y) = mean.cast<float>();
+          // Variance of the pixel's mean: the unbiased sample variance over spp.
+          if (variance && spp > 1)
+            variance->at(x, y) = ((sum2 / spp - mean.square()).max(0.0) * (double(spp) / (spp - 1)) / spp).cast<float>();
         }
       ++doneTiles;
     }

@@ -25,6 +25,7 @@ struct RenderOptions {
   int spp = 0;              ///< 0 = the scene's integrator.spp
   int blockVoxels = 8;      ///< side of a majorant-grid cell, in voxels
   ProgressFn progress;      ///< called from the calling thread only
+  Film* variance = nullptr; ///< if set: per pixel and channel, the variance of the pixel's mean
 };
 
 struct RenderStats {
