@@ -64,7 +64,19 @@ FiberVolume buildFiberVolume(const Scene& sc, const ProgressFn& progress, BuildS
     const ViewFrustum frustum = ViewFrustum::perspective(sc.camera.position, sc.camera.target, sc.camera.up, sc.camera.fovDeg,
                                                          double(sc.camera.width) / sc.camera.height);
     std::vector<bool> rowSeen(pattern.rows, false);
-    for (int f : visibleStitches(mesh, shape, obj.yarn.yarnRadius(), frustum, 2 * obj.stitchHeightMm)) rowSeen[mesh.faces[f].row] = true;
+    const double margin = std::max(obj.stitchWidthMm, obj.stitchHeightMm);
+    Eigen::Vector3d clipLo = Eigen::Vector3d::Constant(1e30), clipHi = Eigen::Vector3d::Constant(-1e30), lo, hi;
+    for (int f : visibleStitches(mesh, shape, obj.yarn.yarnRadius(), frustum, margin)) {
+      rowSeen[mesh.faces[f].row] = true;
+      mesh.stitchBounds(f, shape, obj.yarn.yarnRadius(), lo, hi);
+      clipLo = clipLo.cwiseMin(lo);
+      clipHi = clipHi.cwiseMax(hi);
+    }
+    // Only the fibers of those stitches (the view widened by a stitch keeps what casts
+    // shadows into it, as the patch is a few mm thick) are voxelized, and 2 mm more for the
+    // flyaways that reach into it.
+    clipLo.array() -= 2.0;
+    clipHi.array() += 2.0;
     for (int row = 0; row < pattern.rows; ++row) {
       if (progress && !progress("build", double(row) / pattern.rows)) throw Cancelled{};
       if (!rowSeen[row]) {
@@ -79,7 +91,7 @@ FiberVolume buildFiberVolume(const Scene& sc, const ProgressFn& progress, BuildS
       FiberSet fibers = deformAlong(straight, centerline);
       st.secondsDeform += since(t0);
       t0 = std::chrono::steady_clock::now();
-      volume.addFibers(fibers);
+      volume.addFibers(fibers, clipLo.cast<float>(), clipHi.cast<float>());
       st.secondsVoxelize += since(t0);
       st.yarnLengthMm += centerline.length();
       count(fibers, fly, st);

@@ -25,8 +25,9 @@ double objectVoxelSize(const Scene& scene);
 
 /// Builds and finalizes the object's voxel medium. A patch is built one row at a time, each
 /// row from its own seed derived from the yarn seed, so memory stays bounded by one row;
-/// rows none of whose stitches (widened by two stitch heights, for the shadows they cast) is
-/// in the camera's view are not generated.
+/// rows none of whose stitches (widened by one stitch, for the shadows they cast) is in the
+/// camera's view are not generated, and fibers outside the box around the visible stitches
+/// (widened likewise, and 2 mm more for flyaways) are not voxelized.
 FiberVolume buildFiberVolume(const Scene& scene, const ProgressFn& progress = {}, BuildStats* stats = nullptr);
 
 }  // namespace knit

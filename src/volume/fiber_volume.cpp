@@ -5,6 +5,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <mutex>
 #include <stdexcept>
 #include <unordered_map>
@@ -69,7 +70,13 @@ FiberVolume::FiberVolume(FiberVolume&&) noexcept = default;
 FiberVolume& FiberVolume::operator=(FiberVolume&&) noexcept = default;
 
 void FiberVolume::addFibers(const FiberSet& fibers) {
+  addFibers(fibers, Eigen::Vector3f::Constant(-std::numeric_limits<float>::infinity()),
+            Eigen::Vector3f::Constant(std::numeric_limits<float>::infinity()));
+}
+
+void FiberVolume::addFibers(const FiberSet& fibers, const Eigen::Vector3f& clipLo, const Eigen::Vector3f& clipHi) {
   const double inv = 1.0 / voxelSize_;
+  const Eigen::Vector3d lo = clipLo.cast<double>() * inv, hi = clipHi.cast<double>() * inv;
   for (const Fiber& f : fibers) {
     const double area = f.crossSectionArea();
     for (size_t s = 1; s < f.points.size(); ++s) {
@@ -86,6 +93,7 @@ void FiberVolume::addFibers(const FiberSet& fibers) {
       for (int k = 0; k < steps; ++k) {
         // Midpoint of the step, in index space; trilinear weights onto its 8 voxels.
         Eigen::Vector3d p = a + d * ((k + 0.5) / steps);
+        if ((p.array() < lo.array()).any() || (p.array() > hi.array()).any()) continue;
         int64_t i0 = int64_t(std::floor(p.x())), j0 = int64_t(std::floor(p.y())), k0 = int64_t(std::floor(p.z()));
         double fx = p.x() - i0, fy = p.y() - j0, fz = p.z() - k0;
         for (int c = 0; c < 8; ++c) {

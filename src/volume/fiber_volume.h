@@ -39,6 +39,9 @@ class FiberVolume {
   /// grid's total volume equals the fibers' volume; the fiber direction is accumulated as a
   /// structure tensor sum(w t t^T). Deterministic for a given order of calls.
   void addFibers(const FiberSet& fibers);
+  /// As addFibers, keeping only the fiber steps whose midpoint lies in the box [lo, hi] (mm):
+  /// what lies outside the view is not voxelized.
+  void addFibers(const FiberSet& fibers, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi);
 
   /// Builds the OpenVDB grids: density = accumulated volume / voxel volume; orientation =
   /// the principal eigenvector of the voxel's structure tensor.
