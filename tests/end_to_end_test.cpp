@@ -111,3 +111,20 @@ TEST(EndToEnd, StraightYarnShowsItsPlyPitchAndThickness) {
   double diameter = 2 * y.yarnRadius() * pxPerMm;
   EXPECT_NEAR(above, diameter, 0.2 * diameter);
 }
+
+TEST(EndToEnd, RowsOutsideTheViewAreNotBuilt) {
+  // Level of detail: a camera on the bottom rows of a tall patch builds only the rows it
+  // sees (with a stitch of margin) and voxelizes only around them.
+  Scene sc = loadScene("data/tiny.json");
+  sc.object.rows = 20;
+  BuildStats all;
+  buildFiberVolume(sc, {}, &all);
+  EXPECT_GE(all.rowsCulled, 10);  // the view reaches y = 17.5 mm, row 6; a stitch of margin
+  sc.camera.position.y() = 29;  // centred on the whole patch
+  sc.camera.target.y() = 29;
+  sc.camera.position.z() = 200;
+  BuildStats whole;
+  FiberVolume v = buildFiberVolume(sc, {}, &whole);
+  EXPECT_EQ(whole.rowsCulled, 0);
+  EXPECT_NEAR(v.totalVolume(), whole.fiberVolumeMm3, 0.02 * whole.fiberVolumeMm3);  // nothing clipped
+}
