@@ -30,10 +30,11 @@ endif()
 knit_test(cli_test cli_test.cpp)
 target_compile_definitions(cli_test PRIVATE KNITRENDER_EXE="$<TARGET_FILE:knitrender>"
                                             KNITYARN_EXE="$<TARGET_FILE:knityarn>"
+                                            KNITPATTERN_EXE="$<TARGET_FILE:knitpattern>"
                                             VDB_PRINT_EXE="${VDB_PRINT}"
                                             SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes"
                                             TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
-add_dependencies(cli_test knitrender knityarn)
+add_dependencies(cli_test knitrender knityarn knitpattern)
 target_link_libraries(cli_test PRIVATE knit_render)
 
 knit_test(yarn_model_test yarn_model_test.cpp)

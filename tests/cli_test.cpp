@@ -14,6 +14,7 @@
 
 #include "render/image_io.h"
 #include "render/scene.h"
+#include "stitch/pattern_io.h"
 #include "yarn/yarn_io.h"
 
 namespace fs = std::filesystem;
@@ -220,4 +221,24 @@ TEST_F(Cli, EveryExampleSceneIsValid) {
     ++n;
   }
   EXPECT_GE(n, 6);
+}
+
+TEST_F(Cli, KnitpatternConvertsBetweenForms) {
+  Result r = run("named rib2x2 --size 10 4 -o " + (dir / "rib.instructions.txt").string(), KNITPATTERN_EXE);
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* out : {"rib.json", "rib.txt", "rib.svg", "rib.k"}) {
+    Result c = run("convert " + (dir / "rib.instructions.txt").string() + " " + (dir / out).string(), KNITPATTERN_EXE);
+    EXPECT_EQ(c.code, 0) << c.output;
+    EXPECT_TRUE(fs::exists(dir / out)) << out;
+  }
+  knit::Pattern p = knit::loadPattern(dir / "rib.json");
+  EXPECT_EQ(p.chartRows(), knit::namedPattern("rib2x2").tiled(4, 10).chartRows());
+  EXPECT_EQ(p.repeatWidth(), 4);
+  // The converted chart renders as a knit patch's pattern.
+  fs::path s = write("tiny.json", replaced("\"pattern\": \"stockinette\"", "\"pattern\": \"rib.txt\""));
+  Result k = run(s.string() + " -q --spp 1 -o " + (dir / "t.exr").string());
+  EXPECT_EQ(k.code, 0) << k.output;
+  Result bad = run("convert " + (dir / "none.txt").string() + " " + (dir / "x.json").string(), KNITPATTERN_EXE);
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.output.find("none.txt: the pattern file does not exist"), std::string::npos) << bad.output;
 }

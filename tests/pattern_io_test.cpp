@@ -48,9 +48,12 @@ TEST(PatternForms, EveryTextFormRoundTrips) {
     EXPECT_EQ(patternFromJson(patternJson(p), "p.json"), p) << patternJson(p);
     EXPECT_EQ(patternFromChartText(chartText(p), "p.txt"), p) << chartText(p);
     Pattern q = patternFromInstructions(writtenInstructions(p), "p.txt");
-    // Written instructions carry no repeat box; compare the stitches and the construction.
+    // Written instructions carry no repeat box: the reader finds the smallest repeat.
     EXPECT_EQ(q.cells, p.cells) << writtenInstructions(p);
     EXPECT_EQ(q.inTheRound, p.inTheRound);
+    EXPECT_TRUE(q.tiled(q.rows, q.cols) == q);
+    EXPECT_LE(q.repeatWidth(), p.repeatWidth());
+    EXPECT_LE(q.repeatHeight(), p.repeatHeight());
   }
 }
 
@@ -79,6 +82,17 @@ TEST(PatternForms, MalformedRowsNameLineAndColumn) {
   EXPECT_EQ(errorOf("Cast on 5 sts.\nRow 1 (RS): *k2, p2; rep from * to end.\n"),
             "p.txt: line 2, column 39: the repeat of 4 sts does not divide the 5 sts of the row");
   EXPECT_EQ(errorOf("Row 1 (RS): k4.\n"), "p.txt: line 1, column 1: expected 'Cast on', got 'Row 1 (RS): '");
+}
+
+TEST(PatternForms, SmallestRepeatOfWrittenInstructions) {
+  Pattern p = patternFromInstructions("Cast on 10 sts.\nRow 1 (RS): *k2, p2; rep from * to last 2 sts, k2.\n"
+                                      "Row 2 (WS): *p2, k2; rep from * to last 2 sts, p2.\n", "p.txt");
+  EXPECT_EQ(p.repeatWidth(), 4);
+  EXPECT_EQ(p.repeatHeight(), 1);
+  Pattern seed = namedPattern("seed").tiled(6, 7);
+  seed.findSmallestRepeat();
+  EXPECT_EQ(seed.repeatWidth(), 2);
+  EXPECT_EQ(seed.repeatHeight(), 2);
 }
 
 TEST(PatternForms, ChartTextPutsRowNumbersWhereRowsStart) {

@@ -7,3 +7,6 @@ target_link_libraries(knitrender PRIVATE knit_render knit_cli CLI11::CLI11)
 
 add_executable(knityarn knityarn.cpp)
 target_link_libraries(knityarn PRIVATE knit_yarn CLI11::CLI11)
+
+add_executable(knitpattern knitpattern.cpp)
+target_link_libraries(knitpattern PRIVATE knit_stitch CLI11::CLI11)

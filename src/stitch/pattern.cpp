@@ -19,6 +19,26 @@ Pattern Pattern::tiled(int r, int c) const {
   return p;
 }
 
+void Pattern::findSmallestRepeat() {
+  auto colPeriodOk = [&](int q) {
+    for (int r = 0; r < rows; ++r)
+      for (int c = q; c < cols; ++c)
+        if (at(r, c) != at(r, c % q)) return false;
+    return true;
+  };
+  auto rowPeriodOk = [&](int q) {
+    for (int r = q; r < rows; ++r)
+      for (int c = 0; c < cols; ++c)
+        if (at(r, c) != at(r % q, c)) return false;
+    return true;
+  };
+  int qc = 1, qr = 1;
+  while (qc < cols && !colPeriodOk(qc)) ++qc;
+  while (qr < rows && !rowPeriodOk(qr)) ++qr;
+  repeatCols = qc;
+  repeatRows = qr;
+}
+
 std::vector<std::string> Pattern::chartRows() const {
   std::vector<std::string> out;
   for (int i = 0; i < rows; ++i) {

@@ -29,6 +29,9 @@ struct Pattern {
   /// The pattern's repeat tiled to `rows` x `cols` stitches, anchored at the bottom left;
   /// the result records the repeat.
   Pattern tiled(int rows, int cols) const;
+  /// The smallest repeat (columns, rows), anchored at the bottom left, that tiles the grid:
+  /// at(r, c) == at(r mod rows', c mod cols') everywhere.
+  void findSmallestRepeat();
   /// One string per row, bottom row first, 'K' and 'P'.
   std::vector<std::string> chartRows() const;
 };

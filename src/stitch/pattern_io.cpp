@@ -261,7 +261,8 @@ Pattern patternFromChartText(const std::string& text, const std::string& file) {
   std::reverse(rowsTopFirst.begin(), rowsTopFirst.end());
   Pattern p = patternFromChart(rowsTopFirst);
   p.inTheRound = round;
-  // The repeat, if the header states it ("repeat W sts x H rows").
+  // The repeat, if the header states it ("repeat W sts x H rows"), else the smallest.
+  p.findSmallestRepeat();
   size_t at = text.find("repeat ");
   if (at != std::string::npos) {
     int w = 0, h = 0;
@@ -354,6 +355,8 @@ Pattern patternFromInstructions(const std::string& text, const std::string& file
   p.inTheRound = round;
   p.cells.assign(size_t(p.rows) * cols, Stitch::Knit);
   for (int r = 0; r < p.rows; ++r) setFromWorkingOrder(p, r, rows[r], rs[r]);
+  // Written instructions carry no repeat box: take the smallest repeat that tiles the rows.
+  p.findSmallestRepeat();
   return p;
 }
 

@@ -1,0 +1,69 @@
+// knitpattern: knit-purl patterns between their forms.
+//   knitpattern convert IN OUT            (IN: pattern JSON, chart text or written instructions;
+//                                          OUT by extension: .json .txt instructions.txt .svg .k)
+//   knitpattern named NAME [--size C R] [--round] -o OUT
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <filesystem>
+
+#include "core/error.h"
+#include "stitch/pattern_io.h"
+
+namespace fs = std::filesystem;
+using namespace knit;
+
+int main(int argc, char** argv) {
+  CLI::App app{"knitpattern: convert knit-purl patterns between JSON, chart text, written instructions, SVG charts and knitout"};
+  app.require_subcommand(1);
+  std::string in, out, name;
+  std::vector<int> size;
+  bool round = false;
+  auto* conv = app.add_subcommand("convert", "read a pattern file and write it in the form OUT's extension names");
+  conv->add_option("input", in, "pattern JSON, chart text or written instructions")->required();
+  conv->add_option("output", out, "OUT.json, OUT.txt (chart), OUT.instructions.txt, OUT.svg or OUT.k (knitout)")->required();
+  auto* named = app.add_subcommand("named", "write a named pattern tiled to a size");
+  named->add_option("name", name, "stockinette, reverse_stockinette, garter, rib1x1, rib2x2, seed, moss, basketweave, checkerboard, diamond")
+      ->required();
+  named->add_option("--size", size, "columns and rows (default: one repeat)")->expected(2);
+  named->add_flag("--round", round, "worked in the round");
+  named->add_option("-o,--output", out, "output file, as for convert")->required();
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
+  }
+  try {
+    fs::path parent = fs::path(out).parent_path();
+    if (!parent.empty() && !fs::is_directory(parent)) throw InputError(out, "", "directory '" + parent.string() + "' does not exist");
+    Pattern p;
+    std::string title;
+    if (*conv) {
+      if (!fs::exists(in)) throw InputError(in, "", "the pattern file does not exist");
+      p = loadPattern(in);
+      title = fs::path(in).stem().string();
+    } else {
+      try {
+        p = namedPattern(name);
+      } catch (const std::invalid_argument& e) {
+        throw InputError(name, "", e.what());
+      }
+      if (!size.empty()) {
+        if (size[0] < 1 || size[1] < 1) throw InputError(out, "--size", "expected positive columns and rows");
+        p = p.tiled(size[1], size[0]);
+      }
+      p.inTheRound = round;
+      title = name;
+    }
+    savePattern(out, p, title);
+    std::fprintf(stderr, "%s: %d sts x %d rows (repeat %d x %d, %s)\n", out.c_str(), p.cols, p.rows, p.repeatWidth(),
+                 p.repeatHeight(), p.inTheRound ? "in the round" : "flat");
+    return 0;
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "knitpattern: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "knitpattern: error: %s\n", e.what());
+    return 1;
+  }
+}
