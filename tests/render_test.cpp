@@ -145,6 +145,24 @@ TEST(Sggx, SpecularPhaseIntegratesToOneSamplesItsPdfAndIsReciprocal) {
   }
 }
 
+TEST(Sggx, MixedDirectionsAverageTheFibersMatrices) {
+  // Where fibers along x and y meet, S = I - (1 - g^2) T with T = (x x^T + y y^T) / 2: rays
+  // along z see both layers whole (sigma 1), rays along x see the y fibers and the x fibers
+  // end-on; the phase function is still normalized and sampled exactly.
+  const float g = 0.2f;
+  Eigen::Matrix3f T = Eigen::Matrix3f::Zero();
+  T(0, 0) = T(1, 1) = 0.5f;
+  Sggx sg(Eigen::Matrix3f::Identity() - (1 - g * g) * T);
+  EXPECT_NEAR(sg.sigma(Eigen::Vector3f(0, 0, 1)), 1.0f, 1e-6f);
+  EXPECT_NEAR(sg.sigma(Eigen::Vector3f(1, 0, 0)), std::sqrt(1 - (1 - g * g) / 2), 1e-6f);
+  const Eigen::Vector3f wi = Eigen::Vector3f(0.3f, 0.2f, 0.93f).normalized();
+  EXPECT_NEAR(integrateSphere([&](const Eigen::Vector3f& wo) { return sg.eval(wi, wo); }), 1.0, 0.01);
+  Rng rng(8);
+  EXPECT_GT(chiSquarePValue([&] { Eigen::Vector3f wo; sg.sample(wi, rng, wo); return wo; },
+                            [&](const Eigen::Vector3f& wo) { return sg.eval(wi, wo); }, 400000),
+            0.01);
+}
+
 TEST(Sggx, ThinFiberMatchesTheFiberMicroflakesProjectedArea) {
   // Both distributions give a thin fiber the projected area of a cylinder, up to Jakob's
   // 1/pi normalization of D: sigma_sggx = pi sigma_jakob.

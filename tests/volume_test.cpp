@@ -1,6 +1,7 @@
 // Voxelization: conservation of fiber volume, orientation, and .vdb round trips.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <filesystem>
 
 #include "volume/fiber_volume.h"
@@ -87,4 +88,38 @@ TEST(Volume, MajorantsBoundEveryVoxel) {
         ++checked;
       }
   EXPECT_GT(checked, 100);
+}
+
+TEST(Volume, DirectionTensorWhereFibersOfTwoDirectionsMeet) {
+  // Two perpendicular layers of straight fibers (along x and along y) overlap at the origin:
+  // voxels there hold T = (x x^T + y y^T) / 2 (eigenvalues 1/2, 1/2, 0); voxels with one
+  // direction hold none; without keepTensors nothing is stored.
+  FiberSet f;
+  for (int i = -5; i <= 5; ++i)
+    for (int axis = 0; axis < 2; ++axis) {
+      Fiber fib;
+      fib.radiusX = fib.radiusY = 0.01f;
+      for (int k = -40; k <= 40; ++k) {
+        float a = 0.05f * k, b = 0.02f * i;
+        fib.points.emplace_back(axis == 0 ? a : b, axis == 0 ? b : a, 0.f);
+      }
+      f.push_back(fib);
+    }
+  FiberVolume v(0.1, true);
+  v.addFibers(f);
+  v.finalize();
+  FiberVolume::Sampler s(v);
+  Eigen::Matrix3f T;
+  ASSERT_TRUE(s.directionTensor(Eigen::Vector3f(0, 0, 0), T));
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> es(T);
+  EXPECT_NEAR(es.eigenvalues()(2), 0.5f, 0.05f);
+  EXPECT_NEAR(es.eigenvalues()(1), 0.5f, 0.05f);
+  EXPECT_NEAR(es.eigenvalues()(0), 0.0f, 1e-4f);
+  EXPECT_NEAR(T(2, 2), 0.f, 1e-5f);
+  EXPECT_FALSE(s.directionTensor(Eigen::Vector3f(1.5f, 0, 0), T));  // only x fibers there
+  EXPECT_GT(v.mixedVoxelCount(), 0u);
+  FiberVolume w(0.1);
+  w.addFibers(f);
+  w.finalize();
+  EXPECT_EQ(w.mixedVoxelCount(), 0u);
 }

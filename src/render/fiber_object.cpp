@@ -36,7 +36,7 @@ FiberVolume buildFiberVolume(const Scene& sc, const ProgressFn& progress, BuildS
   const FiberObject& obj = sc.object;
   BuildStats st;
   st.voxelSizeMm = objectVoxelSize(sc);
-  FiberVolume volume(st.voxelSizeMm);
+  FiberVolume volume(st.voxelSizeMm, obj.phaseFunction == FiberObject::PhaseFunction::Sggx);
   FlyawayStats fly;
 
   if (obj.kind == FiberObject::Kind::StraightYarn) {

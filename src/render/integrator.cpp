@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <thread>
 
 #include "core/random.h"
@@ -100,6 +101,12 @@ struct Phase {
     return std::sqrt(std::max(0.f, g * g * absCos * absCos + 1 - absCos * absCos)) * float(1 / M_PI);
   }
   float sigmaMax() const { return sggx ? float(1 / M_PI) : jakob.sigmaMax(); }
+  /// SGGX with S = I - (1 - g^2) T for a voxel whose fibers have direction tensor T: the
+  /// mean of the fiber-like matrices of its fibers. sigma(w) = sqrt(w^T S w) / pi.
+  float sigmaMixed(const Vec3& w, const Eigen::Matrix3f& T) const {
+    return std::sqrt(std::max(0.f, 1 - (1 - g * g) * w.dot(T * w))) * float(1 / M_PI);
+  }
+  Sggx sggxMixed(const Eigen::Matrix3f& T) const { return Sggx(Eigen::Matrix3f::Identity() - (1 - g * g) * T); }
   float eval(const Vec3& wi, const Vec3& wo, const Vec3& f) const {
     return sggx ? Sggx::fiber(f, g).eval(wi, wo) : jakob.eval(wi, wo, f);
   }
@@ -178,7 +185,10 @@ struct Medium {
 
   float sigmaT(FiberVolume::Sampler& vol, const Vec3& p, const Vec3& d, Vec3& fdir) const {
     float rho = vol.lookup(p, fdir);
-    return rho > 0 ? k * rho * phase.sigma(std::abs(d.dot(fdir))) : 0.f;
+    if (rho <= 0) return 0.f;
+    Eigen::Matrix3f T;
+    if (phase.sggx && vol.directionTensor(p, T)) return k * rho * phase.sigmaMixed(d, T);
+    return k * rho * phase.sigma(std::abs(d.dot(fdir)));
   }
 
   /// Null-collision tracking: tentative collisions at rate `maj` within each majorant cell;
@@ -251,13 +261,14 @@ struct Vertex {
   bool surface;
   Vec3 n;     // surface normal, facing wi
   Vec3 fdir;  // fiber direction
+  std::optional<Sggx> mixed;  // SGGX of a voxel where fibers of several directions meet
   float f(const Context& C, const Vec3& wo, float& pdf) const {
     if (surface) {
       float c = std::max(0.f, n.dot(wo));
       pdf = float(c / M_PI);
       return pdf;  // albedo applied by the caller
     }
-    pdf = C.medium.phase.eval(wi, wo, fdir);
+    pdf = mixed ? mixed->eval(wi, wo) : C.medium.phase.eval(wi, wo, fdir);
     return pdf;
   }
 };
@@ -308,6 +319,8 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler& vol, Ray ray, Rng& rng, ui
     if (C.medium.sampleCollision(vol, ray, tLimit, rng, tHit, v.fdir)) {
       v.x = ray.at(tHit);
       v.surface = false;
+      Eigen::Matrix3f T;
+      if (C.medium.phase.sggx && vol.directionTensor(v.x, T)) v.mixed = C.medium.phase.sggxMixed(T);
       beta *= C.medium.albedo;
     } else if (tLight < tGround) {
       float w = fromCamera ? 1.f : powerHeuristic(prevPdf, hitLight->pdf(ray.o));
@@ -341,7 +354,7 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler& vol, Ray ray, Rng& rng, ui
       prevPdf = float(v.n.dot(wo) / M_PI);
       ray = {v.x + v.n * 1e-3f, wo};
     } else {
-      prevPdf = C.medium.phase.sample(v.wi, v.fdir, rng, wo);
+      prevPdf = v.mixed ? v.mixed->sample(v.wi, rng, wo) : C.medium.phase.sample(v.wi, v.fdir, rng, wo);
       ray = {v.x, wo};
     }
     fromCamera = false;

@@ -43,6 +43,7 @@ struct FiberVolume::Impl {
   Block* last = nullptr;
   openvdb::FloatGrid::Ptr density;
   openvdb::Vec3SGrid::Ptr orientation;
+  openvdb::Vec3SGrid::Ptr tensorDiag, tensorOff;  // only where fibers of several directions meet
 
   Accum& voxel(int64_t i, int64_t j, int64_t k) {
     int64_t bx = floorDiv(i, kBlock), by = floorDiv(j, kBlock), bz = floorDiv(k, kBlock);
@@ -61,7 +62,8 @@ struct FiberVolume::Impl {
   }
 };
 
-FiberVolume::FiberVolume(double voxelSizeMm) : voxelSize_(voxelSizeMm), impl_(std::make_unique<Impl>()) {
+FiberVolume::FiberVolume(double voxelSizeMm, bool keepTensors)
+    : voxelSize_(voxelSizeMm), keepTensors_(keepTensors), impl_(std::make_unique<Impl>()) {
   if (!(voxelSizeMm > 0)) throw std::invalid_argument("voxel size must be positive");
   initVdb();
 }
@@ -118,8 +120,18 @@ void FiberVolume::finalize() {
   impl_->orientation->setTransform(xform->copy());
   impl_->orientation->setName("orientation");
   impl_->orientation->setVectorType(openvdb::VEC_INVARIANT);
+  auto makeTensorGrid = [&](const char* name) {
+    auto g = openvdb::Vec3SGrid::create(openvdb::Vec3s(0, 0, 0));
+    g->setTransform(xform->copy());
+    g->setName(name);
+    return g;
+  };
+  impl_->tensorDiag = makeTensorGrid("direction_tensor_diag");
+  impl_->tensorOff = makeTensorGrid("direction_tensor_offdiag");
   auto dAcc = impl_->density->getAccessor();
   auto oAcc = impl_->orientation->getAccessor();
+  auto tdAcc = impl_->tensorDiag->getAccessor();
+  auto toAcc = impl_->tensorOff->getAccessor();
   const float invVoxelVolume = float(1.0 / (voxelSize_ * voxelSize_ * voxelSize_));
   for (const auto& [key, origin] : impl_->blockOrder) {
     const Block& blk = *impl_->blocks.at(key);
@@ -133,10 +145,15 @@ void FiberVolume::finalize() {
           // Dominant direction: principal eigenvector of the structure tensor.
           Eigen::Matrix3f T;
           T << a.t[0], a.t[3], a.t[4], a.t[3], a.t[1], a.t[5], a.t[4], a.t[5], a.t[2];
+          T /= a.volume;
           Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> es;
-          es.computeDirect(T / a.volume);
+          es.computeDirect(T);
           Eigen::Vector3f e = es.eigenvectors().col(2).normalized();
           oAcc.setValue(ijk, openvdb::Vec3s(e.x(), e.y(), e.z()));
+          if (keepTensors_ && es.eigenvalues()(1) > 0.1f * es.eigenvalues()(2)) {
+            tdAcc.setValue(ijk, openvdb::Vec3s(T(0, 0), T(1, 1), T(2, 2)));
+            toAcc.setValue(ijk, openvdb::Vec3s(T(0, 1), T(0, 2), T(1, 2)));
+          }
         }
   }
   impl_->blocks.clear();
@@ -161,9 +178,15 @@ size_t FiberVolume::activeVoxelCount() const {
   return impl_->density ? impl_->density->activeVoxelCount() : 0;
 }
 
+size_t FiberVolume::mixedVoxelCount() const {
+  return impl_->tensorDiag ? impl_->tensorDiag->activeVoxelCount() : 0;
+}
+
 size_t FiberVolume::memoryBytes() const {
   if (!impl_->density) return 0;
-  return impl_->density->memUsage() + impl_->orientation->memUsage();
+  size_t b = impl_->density->memUsage() + impl_->orientation->memUsage();
+  if (impl_->tensorDiag) b += impl_->tensorDiag->memUsage() + impl_->tensorOff->memUsage();
+  return b;
 }
 
 double FiberVolume::totalVolume() const {
@@ -211,6 +234,10 @@ MajorantGrid FiberVolume::majorants(int block) const {
 void FiberVolume::save(const std::filesystem::path& file, const std::map<std::string, std::string>& meta) const {
   if (!impl_->density) throw std::logic_error("FiberVolume::save before finalize");
   openvdb::GridPtrVec grids{impl_->density, impl_->orientation};
+  if (impl_->tensorDiag && impl_->tensorDiag->activeVoxelCount() > 0) {
+    grids.push_back(impl_->tensorDiag);
+    grids.push_back(impl_->tensorOff);
+  }
   openvdb::MetaMap fileMeta;
   for (const auto& [k, v] : meta) fileMeta.insertMeta(k, openvdb::StringMetadata(v));
   fileMeta.insertMeta("voxel_size_mm", openvdb::DoubleMetadata(voxelSize_));
@@ -225,20 +252,36 @@ FiberVolume FiberVolume::load(const std::filesystem::path& file) {
   in.open();
   auto d = openvdb::gridPtrCast<openvdb::FloatGrid>(in.readGrid("density"));
   auto o = openvdb::gridPtrCast<openvdb::Vec3SGrid>(in.readGrid("orientation"));
+  openvdb::Vec3SGrid::Ptr td, to;
+  if (in.hasGrid("direction_tensor_diag") && in.hasGrid("direction_tensor_offdiag")) {
+    td = openvdb::gridPtrCast<openvdb::Vec3SGrid>(in.readGrid("direction_tensor_diag"));
+    to = openvdb::gridPtrCast<openvdb::Vec3SGrid>(in.readGrid("direction_tensor_offdiag"));
+  }
   in.close();
   if (!d || !o) throw std::runtime_error(file.string() + ": expected grids 'density' (float) and 'orientation' (vec3s)");
-  FiberVolume v(d->voxelSize()[0]);
+  FiberVolume v(d->voxelSize()[0], bool(td));
   v.impl_->density = d;
   v.impl_->orientation = o;
+  v.impl_->tensorDiag = td;
+  v.impl_->tensorOff = to;
   return v;
 }
 
 struct FiberVolume::Sampler::Impl {
   openvdb::FloatGrid::ConstAccessor density;
   openvdb::Vec3SGrid::ConstAccessor orientation;
+  std::unique_ptr<openvdb::Vec3SGrid::ConstAccessor> tensorDiag, tensorOff;
   float inv;
   Impl(const FiberVolume::Impl& v, double h)
-      : density(v.density->getConstAccessor()), orientation(v.orientation->getConstAccessor()), inv(float(1.0 / h)) {}
+      : density(v.density->getConstAccessor()), orientation(v.orientation->getConstAccessor()), inv(float(1.0 / h)) {
+    if (v.tensorDiag && v.tensorDiag->activeVoxelCount() > 0) {
+      tensorDiag = std::make_unique<openvdb::Vec3SGrid::ConstAccessor>(v.tensorDiag->getConstAccessor());
+      tensorOff = std::make_unique<openvdb::Vec3SGrid::ConstAccessor>(v.tensorOff->getConstAccessor());
+    }
+  }
+  openvdb::Coord coord(const Eigen::Vector3f& p) const {
+    return openvdb::Coord(int(std::floor(p.x() * inv + 0.5f)), int(std::floor(p.y() * inv + 0.5f)), int(std::floor(p.z() * inv + 0.5f)));
+  }
 };
 
 FiberVolume::Sampler::Sampler(const FiberVolume& v) {
@@ -247,9 +290,18 @@ FiberVolume::Sampler::Sampler(const FiberVolume& v) {
 }
 FiberVolume::Sampler::~Sampler() = default;
 
+bool FiberVolume::Sampler::directionTensor(const Eigen::Vector3f& p, Eigen::Matrix3f& T) {
+  if (!impl_->tensorDiag) return false;
+  const openvdb::Coord ijk = impl_->coord(p);
+  openvdb::Vec3s d;
+  if (!impl_->tensorDiag->probeValue(ijk, d)) return false;
+  const openvdb::Vec3s& o = impl_->tensorOff->getValue(ijk);
+  T << d.x(), o.x(), o.y(), o.x(), d.y(), o.z(), o.y(), o.z(), d.z();
+  return true;
+}
+
 float FiberVolume::Sampler::lookup(const Eigen::Vector3f& p, Eigen::Vector3f& direction) {
-  openvdb::Coord ijk(int(std::floor(p.x() * impl_->inv + 0.5f)), int(std::floor(p.y() * impl_->inv + 0.5f)),
-                     int(std::floor(p.z() * impl_->inv + 0.5f)));
+  const openvdb::Coord ijk = impl_->coord(p);
   float d = impl_->density.getValue(ijk);
   if (d > 0) {
     const openvdb::Vec3s& o = impl_->orientation.getValue(ijk);

@@ -29,7 +29,9 @@ struct MajorantGrid {
 /// world position (i, j, k) * voxelSize (OpenVDB's cell-centered index space).
 class FiberVolume {
  public:
-  explicit FiberVolume(double voxelSizeMm);
+  /// `keepTensors`: also store the direction tensor where fibers of several directions meet
+  /// (what the SGGX phase function uses; it costs about as much memory as the other grids).
+  explicit FiberVolume(double voxelSizeMm, bool keepTensors = false);
   ~FiberVolume();
   FiberVolume(FiberVolume&&) noexcept;
   FiberVolume& operator=(FiberVolume&&) noexcept;
@@ -44,11 +46,16 @@ class FiberVolume {
   void addFibers(const FiberSet& fibers, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi);
 
   /// Builds the OpenVDB grids: density = accumulated volume / voxel volume; orientation =
-  /// the principal eigenvector of the voxel's structure tensor.
+  /// the principal eigenvector of the voxel's direction tensor T = sum(w t t^T) / sum(w);
+  /// and, if kept, where fibers of several directions meet (second eigenvalue above a tenth of
+  /// the first), T itself in "direction_tensor_diag" (xx, yy, zz) and "direction_tensor_offdiag"
+  /// (xy, xz, yz), from which the SGGX phase function builds S = I - (1 - g^2) T.
   void finalize();
 
   double voxelSize() const { return voxelSize_; }
   size_t activeVoxelCount() const;
+  /// Voxels where fibers of several directions meet (those with a direction tensor).
+  size_t mixedVoxelCount() const;
   size_t memoryBytes() const;
   /// Sum over voxels of density times voxel volume (mm^3).
   double totalVolume() const;
@@ -74,6 +81,8 @@ class FiberVolume {
     ~Sampler();
     /// Density (volume fraction) at world position p (mm); direction set when density > 0.
     float lookup(const Eigen::Vector3f& p, Eigen::Vector3f& direction);
+    /// The direction tensor at p, if the voxel holds fibers of several directions.
+    bool directionTensor(const Eigen::Vector3f& p, Eigen::Matrix3f& T);
 
    private:
     struct Impl;
@@ -84,6 +93,7 @@ class FiberVolume {
 
  private:
   double voxelSize_;
+  bool keepTensors_;
   std::unique_ptr<Impl> impl_;
 };
 
