@@ -46,7 +46,8 @@ Stats imageStats(const Film& f) {
 
 class Transport : public ::testing::TestWithParam<FiberObject::PhaseFunction> {};
 INSTANTIATE_TEST_SUITE_P(PhaseFunctions, Transport,
-                         ::testing::Values(FiberObject::PhaseFunction::FiberMicroflake, FiberObject::PhaseFunction::Sggx));
+                         ::testing::Values(FiberObject::PhaseFunction::FiberMicroflake, FiberObject::PhaseFunction::Sggx,
+                                           FiberObject::PhaseFunction::Isotropic));
 
 TEST_P(Transport, TransmittanceThroughASlabIsBeerLambert) {
   // Albedo 0: a camera ray reaches the environment only if it is not absorbed, so the image
@@ -60,8 +61,9 @@ TEST_P(Transport, TransmittanceThroughASlabIsBeerLambert) {
     const double L = 21 * h;  // voxel centres at z = -0.5 .. 0.5: 21 voxels
     // The projected area across the view direction z, from the phase function's own model.
     const double c = std::abs(f.z()), g = sc.object.roughness;
-    const double sigma = GetParam() == FiberObject::PhaseFunction::Sggx ? std::sqrt(g * g * c * c + 1 - c * c) / M_PI
-                                                                         : FiberMicroflake(g).sigma(float(c));
+    const double sigma = GetParam() == FiberObject::PhaseFunction::Sggx        ? std::sqrt(g * g * c * c + 1 - c * c) / M_PI
+                         : GetParam() == FiberObject::PhaseFunction::Isotropic ? 0.25
+                                                                               : FiberMicroflake(g).sigma(float(c));
     const double sigmaT = fiberExtinctionScale(sc.object.yarn, 1.0) * rho * sigma;
     const double expected = std::exp(-sigmaT * L);
     RenderOptions o;

@@ -12,6 +12,7 @@
 #include "progress_bar.h"
 #include "render/image_io.h"
 #include "render/integrator.h"
+#include "render/mitsuba_export.h"
 #include "render/fiber_object.h"
 #include "render/scene.h"
 
@@ -38,7 +39,8 @@ int main(int argc, char** argv) {
   app.add_option("--threads", threads, "render threads (default: all cores)")->check(CLI::Range(1, 1024));
   app.add_option("--seed", seed, "random seed (overrides integrator.seed)")->check(CLI::NonNegativeNumber);
   app.add_option("--save-vdb", vdbPath, "also write the voxel grids (density, orientation) as OpenVDB");
-  std::string varPath;
+  std::string varPath, mitsubaDir;
+  app.add_option("--export-mitsuba", mitsubaDir, "also write the medium as Mitsuba 3 volumes and scene.json into DIR (bench/mitsuba_compare.py)");
   app.add_option("--variance", varPath, "also write each pixel's variance of the mean as EXR (for regression references)");
   app.add_flag("-q,--quiet", quiet, "no progress output");
   try {
@@ -69,6 +71,8 @@ int main(int argc, char** argv) {
     FiberVolume volume = buildFiberVolume(scene, progress, &ps);
     double buildSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     bar.finish();
+
+    if (!mitsubaDir.empty()) exportMitsuba(scene, volume, mitsubaDir);
 
     RenderOptions ro;
     ro.threads = threads;

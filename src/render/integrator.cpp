@@ -87,20 +87,28 @@ struct SphereLight {
 };
 
 /// The phase function of the fibers at a voxel of fiber direction f: the fiber microflake
-/// of Jakob et al. 2010, or the fiber-like SGGX of Heitz et al. 2015 (S = g^2 f f^T + I - f f^T),
+/// of Jakob et al. 2010, isotropic scattering (for validation and comparisons), or the SGGX of Heitz et al. 2015 (S = g^2 f f^T + I - f f^T),
 /// whose projected area is divided by pi to match the fiber microflake's normalization (both
 /// give a thin fiber the cross-section of a cylinder).
 struct Phase {
-  bool sggx;
+  bool sggx, isotropic;
   float g;
   FiberMicroflake jakob;
+  float mean;  // projected area averaged over all directions
   Phase(FiberObject::PhaseFunction kind, double roughness)
-      : sggx(kind == FiberObject::PhaseFunction::Sggx), g(float(roughness)), jakob(roughness) {}
+      : sggx(kind == FiberObject::PhaseFunction::Sggx), isotropic(kind == FiberObject::PhaseFunction::Isotropic),
+        g(float(roughness)), jakob(roughness) {
+    // Mean over the sphere of sigma(|w . f|) = integral over u = |cos| in [0, 1].
+    double sum = 0;
+    for (int i = 0; i < 1024; ++i) sum += sigma(float((i + 0.5) / 1024));
+    mean = float(sum / 1024);
+  }
   float sigma(float absCos) const {
+    if (isotropic) return 0.25f;  // a sphere's projected area, with D normalized to 1
     if (!sggx) return jakob.sigma(absCos);
     return std::sqrt(std::max(0.f, g * g * absCos * absCos + 1 - absCos * absCos)) * float(1 / M_PI);
   }
-  float sigmaMax() const { return sggx ? float(1 / M_PI) : jakob.sigmaMax(); }
+  float sigmaMax() const { return isotropic ? 0.25f : sggx ? float(1 / M_PI) : jakob.sigmaMax(); }
   /// SGGX with S = I - (1 - g^2) T for a voxel whose fibers have direction tensor T: the
   /// mean of the fiber-like matrices of its fibers. sigma(w) = sqrt(w^T S w) / pi.
   float sigmaMixed(const Vec3& w, const Eigen::Matrix3f& T) const {
@@ -108,9 +116,14 @@ struct Phase {
   }
   Sggx sggxMixed(const Eigen::Matrix3f& T) const { return Sggx(Eigen::Matrix3f::Identity() - (1 - g * g) * T); }
   float eval(const Vec3& wi, const Vec3& wo, const Vec3& f) const {
+    if (isotropic) return kInv4Pi;
     return sggx ? Sggx::fiber(f, g).eval(wi, wo) : jakob.eval(wi, wo, f);
   }
   float sample(const Vec3& wi, const Vec3& f, Rng& rng, Vec3& wo) const {
+    if (isotropic) {
+      wo = uniformSphere(rng);
+      return kInv4Pi;
+    }
     return sggx ? Sggx::fiber(f, g).sample(wi, rng, wo) : jakob.sample(wi, f, rng, wo);
   }
 };
@@ -126,8 +139,8 @@ struct Medium {
   Vec3 lo, hi;
 
   Medium(const MajorantGrid& g, float kScale, const FiberObject& obj)
-      : grid(g), k(kScale), phase(obj.phaseFunction, obj.roughness), albedo(obj.albedo) {
-    majScale = k * phase.sigmaMax();
+      : grid(g), k(kScale), phase(obj.phaseFunction, obj.roughness), albedo(obj.albedo), isotropic(obj.isotropicExtinction) {
+    majScale = k * (isotropic ? phase.mean : phase.sigmaMax());
     lo = g.origin;
     hi = g.origin + g.cellSize * g.dims.cast<float>();
   }
@@ -183,9 +196,12 @@ struct Medium {
     }
   }
 
+  bool isotropic;
+
   float sigmaT(FiberVolume::Sampler& vol, const Vec3& p, const Vec3& d, Vec3& fdir) const {
     float rho = vol.lookup(p, fdir);
     if (rho <= 0) return 0.f;
+    if (isotropic) return k * rho * phase.mean;
     Eigen::Matrix3f T;
     if (phase.sggx && vol.directionTensor(p, T)) return k * rho * phase.sigmaMixed(d, T);
     return k * rho * phase.sigma(std::abs(d.dot(fdir)));
@@ -370,6 +386,8 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler& vol, Ray ray, Rng& rng, ui
 }
 
 }  // namespace
+
+float meanProjectedArea(const FiberObject& obj) { return Phase(obj.phaseFunction, obj.roughness).mean; }
 
 float fiberExtinctionScale(const YarnParams& yarn, double densityScale) {
   return float(densityScale * 2.0 / std::sqrt(yarn.fiberRadiusX * yarn.fiberRadiusY));

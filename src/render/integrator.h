@@ -40,6 +40,10 @@ struct RenderStats {
 /// this factor 2 / r (r = sqrt(t_x t_y)).
 float fiberExtinctionScale(const YarnParams& yarn, double densityScale);
 
+/// The fibers' projected area averaged over all directions, under the object's phase
+/// function (what `extinction: isotropic` multiplies k rho by).
+float meanProjectedArea(const FiberObject& object);
+
 /// Renders the scene's medium. The image depends only on the scene, the seed and spp, never
 /// on the thread count. Throws knit::Cancelled if the progress callback returns false.
 Film renderScene(const Scene& scene, const FiberVolume& volume, const RenderOptions& options,

@@ -69,10 +69,12 @@ void readFiberCommon(Obj& o, Scene& sc) {
   }
   p.albedo = o.rgb("albedo", p.albedo, 1.0);
   p.roughness = o.num("roughness", p.roughness, 0.02, 1.0);
-  p.phaseFunction = o.str("phase_function", "fiber_microflake", {"fiber_microflake", "sggx"}) == "sggx"
-                        ? FiberObject::PhaseFunction::Sggx
-                        : FiberObject::PhaseFunction::FiberMicroflake;
+  const std::string phase = o.str("phase_function", "fiber_microflake", {"fiber_microflake", "sggx", "isotropic"});
+  p.phaseFunction = phase == "sggx"        ? FiberObject::PhaseFunction::Sggx
+                    : phase == "isotropic" ? FiberObject::PhaseFunction::Isotropic
+                                           : FiberObject::PhaseFunction::FiberMicroflake;
   p.densityScale = o.num("density_scale", p.densityScale, 0, 1000, true);
+  p.isotropicExtinction = o.str("extinction", "fiber", {"fiber", "isotropic"}) == "isotropic";
   if (o.has("voxel_size_mm")) {
     const json& v = o.raw("voxel_size_mm");
     if (v.is_string() && v.get<std::string>() == "auto") p.voxelSizeMm = 0;

@@ -1,0 +1,19 @@
+// Export of a scene's medium to Mitsuba 3, for side-by-side comparisons (bench/mitsuba_compare.py).
+#pragma once
+
+#include <filesystem>
+
+#include "render/scene.h"
+#include "volume/fiber_volume.h"
+
+namespace knit {
+
+/// Writes DIR/sigma_t.vol (extinction per mm, isotropic: k rho times the mean projected
+/// area, as `extinction: isotropic` renders it), DIR/S.vol (the SGGX matrix of every voxel,
+/// six channels xx, yy, zz, xy, xz, yz: fiber-like from its direction, or from its direction
+/// tensor where kept) as dense Mitsuba "VOL" version 3 float32 grids over the active
+/// voxels' bounding box, and DIR/scene.json with what a Mitsuba scene needs: camera, lights,
+/// ground, the grids' bounding box, albedo and integrator settings.
+void exportMitsuba(const Scene& scene, const FiberVolume& volume, const std::filesystem::path& dir);
+
+}  // namespace knit
