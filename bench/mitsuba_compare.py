@@ -2,12 +2,12 @@
 """Side-by-side comparison of knitrender with Mitsuba 3 on the same fiber medium.
 
 knitrender exports its voxel medium (--export-mitsuba: sigma_t.vol, S.vol, scene.json); this
-script builds the same scene for Mitsuba 3 (heterogeneous medium with the sggx phase
-function, volpath integrator, directional + constant emitters, diffuse ground), renders both
-at several sample counts, and reports (a) the time ratio at equal spp and (b) the time each
-needs to reach the same RMSE against a converged knitrender reference. Both renderers model
-the same transport: SGGX specular phase and isotropic extinction (Mitsuba's medium has no
-direction-dependent extinction, so the scene sets `extinction: isotropic`).
+script builds the same scene for Mitsuba 3 (heterogeneous medium with the sggx or isotropic
+phase function, volpath integrator, directional + constant emitters, diffuse ground), renders
+both at several sample counts, and reports (a) the time ratio at equal spp and (b) the time
+each needs to reach the same RMSE against a converged knitrender reference. Both renderers
+model the same transport: with SGGX, Mitsuba's heterogeneous medium multiplies sigma_t by the
+phase function's projected area, as knitrender's microflake extinction does.
 
 Run: bench/mitsuba-compare.sh (sets up Mitsuba in a venv).
 """

@@ -72,7 +72,13 @@ int main(int argc, char** argv) {
     double buildSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     bar.finish();
 
-    if (!mitsubaDir.empty()) exportMitsuba(scene, volume, mitsubaDir);
+    if (!mitsubaDir.empty()) {
+      try {
+        exportMitsuba(scene, volume, mitsubaDir);
+      } catch (const std::invalid_argument& e) {
+        throw InputError(scenePath, "--export-mitsuba", e.what());
+      }
+    }
 
     RenderOptions ro;
     ro.threads = threads;

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <stdexcept>
 #include <nlohmann/json.hpp>
 
 #include "core/atomic_file.h"
@@ -42,8 +43,17 @@ void exportMitsuba(const Scene& sc, const FiberVolume& volume, const std::filesy
   volume.worldBounds(lo, hi);
   const int nx = int(std::lround((hi.x() - lo.x()) / h)), ny = int(std::lround((hi.y() - lo.y()) / h)),
             nz = int(std::lround((hi.z() - lo.z()) / h));
-  const float k = fiberExtinctionScale(sc.object.yarn, sc.object.densityScale);
-  const float mean = meanProjectedArea(sc.object);
+  const FiberObject& obj = sc.object;
+  const bool sggx = obj.phaseFunction == FiberObject::PhaseFunction::Sggx;
+  if (obj.phaseFunction == FiberObject::PhaseFunction::FiberMicroflake)
+    throw std::invalid_argument("Mitsuba 3 has no fiber microflake phase function: export with phase_function sggx or isotropic");
+  if (sggx && obj.isotropicExtinction)
+    throw std::invalid_argument("Mitsuba 3 scales an SGGX medium's extinction by the projected area: export sggx with extinction fiber");
+  const float k = fiberExtinctionScale(obj.yarn, obj.densityScale);
+  // Mitsuba multiplies sigma_t by the SGGX projected area sqrt(w^T S w) itself, so for SGGX
+  // the grid holds k rho / pi (knitrender's k rho sqrt(w^T S w) / pi); for isotropic
+  // scattering, k rho / 4.
+  const float perDensity = sggx ? float(1 / M_PI) : meanProjectedArea(obj);
   const float g = float(sc.object.roughness);
   std::vector<float> sigma(size_t(nx) * ny * nz, 0.f), S(size_t(nx) * ny * nz * 6, 0.f);
   FiberVolume::Sampler s(volume);
@@ -57,7 +67,7 @@ void exportMitsuba(const Scene& sc, const FiberVolume& volume, const std::filesy
         const size_t i = (size_t(z) * ny + y) * nx + x;
         const float rho = s.lookup(p, dir3);
         if (rho > 0) {
-          sigma[i] = k * rho * mean;
+          sigma[i] = k * rho * perDensity;
           if (s.directionTensor(p, T)) M = Eigen::Matrix3f::Identity() - (1 - g * g) * T;
           else M = g * g * dir3 * dir3.transpose() + (Eigen::Matrix3f::Identity() - dir3 * dir3.transpose());
         } else {

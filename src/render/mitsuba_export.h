@@ -8,8 +8,10 @@
 
 namespace knit {
 
-/// Writes DIR/sigma_t.vol (extinction per mm, isotropic: k rho times the mean projected
-/// area, as `extinction: isotropic` renders it), DIR/S.vol (the SGGX matrix of every voxel,
+/// Writes DIR/sigma_t.vol (extinction per mm per unit projected area: k rho / pi for the SGGX
+/// phase function, whose projected area Mitsuba multiplies in itself, so that both renderers
+/// model the same direction-dependent extinction; k rho / 4 for isotropic scattering),
+/// DIR/S.vol (the SGGX matrix of every voxel,
 /// six channels xx, yy, zz, xy, xz, yz: fiber-like from its direction, or from its direction
 /// tensor where kept) as dense Mitsuba "VOL" version 3 float32 grids over the active
 /// voxels' bounding box, and DIR/scene.json with what a Mitsuba scene needs: camera, lights,

@@ -59,7 +59,7 @@ struct FiberObject {
   double roughness = 0.25;        ///< width of the fiber flakes' lobe (Jakob et al. 2010; SGGX's g)
   enum class PhaseFunction { FiberMicroflake, Sggx, Isotropic } phaseFunction = PhaseFunction::FiberMicroflake;
   /// Extinction independent of direction (k rho times the mean projected area), as media
-  /// without microflake extinction (e.g. Mitsuba 3's heterogeneous medium) model it.
+  /// without microflake extinction model it.
   bool isotropicExtinction = false;
   double voxelSizeMm = 0;         ///< 0 = auto (from the camera's pixel footprint)
   double densityScale = 1;        ///< multiplies the physical extinction
