@@ -12,20 +12,13 @@
 #include "yarn/generator.h"
 #include "yarn/sampler.h"
 #include "yarn/yarn_io.h"
+#include "yarn_fixtures.h"
 
 using namespace knit;
 namespace fs = std::filesystem;
 
 namespace {
-YarnParams quiet() {
-  YarnParams p;
-  p.fibersPerPly = 30;
-  p.jitterXY = 0;
-  p.jitterZ = 0;
-  p.migration = 0;
-  p.flyaways.count = 0;
-  return p;
-}
+YarnParams quiet() { return regularYarn(30); }
 
 Eigen::Vector3d centroid(const FiberSet& f, size_t first, size_t count, size_t i) {
   Eigen::Vector3d c = Eigen::Vector3d::Zero();

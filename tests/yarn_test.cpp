@@ -5,17 +5,14 @@
 
 #include "yarn/flyaways.h"
 #include "yarn/generator.h"
+#include "yarn_fixtures.h"
 
 using namespace knit;
 
 namespace {
 YarnParams testYarn() {
-  YarnParams p;
-  p.plyCount = 3;
-  p.fibersPerPly = 20;
-  p.jitterXY = 0;
-  p.jitterZ = 0;
-  p.migration = 0;
+  YarnParams p = regularYarn(20);
+  p.flyaways.count = YarnParams().flyaways.count;  // FiberAndPlyCounts counts the default flyaways
   return p;
 }
 

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "cli_main.h"
 #include "core/error.h"
 #include "stitch/pattern_io.h"
 
@@ -27,13 +28,8 @@ int main(int argc, char** argv) {
   named->add_option("--size", size, "columns and rows (default: one repeat)")->expected(2);
   named->add_flag("--round", round, "worked in the round");
   named->add_option("-o,--output", out, "output file, as for convert")->required();
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    int rc = app.exit(e);
-    return rc == 0 ? 0 : 2;
-  }
-  try {
+  if (auto rc = parseCommandLine(app, argc, argv)) return *rc;
+  return runReportingErrors("knitpattern", [&] {
     fs::path parent = fs::path(out).parent_path();
     if (!parent.empty() && !fs::is_directory(parent)) throw InputError(out, "", "directory '" + parent.string() + "' does not exist");
     Pattern p;
@@ -59,11 +55,5 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s: %d sts x %d rows (repeat %d x %d, %s)\n", out.c_str(), p.cols, p.rows, p.repeatWidth(),
                  p.repeatHeight(), p.inTheRound ? "in the round" : "flat");
     return 0;
-  } catch (const InputError& e) {
-    std::fprintf(stderr, "knitpattern: %s\n", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "knitpattern: error: %s\n", e.what());
-    return 1;
-  }
+  });
 }

@@ -8,6 +8,7 @@
 #include <iostream>
 
 #include "core/atomic_file.h"
+#include "cli_main.h"
 #include "core/error.h"
 #include "progress_bar.h"
 #include "render/image_io.h"
@@ -43,12 +44,7 @@ int main(int argc, char** argv) {
   app.add_option("--export-mitsuba", mitsubaDir, "also write the medium as Mitsuba 3 volumes and scene.json into DIR (bench/mitsuba_compare.py)");
   app.add_option("--variance", varPath, "also write each pixel's variance of the mean as EXR (for regression references)");
   app.add_flag("-q,--quiet", quiet, "no progress output");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    int rc = app.exit(e);
-    return rc == 0 ? 0 : 2;
-  }
+  if (auto rc = parseCommandLine(app, argc, argv)) return *rc;
 
   ProgressBar::installInterruptHandler();
   ProgressBar bar(quiet);

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "cli_main.h"
 #include "core/error.h"
 #include "core/random.h"
 #include "yarn/flyaways.h"
@@ -42,14 +43,8 @@ int main(int argc, char** argv) {
   auto* chk = app.add_subcommand("check", "validate a yarn parameter file");
   chk->add_option("yarn", yarnPath, "yarn parameter file")->required();
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    int rc = app.exit(e);
-    return rc == 0 ? 0 : 2;
-  }
-
-  try {
+  if (auto rc = parseCommandLine(app, argc, argv)) return *rc;
+  return runReportingErrors("knityarn", [&] {
     if (*gen) {
       std::string ext = fs::path(outPath).extension().string();
       if (ext != ".bcc" && ext != ".obj") throw InputError(outPath, "", "expected an output path ending in .bcc or .obj");
@@ -84,11 +79,5 @@ int main(int argc, char** argv) {
       std::printf("%s: valid%s\n", yarnPath.c_str(), warnings.empty() ? ", inside Table 5.B.1" : "");
     }
     return 0;
-  } catch (const InputError& e) {
-    std::fprintf(stderr, "knityarn: %s\n", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "knityarn: error: %s\n", e.what());
-    return 1;
-  }
+  });
 }

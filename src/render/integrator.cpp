@@ -115,16 +115,17 @@ struct Phase {
     return std::sqrt(std::max(0.f, 1 - (1 - g * g) * w.dot(T * w))) * float(1 / M_PI);
   }
   Sggx sggxMixed(const Eigen::Matrix3f& T) const { return Sggx(Eigen::Matrix3f::Identity() - (1 - g * g) * T); }
+  /// Fiber microflake or isotropic; SGGX vertices carry their own Sggx (built once per vertex).
   float eval(const Vec3& wi, const Vec3& wo, const Vec3& f) const {
     if (isotropic) return kInv4Pi;
-    return sggx ? Sggx::fiber(f, g).eval(wi, wo) : jakob.eval(wi, wo, f);
+    return jakob.eval(wi, wo, f);
   }
   float sample(const Vec3& wi, const Vec3& f, Rng& rng, Vec3& wo) const {
     if (isotropic) {
       wo = uniformSphere(rng);
       return kInv4Pi;
     }
-    return sggx ? Sggx::fiber(f, g).sample(wi, rng, wo) : jakob.sample(wi, f, rng, wo);
+    return jakob.sample(wi, f, rng, wo);
   }
 };
 
@@ -277,14 +278,14 @@ struct Vertex {
   bool surface;
   Vec3 n;     // surface normal, facing wi
   Vec3 fdir;  // fiber direction
-  std::optional<Sggx> mixed;  // SGGX of a voxel where fibers of several directions meet
+  std::optional<Sggx> sggx;  // the vertex's SGGX, built once (fiber-like or from the voxel's tensor)
   float f(const Context& C, const Vec3& wo, float& pdf) const {
     if (surface) {
       float c = std::max(0.f, n.dot(wo));
       pdf = float(c / M_PI);
       return pdf;  // albedo applied by the caller
     }
-    pdf = mixed ? mixed->eval(wi, wo) : C.medium.phase.eval(wi, wo, fdir);
+    pdf = sggx ? sggx->eval(wi, wo) : C.medium.phase.eval(wi, wo, fdir);
     return pdf;
   }
 };
@@ -336,7 +337,8 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler& vol, Ray ray, Rng& rng, ui
       v.x = ray.at(tHit);
       v.surface = false;
       Eigen::Matrix3f T;
-      if (C.medium.phase.sggx && vol.directionTensor(v.x, T)) v.mixed = C.medium.phase.sggxMixed(T);
+      if (C.medium.phase.sggx)
+        v.sggx = vol.directionTensor(v.x, T) ? C.medium.phase.sggxMixed(T) : Sggx::fiber(v.fdir, C.medium.phase.g);
       beta *= C.medium.albedo;
     } else if (tLight < tGround) {
       float w = fromCamera ? 1.f : powerHeuristic(prevPdf, hitLight->pdf(ray.o));
@@ -370,7 +372,7 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler& vol, Ray ray, Rng& rng, ui
       prevPdf = float(v.n.dot(wo) / M_PI);
       ray = {v.x + v.n * 1e-3f, wo};
     } else {
-      prevPdf = v.mixed ? v.mixed->sample(v.wi, rng, wo) : C.medium.phase.sample(v.wi, v.fdir, rng, wo);
+      prevPdf = v.sggx ? v.sggx->sample(v.wi, rng, wo) : C.medium.phase.sample(v.wi, v.fdir, rng, wo);
       ray = {v.x, wo};
     }
     fromCamera = false;
