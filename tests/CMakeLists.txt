@@ -31,10 +31,11 @@ knit_test(cli_test cli_test.cpp)
 target_compile_definitions(cli_test PRIVATE KNITRENDER_EXE="$<TARGET_FILE:knitrender>"
                                             KNITYARN_EXE="$<TARGET_FILE:knityarn>"
                                             KNITPATTERN_EXE="$<TARGET_FILE:knitpattern>"
+                                            KNITSCAN_EXE="$<TARGET_FILE:knitscan>"
                                             VDB_PRINT_EXE="${VDB_PRINT}"
                                             SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes"
                                             TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
-add_dependencies(cli_test knitrender knityarn knitpattern)
+add_dependencies(cli_test knitrender knityarn knitpattern knitscan)
 target_link_libraries(cli_test PRIVATE knit_render)
 
 knit_test(yarn_model_test yarn_model_test.cpp)
@@ -45,6 +46,9 @@ target_link_libraries(pattern_io_test PRIVATE knit_stitch)
 
 knit_test(transport_test transport_test.cpp)
 target_link_libraries(transport_test PRIVATE knit_render)
+
+knit_test(analysis_test analysis_test.cpp)
+target_link_libraries(analysis_test PRIVATE knit_analysis opencv_imgcodecs opencv_imgproc)
 
 knit_test(regression_test regression_test.cpp)
 target_link_libraries(regression_test PRIVATE knit_render)

@@ -10,3 +10,6 @@ target_link_libraries(knityarn PRIVATE knit_yarn CLI11::CLI11)
 
 add_executable(knitpattern knitpattern.cpp)
 target_link_libraries(knitpattern PRIVATE knit_stitch CLI11::CLI11)
+
+add_executable(knitscan knitscan.cpp)
+target_link_libraries(knitscan PRIVATE knit_analysis knit_cli CLI11::CLI11 opencv_imgcodecs)

@@ -1,0 +1,44 @@
+// Error correction, repeat size and repeat position of a recovered stitch-type matrix
+// (Trunz et al. 2019, Sec. 4.5-4.6).
+#pragma once
+
+#include <cstddef>
+#include <vector>
+
+namespace knit {
+
+/// A matrix of stitch types (indices into the templates), row 0 the bottom row, row-major;
+/// `scores` the likelihood each type was read with (for breaking ties), same layout.
+struct LabelGrid {
+  int rows = 0, cols = 0;
+  std::vector<int> labels;
+  std::vector<float> scores;
+  int at(int r, int c) const { return labels[std::size_t(r) * cols + c]; }
+};
+
+struct RepeatResult {
+  int rows = 0, cols = 0;    ///< repeat size s = (r, c)
+  int distance = 0;          ///< D_s: the summed Hamming distance of the tiles to M_max^s
+  std::vector<int> repeat;   ///< M_max^s, r x c, anchored at the grid's bottom left
+  LabelGrid corrected;       ///< M with every tile replaced by M_max^s
+  std::vector<int> correctedCells;  ///< indices (row * cols + col) of the cells changed
+  // Sec. 4.6: where the repeat starts.
+  int startRow = 0, startCol = 0;
+  bool symmetric = false;    ///< the started repeat is mirror-symmetric along x
+  int typeChanges = 0;       ///< stitch-type changes between adjacent rows and columns in it
+  std::vector<int> startedRepeat;  ///< the repeat beginning at (startRow, startCol), r x c
+};
+
+/// Sec. 4.5: every repeat size with at least two repeats in one direction (2r <= R or
+/// 2c <= C), the grid partitioned into tiles from the bottom left (the last ones unfinished),
+/// a majority vote per tile position (ties to the type with the larger summed likelihood), the
+/// sizes ranked by D_s, then by the smallest r + c. Sec. 4.6: of the r x c cyclic starts, those
+/// whose repeat is symmetric along x if any, and among them the one with the fewest type
+/// changes (Law of Pragnanz); further ties to the lowest start. Needs a grid of at least 2 x 1.
+RepeatResult detectRepeat(const LabelGrid& m, int numTypes);
+
+/// The started repeat of a size (Sec. 4.6) for a given r x c repeat: fills startRow, startCol,
+/// symmetric, typeChanges and startedRepeat.
+void chooseRepeatStart(RepeatResult& r);
+
+}  // namespace knit

@@ -1,0 +1,252 @@
+#include "analysis/scan.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <set>
+
+#include "core/error.h"
+
+namespace knit {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+std::string rectText(const cv::Rect& r) {
+  return std::to_string(r.x) + "," + std::to_string(r.y) + "," + std::to_string(r.width) + "," + std::to_string(r.height);
+}
+
+/// The strip counts of all templates combined (Sec. 4.4.2): the count with the largest summed
+/// normalized objective, and the strips that chose it.
+int combineCounts(const std::vector<StripCount>& strips, std::vector<const StripCount*>& agreeing) {
+  std::map<int, double> sum;
+  for (const auto& s : strips)
+    for (const auto& [n, v] : s.objectives) sum[n] += v;
+  int best = 0;
+  double bestV = -1;
+  for (const auto& [n, v] : sum)
+    if (v > bestV) bestV = v, best = n;
+  agreeing.clear();
+  for (const auto& s : strips)
+    if (s.count == best) agreeing.push_back(&s);
+  return best;
+}
+
+/// Mean spacing of the strips' selected centres and the uncertainty u = max |d - mean| / mean
+/// (Sec. 4.4.3), clamped to [lo, hi]; also the span (first and last centre, averaged).
+void spacing(const std::vector<const StripCount*>& strips, double lo, double hi, double& mean, double& u, double& first,
+             double& last) {
+  std::vector<double> d;
+  first = last = 0;
+  for (const auto* s : strips) {
+    for (size_t i = 1; i < s->positions.size(); ++i) d.push_back(s->positions[i] - s->positions[i - 1]);
+    first += s->positions.front() / strips.size();
+    last += s->positions.back() / strips.size();
+  }
+  mean = 0;
+  for (double v : d) mean += v / d.size();
+  double dev = 0;
+  for (double v : d) dev = std::max(dev, std::abs(v - mean));
+  u = std::clamp(mean > 0 ? dev / mean : hi, lo, hi);
+}
+
+}  // namespace
+
+ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const std::vector<TemplateSpec>& specs,
+                     const ScanOptions& o) {
+  ScanResult res;
+  auto stageStart = Clock::now();
+  auto endStage = [&](const std::string& name) {
+    const auto now = Clock::now();
+    res.stageSeconds.emplace_back(name, std::chrono::duration<double>(now - stageStart).count());
+    stageStart = now;
+  };
+  auto progress = [&](const std::string& stage, double f) {
+    if (o.progress && !o.progress(stage, f)) throw Cancelled{};
+  };
+
+  // Sec. 4.2: one template per stitch type, inside the photo and large enough.
+  if (specs.size() < 2)
+    throw InputError(photoName, "--templates", "one template per stitch type in the photo, at least two (e.g. knit and purl), got " +
+                                                   std::to_string(specs.size()));
+  std::set<std::string> names;
+  for (const auto& t : specs) {
+    if (!names.insert(t.type).second) throw InputError(photoName, "template " + t.type, "each stitch type once");
+    res.types.push_back(t.type);
+  }
+  cv::Mat img;
+  photo.convertTo(img, CV_32FC3, 1.0 / 255);
+  if (o.scale != 1.0) cv::resize(img, img, cv::Size(), o.scale, o.scale, o.scale < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
+  std::vector<cv::Rect> rects;
+  for (const auto& t : specs) {
+    if ((t.rect & cv::Rect(0, 0, photo.cols, photo.rows)) != t.rect || t.rect.area() == 0)
+      throw InputError(photoName, "template " + t.type,
+                       "a rectangle x,y,w,h inside the " + std::to_string(photo.cols) + "x" + std::to_string(photo.rows) +
+                           " image, got " + rectText(t.rect));
+    const cv::Rect r(int(std::lround(t.rect.x * o.scale)), int(std::lround(t.rect.y * o.scale)),
+                     int(std::lround(t.rect.width * o.scale)), int(std::lround(t.rect.height * o.scale)));
+    const int side = std::min(r.width, r.height);
+    if (side < kMinTemplateSide)
+      throw InputError(photoName, "template " + t.type,
+                       "at least " + std::to_string(kMinTemplateSide) + " px a side after scaling, got " + std::to_string(r.width) +
+                           "x" + std::to_string(r.height));
+    if (side < kRecommendedTemplateSide)
+      res.warnings.push_back("template " + t.type + " is " + std::to_string(r.width) + "x" + std::to_string(r.height) +
+                             " px after scaling; the method needs about 30x30 px for reliable matching (Sec. 5)");
+    rects.push_back(r & cv::Rect(0, 0, img.cols, img.rows));
+  }
+
+  // Sec. 4.1: align the stitch grid with the image axes; templates follow their centres.
+  progress("align", 0);
+  if (o.align) {
+    res.alignment = estimateAlignment(img);
+    res.aligned = applyAlignment(img, res.alignment);
+  } else {
+    res.alignment.size = img.size();
+    res.alignment.rotation = (cv::Mat_<double>(2, 3) << 1, 0, 0, 0, 1, 0);
+    res.aligned = img;
+  }
+  const cv::Mat& R = res.alignment.rotation;
+  for (size_t i = 0; i < rects.size(); ++i) {
+    const cv::Rect& r = rects[i];
+    const double cx = r.x + 0.5 * r.width, cy = r.y + 0.5 * r.height;
+    const double ax = R.at<double>(0, 0) * cx + R.at<double>(0, 1) * cy + R.at<double>(0, 2);
+    const double ay = R.at<double>(1, 0) * cx + R.at<double>(1, 1) * cy + R.at<double>(1, 2);
+    cv::Rect a(int(std::lround(ax - 0.5 * r.width)), int(std::lround(ay - 0.5 * r.height)), r.width, r.height);
+    a.x = std::clamp(a.x, 0, std::max(0, res.aligned.cols - a.width));
+    a.y = std::clamp(a.y, 0, std::max(0, res.aligned.rows - a.height));
+    if ((a & cv::Rect(0, 0, res.aligned.cols, res.aligned.rows)) != a)
+      throw InputError(photoName, "template " + specs[i].type, "a rectangle that fits the aligned photo");
+    res.templates.push_back(a);
+  }
+  endStage("align");
+
+  // Sec. 4.3: likelihood maps per type, merged into the maximum-likelihood and label maps.
+  for (size_t i = 0; i < res.templates.size(); ++i) {
+    progress("match", double(i) / res.templates.size());
+    res.maps.push_back(likelihoodMap(res.aligned, res.templates[i], o.match));
+  }
+  res.merged = mergeLikelihoods(res.maps);
+  progress("match", 1);
+  endStage("match");
+
+  // Sec. 4.4.2: columns and rows from strips through each template, on the downsized map.
+  const double d = o.grid.downsize;
+  cv::Mat small;
+  cv::resize(res.merged.score, small, cv::Size(), d, d, cv::INTER_AREA);
+  int maxW = 0, maxH = 0, minW = 1 << 30, minH = 1 << 30;
+  double avgW = 0, avgH = 0;
+  for (const auto& t : res.templates) {
+    maxW = std::max(maxW, t.width), maxH = std::max(maxH, t.height);
+    minW = std::min(minW, t.width), minH = std::min(minH, t.height);
+    avgW += double(t.width) / res.templates.size(), avgH += double(t.height) / res.templates.size();
+  }
+  // Where every template's window fits: the only place stitch centres can be found.
+  const cv::Rect validFull(maxW / 2, maxH / 2, res.aligned.cols - maxW, res.aligned.rows - maxH);
+  const cv::Rect valid(int(std::ceil(validFull.x * d)), int(std::ceil(validFull.y * d)), int(std::floor(validFull.width * d)),
+                       int(std::floor(validFull.height * d)));
+  if (valid.width < 2 || valid.height < 2) {
+    res.failure = "the templates are nearly as large as the photo; no room for a grid";
+    return res;
+  }
+  std::vector<StripCount> hStrips, vStrips;
+  const double u = o.grid.stripTolerance;
+  for (size_t i = 0; i < res.templates.size(); ++i) {
+    progress("grid size", double(i) / res.templates.size());
+    const cv::Rect& t = res.templates[i];
+    const double cy = (t.y + 0.5 * t.height) * d, cx = (t.x + 0.5 * t.width) * d;
+    const double hh = (0.5 + u) * t.height * d, hw = (0.5 + u) * t.width * d;
+    hStrips.push_back(countAlongStrip(small, valid, 0, int(std::floor(cy - hh)), int(std::ceil(cy + hh)), avgW * d,
+                                      int(valid.width / (maxW * d)), int(std::ceil(2 * valid.width / (minW * d))) + 1, o.grid));
+    vStrips.push_back(countAlongStrip(small, valid, 1, int(std::floor(cx - hw)), int(std::ceil(cx + hw)), avgH * d,
+                                      int(valid.height / (maxH * d)), int(std::ceil(2 * valid.height / (minH * d))) + 1, o.grid));
+  }
+  std::vector<const StripCount*> hAgree, vAgree;
+  const int cols = combineCounts(hStrips, hAgree), rows = combineCounts(vStrips, vAgree);
+  endStage("grid size");
+  if (cols < 1 || rows < 1 || hAgree.empty() || vAgree.empty()) {
+    res.failure = "no feasible number of stitch columns or rows along the template strips (Sec. 4.4.2)";
+    return res;
+  }
+  res.columnsStrip = *hAgree.front();
+  res.rowsStrip = *vAgree.front();
+
+  // Sec. 4.4.3: stitch extent and its uncertainty from the strips' solutions.
+  StitchExtent e;
+  double x0, x1, y0, y1;
+  spacing(hAgree, o.grid.minUncertainty, o.grid.maxUncertainty, e.w, e.uw, x0, x1);
+  spacing(vAgree, o.grid.minUncertainty, o.grid.maxUncertainty, e.h, e.uh, y0, y1);
+  if (cols == 1) e.w = avgW * d, e.uw = u;
+  if (rows == 1) e.h = avgH * d, e.uh = u;
+
+  // Eq. 8 cells: an r x c regular grid over the span the strips found, each cell a pitch
+  // times (1 - u) wide and high around its regular position.
+  std::vector<cv::Rect> cells;
+  const double px = cols > 1 ? (x1 - x0) / (cols - 1) : e.w, py = rows > 1 ? (y1 - y0) / (rows - 1) : e.h;
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
+      const double cx = x0 + c * px, cy = y0 + r * py;
+      const double hw = 0.5 * px * (1 - e.uw), hh = 0.5 * py * (1 - e.uh);
+      cells.push_back(cv::Rect(cv::Point(int(std::floor(cx - hw)), int(std::floor(cy - hh))),
+                               cv::Point(int(std::ceil(cx + hw)) + 1, int(std::ceil(cy + hh)) + 1)) &
+                      valid);
+    }
+
+  // Sec. 4.4.1 (or the greedy baseline of Sec. 5): the stitch centres.
+  progress("grid", 0);
+  std::vector<cv::Point2f> centers;
+  StitchExtent full{e.w / d, e.h / d, e.uw, e.uh};
+  IlpStats ilp;
+  if (o.greedyGrid) {
+    centers = greedyCenters(res.merged.score, full, o.greedyThreshold);
+    if (int(centers.size()) != rows * cols) {
+      res.grid.centers = centers;
+      endStage("grid");
+      res.failure = "the greedy search placed " + std::to_string(centers.size()) + " stitch centres, the grid needs " +
+                    std::to_string(rows) + "x" + std::to_string(cols) + " = " + std::to_string(rows * cols);
+      return res;
+    }
+  } else {
+    std::vector<cv::Point> pts = selectPoints(small, valid, e, cells, rows * cols, o.grid, &ilp);
+    if (!ilp.solved() && o.grid.reduceCandidates && o.grid.candidateRadius != 1) {
+      // Local maxima of a noisy map can be too sparse for a lattice: retry with 3x3 maxima.
+      GridOptions dense = o.grid;
+      dense.candidateRadius = 1;
+      pts = selectPoints(small, valid, e, cells, rows * cols, dense, &ilp);
+    }
+    if (!ilp.solved()) {
+      res.grid.ilp = ilp;
+      endStage("grid");
+      res.failure = "the stitch-grid ILP (" + std::to_string(rows) + "x" + std::to_string(cols) + " stitches, " +
+                    std::to_string(ilp.variables) + " variables) has no solution: " + ilp.status;
+      return res;
+    }
+    for (const auto& p : pts) centers.emplace_back(float((p.x + 0.5) / d - 0.5), float((p.y + 0.5) / d - 0.5));
+  }
+  res.grid = sortIntoGrid(centers, rows, cols, res.merged.label, res.merged.score);
+  res.grid.extent = full;
+  res.grid.ilp = ilp;
+  progress("grid", 1);
+  endStage("grid");
+
+  // Sec. 4.5-4.6: repeat size, error correction, repeat start.
+  LabelGrid m{rows, cols, res.grid.labels, res.grid.scores};
+  if (rows * cols < 2) {
+    res.failure = "the grid has a single stitch; no repeat can be found";
+    return res;
+  }
+  res.repeat = detectRepeat(m, int(res.types.size()));
+  endStage("repeat");
+  const double share = double(res.repeat.distance) / (rows * cols);
+  if (share > 0.25)
+    res.failure = "no repeat appears twice: the best, " + std::to_string(res.repeat.cols) + "x" + std::to_string(res.repeat.rows) +
+                  " stitches, would change " + std::to_string(res.repeat.distance) + " of " + std::to_string(rows * cols) +
+                  " stitches (Sec. 4.5 assumes at least two repeats)";
+  return res;
+}
+
+}  // namespace knit

@@ -1,0 +1,63 @@
+// knitscan's pipeline (Trunz et al. 2019, Sec. 4): alignment, template matching, stitch grid,
+// error correction and repeat, from one photo and one template rectangle per stitch type.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "analysis/alignment.h"
+#include "analysis/repeat.h"
+#include "analysis/stitch_grid.h"
+#include "analysis/template_matching.h"
+#include "core/progress.h"
+
+namespace knit {
+
+/// A user rectangle over one typical stitch of a type (Sec. 4.2), in photo pixels.
+struct TemplateSpec {
+  std::string type;  ///< "knit", "purl" or another name
+  cv::Rect rect;
+};
+
+struct ScanOptions {
+  MatchOptions match;
+  GridOptions grid;
+  bool align = true;              ///< Sec. 4.1 rotation
+  bool greedyGrid = false;        ///< the greedy baseline of Sec. 5 instead of the ILP
+  double greedyThreshold = 0.2;   ///< t of Sec. 5
+  double scale = 1.0;             ///< the photo is resized by this before anything else
+  ProgressFn progress;
+};
+
+/// Smallest template side (pixels, after scaling) below which a scan is refused; the paper
+/// asks for at least 30 (Sec. 5), below which a warning is given.
+constexpr int kMinTemplateSide = 12;
+constexpr int kRecommendedTemplateSide = 30;
+
+struct ScanResult {
+  std::vector<std::string> types;   ///< template type names, label i = types[i]
+  Alignment alignment;
+  cv::Mat aligned;                  ///< CV_32FC3 in [0, 1], the photo after scaling and rotation
+  std::vector<cv::Rect> templates;  ///< in aligned-image pixels
+  std::vector<cv::Mat> maps;        ///< likelihood per type (aligned-image size)
+  MergedLikelihood merged;
+  StripCount columnsStrip, rowsStrip;  ///< the strips whose counts were chosen
+  StitchGrid grid;
+  RepeatResult repeat;
+  std::vector<std::pair<std::string, double>> stageSeconds;
+  std::vector<std::string> warnings;
+  std::string failure;  ///< empty on success; otherwise why no grid or pattern exists
+
+  bool ok() const { return failure.empty(); }
+};
+
+/// Throws knit::InputError (file `photoName`) for templates outside the photo or below the
+/// hard size floor and for fewer than two templates; algorithmic failures (no feasible grid,
+/// fewer than two repeats) come back in `failure` with whatever was computed before them.
+ScanResult scanPhoto(const cv::Mat& photoBgr8, const std::string& photoName, const std::vector<TemplateSpec>& templates,
+                     const ScanOptions& options);
+
+}  // namespace knit

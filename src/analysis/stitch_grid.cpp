@@ -1,0 +1,283 @@
+#include "analysis/stitch_grid.h"
+
+#include <glpk.h>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <unordered_set>
+
+namespace knit {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+/// Candidate pixels bucketed on a coarse grid for rectangle queries.
+struct Candidates {
+  std::vector<cv::Point> pts;
+  std::vector<float> score;
+  int cell = 1, bx = 1, by = 1;
+  cv::Point origin;
+  std::vector<std::vector<int>> buckets;
+
+  void index(const cv::Rect& area, int bucketSize) {
+    cell = std::max(1, bucketSize);
+    origin = area.tl();
+    bx = area.width / cell + 1, by = area.height / cell + 1;
+    buckets.assign(size_t(bx) * by, {});
+    for (int i = 0; i < int(pts.size()); ++i)
+      buckets[size_t((pts[i].y - origin.y) / cell) * bx + (pts[i].x - origin.x) / cell].push_back(i);
+  }
+  /// Sorted indices of the candidates with x in [x0, x1] and y in [y0, y1].
+  void query(int x0, int y0, int x1, int y1, std::vector<int>& out) const {
+    out.clear();
+    const int u0 = std::max(0, (x0 - origin.x) / cell), u1 = std::min(bx - 1, (x1 - origin.x) / cell);
+    const int v0 = std::max(0, (y0 - origin.y) / cell), v1 = std::min(by - 1, (y1 - origin.y) / cell);
+    for (int v = v0; v <= v1; ++v)
+      for (int u = u0; u <= u1; ++u)
+        for (int i : buckets[size_t(v) * bx + u])
+          if (pts[i].x >= x0 && pts[i].x <= x1 && pts[i].y >= y0 && pts[i].y <= y1) out.push_back(i);
+    std::sort(out.begin(), out.end());
+  }
+};
+
+struct VecHash {
+  size_t operator()(const std::vector<int>& v) const {
+    size_t h = v.size();
+    for (int x : v) h = h * 1000003u ^ size_t(x);
+    return h;
+  }
+};
+
+/// Candidate variables: local maxima of the score within a (2r+1)^2 neighbourhood (or every
+/// pixel), inside `valid`.
+Candidates findCandidates(const cv::Mat& score, const cv::Rect& valid, const StitchExtent& e, const GridOptions& o) {
+  Candidates c;
+  cv::Mat local;
+  if (o.reduceCandidates) {
+    const int r = o.candidateRadius > 0 ? o.candidateRadius : std::max(1, int(std::lround(std::min(e.wMin(), e.hMin()) / 6)));
+    cv::dilate(score, local, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * r + 1, 2 * r + 1)));
+  }
+  for (int y = valid.y; y < valid.br().y; ++y)
+    for (int x = valid.x; x < valid.br().x; ++x) {
+      const float s = score.at<float>(y, x);
+      if (o.reduceCandidates && (s <= 0 || s < local.at<float>(y, x))) continue;
+      c.pts.emplace_back(x, y);
+      c.score.push_back(s);
+    }
+  return c;
+}
+
+}  // namespace
+
+std::vector<cv::Point> selectPoints(const cv::Mat& score, const cv::Rect& valid, const StitchExtent& e,
+                                    const std::vector<cv::Rect>& cells, int count, const GridOptions& o,
+                                    IlpStats* stats) {
+  const auto t0 = Clock::now();
+  IlpStats st;
+  auto finish = [&](const char* status) {
+    st.status = status;
+    st.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    if (stats) *stats = st;
+  };
+  CV_Assert(score.type() == CV_32F);
+  Candidates c = findCandidates(score, valid, e, o);
+  const int wMin = std::max(1, int(std::floor(e.wMin()))), hMin = std::max(1, int(std::floor(e.hMin())));
+  const int wMax = std::max(1, int(std::ceil(e.wMax()))), hMax = std::max(1, int(std::ceil(e.hMax())));
+  c.index(valid, std::max(wMax, hMax));
+  // A region of Eq. 7-8 can hold no local maximum (its best pixel has a higher neighbour just
+  // outside it); its best pixel joins the candidates, so the reduction never loses feasibility.
+  {
+    std::vector<int> set;
+    std::unordered_set<int64_t> added;
+    auto repair = [&](const cv::Rect& r) {
+      c.query(r.x, r.y, r.br().x - 1, r.br().y - 1, set);
+      if (!set.empty() || r.area() == 0) return;
+      cv::Point best;
+      cv::minMaxLoc(score(r), nullptr, nullptr, nullptr, &best);
+      best += r.tl();
+      if (added.insert(int64_t(best.y) * score.cols + best.x).second) {
+        c.pts.push_back(best);
+        c.score.push_back(score.at<float>(best));
+      }
+    };
+    for (int y = valid.y; y + hMax <= valid.br().y; ++y)
+      for (int x = valid.x; x + wMax <= valid.br().x; ++x) repair(cv::Rect(x, y, wMax, hMax));
+    for (const cv::Rect& g : cells) repair(g & valid);
+    if (!added.empty()) c.index(valid, std::max(wMax, hMax));
+  }
+  st.variables = int(c.pts.size());
+  if (int(c.pts.size()) < count) {
+    finish("infeasible (fewer candidates than stitches)");
+    return {};
+  }
+
+  // Rows of the ILP as candidate sets; identical sets are one row.
+  std::vector<std::vector<int>> atMostOne, atLeastOne;
+  std::unordered_set<std::vector<int>, VecHash> seen;
+  std::vector<int> set;
+  // Eq. 7, P_min: at most one point in any w_min x h_min rectangle. The maximal sets of points
+  // that fit in one are found from rectangles anchored at one candidate's x and another's y.
+  std::vector<int> near;
+  for (const cv::Point& a : c.pts) {
+    c.query(a.x - wMin + 1, a.y - hMin + 1, a.x + wMin - 1, a.y, near);
+    for (int j : near) {
+      c.query(a.x, c.pts[j].y, a.x + wMin - 1, c.pts[j].y + hMin - 1, set);
+      if (set.size() >= 2 && seen.insert(set).second) atMostOne.push_back(set);
+    }
+  }
+  seen.clear();
+  // Eq. 7, P_max: at least one point in every w_max x h_max rectangle inside the valid area.
+  for (int y = valid.y; y + hMax <= valid.br().y; ++y)
+    for (int x = valid.x; x + wMax <= valid.br().x; ++x) {
+      c.query(x, y, x + wMax - 1, y + hMax - 1, set);
+      if (set.empty()) {
+        finish("infeasible (a w_max x h_max region without candidates)");
+        return {};
+      }
+      if (seen.insert(set).second) atLeastOne.push_back(set);
+    }
+  // Eq. 8: at least one point in each grid cell.
+  for (const cv::Rect& g : cells) {
+    c.query(g.x, g.y, g.br().x - 1, g.br().y - 1, set);
+    if (set.empty()) {
+      finish("infeasible (a grid cell without candidates)");
+      return {};
+    }
+    if (seen.insert(set).second) atLeastOne.push_back(set);
+  }
+
+  // The ILP (Eq. 5-9) in GLPK: binary o_i, maximize sum score(i) o_i (Eq. 6).
+  glp_term_out(GLP_OFF);
+  glp_prob* lp = glp_create_prob();
+  glp_set_obj_dir(lp, GLP_MAX);
+  const int n = int(c.pts.size());
+  glp_add_cols(lp, n);
+  for (int j = 0; j < n; ++j) {
+    glp_set_col_kind(lp, j + 1, GLP_BV);
+    glp_set_obj_coef(lp, j + 1, c.score[j]);
+  }
+  const int m = int(atMostOne.size() + atLeastOne.size()) + 1;
+  glp_add_rows(lp, m);
+  std::vector<int> ia{0}, ja{0};
+  std::vector<double> ar{0.0};
+  int row = 0;
+  auto addRow = [&](const std::vector<int>& vars, int type, double lo, double hi) {
+    ++row;
+    glp_set_row_bnds(lp, row, type, lo, hi);
+    for (int v : vars) ia.push_back(row), ja.push_back(v + 1), ar.push_back(1.0);
+  };
+  for (const auto& s : atMostOne) addRow(s, GLP_UP, 0, 1);
+  for (const auto& s : atLeastOne) addRow(s, GLP_LO, 1, 0);
+  std::vector<int> all(n);
+  std::iota(all.begin(), all.end(), 0);
+  addRow(all, GLP_FX, count, count);  // Eq. 9
+  glp_load_matrix(lp, int(ia.size()) - 1, ia.data(), ja.data(), ar.data());
+  st.constraints = m;
+  st.nonzeros = int(ia.size()) - 1;
+
+  glp_iocp parm;
+  glp_init_iocp(&parm);
+  parm.msg_lev = GLP_MSG_OFF;
+  parm.presolve = GLP_ON;
+  parm.mip_gap = o.mipGap;
+  parm.tm_lim = int(std::min(1e9, o.timeLimitS * 1000));
+  parm.fp_heur = GLP_ON;
+  parm.clq_cuts = GLP_ON;
+  const int ret = glp_intopt(lp, &parm);
+  const int status = glp_mip_status(lp);
+  std::vector<cv::Point> selected;
+  if (status == GLP_OPT || status == GLP_FEAS) {
+    for (int j = 0; j < n; ++j)
+      if (glp_mip_col_val(lp, j + 1) > 0.5) selected.push_back(c.pts[j]);
+    st.objective = glp_mip_obj_val(lp);
+  }
+  glp_delete_prob(lp);
+  if (status == GLP_OPT && ret == 0)
+    finish("optimal");
+  else if (status == GLP_FEAS || status == GLP_OPT)
+    finish("feasible (time limit)");
+  else if (ret == GLP_ETMLIM)
+    finish("no solution (time limit)");
+  else
+    finish("infeasible");
+  return selected;
+}
+
+StripCount countAlongStrip(const cv::Mat& score, const cv::Rect& valid, int axis, int from, int to, double extent,
+                           int nMin, int nMax, const GridOptions& o) {
+  const auto t0 = Clock::now();
+  // Along x for a horizontal strip; a vertical strip is the same problem on the transpose.
+  cv::Mat s = score;
+  cv::Rect v = valid;
+  if (axis == 1) {
+    cv::transpose(score, s);
+    v = cv::Rect(valid.y, valid.x, valid.height, valid.width);
+  }
+  from = std::max(from, v.y), to = std::min(to, v.br().y);
+  StripCount result;
+  if (to <= from) return result;
+  // The strip's best pixel at each position along it: one row of candidates.
+  cv::Mat line;
+  cv::reduce(s.rowRange(from, to), line, 0, cv::REDUCE_MAX);
+  StitchExtent e{extent, 1, o.stripTolerance, 0};
+  const cv::Rect lineValid(v.x, 0, v.width, 1);
+  for (int n = std::max(1, nMin); n <= nMax; ++n) {
+    IlpStats st;
+    const std::vector<cv::Point> pts = selectPoints(line, lineValid, e, {}, n, o, &st);
+    if (!st.solved()) continue;
+    const double norm = st.objective / n;
+    result.objectives.emplace_back(n, norm);
+    if (norm > result.normalizedObjective) {
+      result.normalizedObjective = norm;
+      result.count = n;
+      result.positions.clear();
+      for (const auto& p : pts) result.positions.push_back(p.x);
+      std::sort(result.positions.begin(), result.positions.end());
+    }
+  }
+  result.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  return result;
+}
+
+StitchGrid sortIntoGrid(const std::vector<cv::Point2f>& points, int rows, int cols, const cv::Mat& label,
+                        const cv::Mat& score) {
+  StitchGrid g;
+  g.rows = rows, g.cols = cols;
+  std::vector<cv::Point2f> p = points;
+  // Bottom row first: larger image y first.
+  std::sort(p.begin(), p.end(), [](const cv::Point2f& a, const cv::Point2f& b) { return a.y > b.y; });
+  for (int r = 0; r < rows; ++r)
+    std::sort(p.begin() + size_t(r) * cols, p.begin() + size_t(r + 1) * cols,
+              [](const cv::Point2f& a, const cv::Point2f& b) { return a.x < b.x; });
+  g.centers = p;
+  for (const auto& q : p) {
+    const int x = std::clamp(int(std::lround(q.x)), 0, label.cols - 1);
+    const int y = std::clamp(int(std::lround(q.y)), 0, label.rows - 1);
+    g.labels.push_back(label.at<uint8_t>(y, x));
+    g.scores.push_back(score.at<float>(y, x));
+  }
+  return g;
+}
+
+std::vector<cv::Point2f> greedyCenters(const cv::Mat& score, const StitchExtent& e, double threshold) {
+  cv::Mat s = score.clone();
+  const int wx = std::max(1, int(std::floor(e.wMin()))), wy = std::max(1, int(std::floor(e.hMin())));
+  std::vector<cv::Point2f> out;
+  for (;;) {
+    double mx;
+    cv::Point at;
+    cv::minMaxLoc(s, nullptr, &mx, nullptr, &at);
+    if (mx < threshold) break;
+    out.emplace_back(float(at.x), float(at.y));
+    // No other centre closer than the minimum stitch extent.
+    const cv::Rect r = cv::Rect(at.x - wx + 1, at.y - wy + 1, 2 * wx - 1, 2 * wy - 1) & cv::Rect(0, 0, s.cols, s.rows);
+    s(r).setTo(cv::Scalar(0));
+  }
+  return out;
+}
+
+}  // namespace knit

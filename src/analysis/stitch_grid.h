@@ -1,0 +1,88 @@
+// The grid of stitch centres from a likelihood map (Trunz et al. 2019, Sec. 4.4): the number of
+// columns and rows by the one-strip ILP of Sec. 4.4.2, the stitch size and its uncertainty
+// (Sec. 4.4.3), then the point-selection ILP of Eq. 5-9, solved with GLPK. The greedy
+// baseline of Sec. 5 for comparison.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include <string>
+#include <vector>
+
+namespace knit {
+
+/// Stitch extent in pixels of the map the ILP runs on: mean w, h and uncertainties u (fractions),
+/// so that w_min = w (1 - u_w), w_max = w (1 + u_w) (Sec. 4.4.3).
+struct StitchExtent {
+  double w = 0, h = 0, uw = 0.25, uh = 0.25;
+  double wMin() const { return w * (1 - uw); }
+  double wMax() const { return w * (1 + uw); }
+  double hMin() const { return h * (1 - uh); }
+  double hMax() const { return h * (1 + uh); }
+};
+
+struct GridOptions {
+  double downsize = 0.5;       ///< likelihood maps are scaled by this before the ILPs (Sec. 5)
+  double stripTolerance = 0.25;///< u_y of Sec. 4.4.2: strip half-height beyond the template, and
+                               ///< the size uncertainty of the strip ILPs (25% of the template)
+  double minUncertainty = 0.2; ///< floor of u_w, u_h: map pixels are quantized and the strips
+                               ///< sample few stitches
+  double maxUncertainty = 0.4;
+  double mipGap = 1e-3;        ///< GLPK relative MIP gap
+  double timeLimitS = 30;      ///< GLPK time limit per ILP
+  bool reduceCandidates = true;///< variables only at local maxima of the score (else every pixel)
+  int candidateRadius = 0;     ///< local-maximum neighbourhood radius in map pixels (0: w_min / 6)
+};
+
+/// One ILP's outcome.
+struct IlpStats {
+  int variables = 0, constraints = 0, nonzeros = 0;
+  double seconds = 0, objective = 0;
+  std::string status;  ///< "optimal", "feasible (time limit)", "infeasible", "no solution (time limit)"
+  bool solved() const { return status == "optimal" || status.rfind("feasible", 0) == 0; }
+};
+
+/// A point-selection problem on `score` (CV_32F): variables at candidate pixels; at most one
+/// point in every w_min x h_min rectangle, at least one in every w_max x h_max rectangle inside
+/// `valid`, at least one in each of `cells`, exactly `count` points (Eq. 5-9). Returns the
+/// selected pixels.
+std::vector<cv::Point> selectPoints(const cv::Mat& score, const cv::Rect& valid, const StitchExtent& e,
+                                    const std::vector<cv::Rect>& cells, int count, const GridOptions& o,
+                                    IlpStats* stats);
+
+/// Sec. 4.4.2: the count of stitches along a strip of the map (axis 0: a horizontal strip
+/// [from, to) of rows, counting columns; axis 1: a vertical strip of columns, counting rows).
+/// Every count n in [nMin, nMax] is solved as a one-row point selection (the strip's best pixel
+/// per position along it) and scored by its objective / n; the best count wins.
+struct StripCount {
+  int count = 0;
+  double normalizedObjective = 0;
+  std::vector<double> positions;                 ///< selected centres along the strip (map pixels)
+  std::vector<std::pair<int, double>> objectives;///< (n, objective / n) for every feasible n
+  double seconds = 0;
+};
+StripCount countAlongStrip(const cv::Mat& score, const cv::Rect& valid, int axis, int from, int to, double extent,
+                           int nMin, int nMax, const GridOptions& o);
+
+/// The recovered grid: rows x cols stitch centres in full-image pixels, row 0 the bottom row,
+/// each row left to right; the label and score at each.
+struct StitchGrid {
+  int rows = 0, cols = 0;
+  std::vector<cv::Point2f> centers;
+  std::vector<int> labels;
+  std::vector<float> scores;
+  StitchExtent extent;  ///< in full-image pixels
+  IlpStats ilp;
+};
+
+/// Sorts selected points into the r x c matrix (Sec. 4.4.1: by y into rows of c points, each
+/// row by x), bottom row first, reading labels and scores from the full-resolution maps.
+StitchGrid sortIntoGrid(const std::vector<cv::Point2f>& points, int rows, int cols, const cv::Mat& label,
+                        const cv::Mat& score);
+
+/// The greedy baseline of Sec. 5: repeatedly the highest remaining likelihood becomes a stitch
+/// centre and a w_min x h_min region around it is discarded, until no likelihood above
+/// `threshold` remains. Points in full-image pixels.
+std::vector<cv::Point2f> greedyCenters(const cv::Mat& score, const StitchExtent& fullImageExtent, double threshold);
+
+}  // namespace knit

@@ -1,0 +1,227 @@
+// knitscan's steps on constructed inputs, and the whole pipeline on a photo rendered by
+// knitrender from a known chart (tests/data/knitscan/photo_scene.json).
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <numeric>
+#include <random>
+
+#include "analysis/alignment.h"
+#include "analysis/repeat.h"
+#include "analysis/scan.h"
+#include "analysis/scan_output.h"
+#include "analysis/stitch_grid.h"
+#include "analysis/template_matching.h"
+#include "stitch/pattern.h"
+
+using namespace knit;
+
+namespace {
+
+const char* kPhoto = "data/knitscan/photo.png";
+// The photo shows the chart below tiled over a 14 x 14 patch; a typical knit and purl stitch.
+const std::vector<std::string> kChart = {"KKKPPP", "KKKPPP", "PPPKKK", "PPPKKK"};
+const std::vector<TemplateSpec> kTemplates = {{"knit", cv::Rect(240, 225, 40, 32)}, {"purl", cv::Rect(120, 225, 40, 32)}};
+
+/// Planted likelihood map: Gaussian blobs (sigma 3 px, height 1) at a jittered lattice plus noise.
+cv::Mat plantedMap(int rows, int cols, double pitchX, double pitchY, cv::Point2d origin, std::vector<cv::Point2d>& centres,
+                   uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> jitter(0, 1.0), noise(0, 0.03);
+  const cv::Size size(int(origin.x * 2 + (cols - 1) * pitchX), int(origin.y * 2 + (rows - 1) * pitchY));
+  cv::Mat m(size, CV_32F, cv::Scalar(0.2));
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) centres.emplace_back(origin.x + c * pitchX + jitter(rng), origin.y + r * pitchY + jitter(rng));
+  for (int y = 0; y < size.height; ++y)
+    for (int x = 0; x < size.width; ++x) {
+      double v = 0;
+      for (const auto& p : centres) v = std::max(v, std::exp(-((x - p.x) * (x - p.x) + (y - p.y) * (y - p.y)) / (2 * 9.0)));
+      m.at<float>(y, x) += float(0.6 * v + noise(rng));
+    }
+  return m;
+}
+
+LabelGrid tiledLabels(const std::vector<std::string>& repeat, int rows, int cols) {
+  LabelGrid g{rows, cols, {}, {}};
+  const int rr = int(repeat.size()), rc = int(repeat[0].size());
+  for (int i = 0; i < rows; ++i)
+    for (int j = 0; j < cols; ++j) g.labels.push_back(repeat[i % rr][j % rc] == 'P');
+  g.scores.assign(g.labels.size(), 0.5f);
+  return g;
+}
+
+}  // namespace
+
+TEST(BestBuddies, IdenticalSetsScoreOneAndPermutationDoesNotMatter) {
+  cv::Mat P(50, 5, CV_32F);
+  cv::randu(P, 0, 1);
+  EXPECT_DOUBLE_EQ(bestBuddiesSimilarity(P, P), 1.0);
+  cv::Mat Q;
+  cv::flip(P, Q, 0);  // the same points in reverse order
+  EXPECT_DOUBLE_EQ(bestBuddiesSimilarity(P, Q), 1.0);
+}
+
+TEST(BestBuddies, OutliersOnlyLowerTheScoreByTheirShare) {
+  // 40 inliers shared, 10 far outliers in Q: the inliers stay best buddies (Dekel et al.'s
+  // robustness to clutter), so BBS = 40 / 50.
+  cv::Mat P(40, 3, CV_32F);
+  cv::randu(P, 0, 1);
+  cv::Mat out(10, 3, CV_32F);
+  cv::randu(out, 100, 101);
+  cv::Mat Q;
+  cv::vconcat(P + 0.001, out, Q);
+  cv::Mat P2;
+  cv::vconcat(P, out + 50, P2);
+  EXPECT_NEAR(bestBuddiesSimilarity(P2, Q), 40.0 / 50 + 1.0 / 50, 1.0 / 50 + 1e-9);
+}
+
+TEST(TemplateMatching, EveryMethodPeaksAtTheTemplateItself) {
+  cv::Mat img = cv::imread(kPhoto);
+  ASSERT_FALSE(img.empty());
+  img.convertTo(img, CV_32FC3, 1.0 / 255);
+  for (MatchMethod m : {MatchMethod::BBSg, MatchMethod::BBS, MatchMethod::NCC, MatchMethod::SAD}) {
+    MatchOptions o;
+    o.method = m;
+    const cv::Rect t = kTemplates[0].rect;
+    const cv::Mat map = likelihoodMap(img, t, o);
+    cv::Point at;
+    cv::minMaxLoc(map, nullptr, nullptr, nullptr, &at);
+    EXPECT_LE(std::abs(at.x - (t.x + t.width / 2)), 3) << matchMethodName(m);
+    EXPECT_LE(std::abs(at.y - (t.y + t.height / 2)), 3) << matchMethodName(m);
+  }
+}
+
+TEST(Alignment, UprightPhotoStaysAndARotatedOneIsMeasured) {
+  cv::Mat img = cv::imread(kPhoto);
+  ASSERT_FALSE(img.empty());
+  EXPECT_LT(std::abs(estimateAlignment(img).angleDeg), 0.5);
+  for (double deg : {-9.0, 6.0, 13.0}) {
+    // Rotate the fabric counter-clockwise by deg and crop the upright part.
+    Alignment truth;
+    truth.angleDeg = -deg;  // applyAlignment rotates by -angle
+    const cv::Mat rotated = applyAlignment(img, truth, 0);
+    const Alignment a = estimateAlignment(rotated);
+    EXPECT_NEAR(a.angleDeg, deg, 0.5) << "rotated by " << deg;
+  }
+}
+
+TEST(StitchGrid, StripCountsThePlantedColumns) {
+  std::vector<cv::Point2d> c;
+  const cv::Mat m = plantedMap(3, 12, 20, 16, {15, 12}, c, 1);
+  GridOptions o;
+  const cv::Rect valid(0, 0, m.cols, m.rows);
+  const StripCount s = countAlongStrip(m, valid, 0, 20, 36, 20, 6, 24, o);
+  EXPECT_EQ(s.count, 12);
+  ASSERT_EQ(s.positions.size(), 12u);
+  for (int i = 0; i < 12; ++i) EXPECT_NEAR(s.positions[i], c[12 + i].x, 2.5);
+}
+
+TEST(StitchGrid, PointSelectionIlpReturnsThePlantedGrid) {
+  std::vector<cv::Point2d> c;
+  const int rows = 6, cols = 8;
+  const cv::Mat m = plantedMap(rows, cols, 20, 16, {14, 12}, c, 2);
+  GridOptions o;
+  StitchExtent e{20, 16, 0.2, 0.2};
+  std::vector<cv::Rect> cells;
+  for (int r = 0; r < rows; ++r)
+    for (int k = 0; k < cols; ++k) cells.emplace_back(int(14 + k * 20 - 8), int(12 + r * 16 - 6), 17, 13);
+  IlpStats st;
+  const auto pts = selectPoints(m, cv::Rect(0, 0, m.cols, m.rows), e, cells, rows * cols, o, &st);
+  ASSERT_EQ(st.status, "optimal");
+  ASSERT_EQ(int(pts.size()), rows * cols);
+  for (const auto& p : c) {
+    double best = 1e9;
+    for (const auto& q : pts) best = std::min(best, std::hypot(q.x - p.x, q.y - p.y));
+    EXPECT_LE(best, 2.5) << "planted centre " << p;
+  }
+  // Candidate reduction keeps the optimum of the ILP over every pixel.
+  GridOptions all = o;
+  all.reduceCandidates = false;
+  IlpStats full;
+  selectPoints(m, cv::Rect(0, 0, m.cols, m.rows), e, cells, rows * cols, all, &full);
+  ASSERT_TRUE(full.solved());
+  EXPECT_GT(full.variables, 10 * st.variables);
+  EXPECT_NEAR(st.objective, full.objective, 1e-3 * full.objective + 1e-6);
+}
+
+TEST(StitchGrid, InfeasibleCountIsReportedNotGuessed) {
+  std::vector<cv::Point2d> c;
+  const cv::Mat m = plantedMap(2, 4, 20, 16, {14, 12}, c, 3);
+  GridOptions o;
+  IlpStats st;
+  // 40 points cannot keep a 16 x 13 spacing in this 74 x 40 map.
+  const auto pts = selectPoints(m, cv::Rect(0, 0, m.cols, m.rows), StitchExtent{20, 16, 0.2, 0.2}, {}, 40, o, &st);
+  EXPECT_TRUE(pts.empty());
+  EXPECT_FALSE(st.solved());
+}
+
+TEST(Repeat, RecoversAPlantedRepeatWithFivePercentFlippedCells) {
+  const std::vector<std::string> rep = {"KKPPKP", "KPPKKP", "PPKKPK", "KKKPPP"};
+  const LabelGrid truth = tiledLabels(rep, 24, 24);
+  LabelGrid noisy = truth;
+  std::mt19937 rng(5);
+  std::vector<int> idx(noisy.labels.size());
+  std::iota(idx.begin(), idx.end(), 0);
+  std::shuffle(idx.begin(), idx.end(), rng);
+  const int flips = int(0.05 * idx.size());
+  for (int k = 0; k < flips; ++k) noisy.labels[idx[k]] ^= 1;
+  const RepeatResult r = detectRepeat(noisy, 2);
+  EXPECT_EQ(r.rows, 4);
+  EXPECT_EQ(r.cols, 6);
+  EXPECT_EQ(r.distance, flips);
+  EXPECT_EQ(r.corrected.labels, truth.labels);
+  EXPECT_EQ(int(r.correctedCells.size()), flips);
+}
+
+TEST(Repeat, StartPrefersSymmetryThenFewestTypeChanges) {
+  // Row "KKP": the cyclic start "KPK" is symmetric along x.
+  RepeatResult r;
+  r.rows = 1, r.cols = 3;
+  r.repeat = {0, 0, 1};
+  chooseRepeatStart(r);
+  EXPECT_TRUE(r.symmetric);
+  EXPECT_EQ(r.startCol, 2);  // K P K ... starts at the second K
+  EXPECT_EQ(r.startedRepeat, (std::vector<int>{0, 1, 0}));
+  // Basketweave-like 4 x 4 blocks: the start that keeps the blocks whole has the fewest changes.
+  RepeatResult b;
+  b.rows = 4, b.cols = 4;
+  b.repeat = {0, 1, 1, 0, 0, 1, 1, 0, 1, 0, 0, 1, 1, 0, 0, 1};  // blocks cut in half
+  chooseRepeatStart(b);
+  EXPECT_EQ(b.typeChanges, 8);
+}
+
+TEST(Scan, PhotoRenderedFromAKnownChartGivesTheChartBack) {
+  const cv::Mat img = cv::imread(kPhoto);
+  ASSERT_FALSE(img.empty());
+  ScanOptions o;
+  const ScanResult r = scanPhoto(img, kPhoto, kTemplates, o);
+  ASSERT_TRUE(r.ok()) << r.failure;
+  EXPECT_LT(std::abs(r.alignment.angleDeg), 0.5);
+  // Stitch centres lie where the templates fit: patch columns and rows 1..11 of the 14 x 14 patch.
+  const Pattern patch = patternFromChart(kChart).tiled(14, 14);
+  ASSERT_EQ(r.grid.rows, 11);
+  ASSERT_EQ(r.grid.cols, 11);
+  int errorsBefore = 0;
+  for (int i = 0; i < 11; ++i)
+    for (int j = 0; j < 11; ++j) {
+      const int want = patch.at(i + 1, j + 1) == Stitch::Purl;
+      EXPECT_EQ(r.repeat.corrected.at(i, j), want) << "row " << i << " col " << j;
+      errorsBefore += r.grid.labels[size_t(i) * 11 + j] != want;
+    }
+  EXPECT_LE(errorsBefore, 6);  // e_G <= 0.05 before correction
+  // The repeat is the chart, up to where it starts.
+  const Pattern got = scannedPattern(r);
+  EXPECT_EQ(got.repeatHeight(), 4);
+  EXPECT_EQ(got.repeatWidth(), 6);
+  Pattern chart = patternFromChart(kChart);
+  bool found = false;
+  for (int dr = 0; dr < 4 && !found; ++dr)
+    for (int dc = 0; dc < 6 && !found; ++dc) {
+      bool same = true;
+      for (int i = 0; i < 4; ++i)
+        for (int j = 0; j < 6; ++j) same = same && got.at(i, j) == chart.at((i + dr) % 4, (j + dc) % 6);
+      found = same;
+    }
+  EXPECT_TRUE(found);
+}

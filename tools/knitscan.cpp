@@ -1,0 +1,140 @@
+// knitscan: the knitting instructions of a knit-purl fabric from one photo (Trunz et al. 2019).
+//   knitscan PHOTO --templates knit:X,Y,W,H purl:X,Y,W,H [--method bbsg|bbs|ncc|sad]
+//            [--grid ilp|greedy] [-o DIR]
+// Templates are rectangles (photo pixels) over one typical stitch of each type; they can also
+// come from a JSON file: {"templates": [{"type": "knit", "rect": [x, y, w, h]}, ...]}.
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+
+#include "analysis/scan_output.h"
+#include "cli_main.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "progress_bar.h"
+
+namespace fs = std::filesystem;
+using namespace knit;
+
+namespace {
+
+TemplateSpec parseTemplate(const std::string& s) {
+  static const std::regex re(R"(^([A-Za-z_]+):(-?\d+),(-?\d+),(\d+),(\d+)$)");
+  std::smatch m;
+  if (!std::regex_match(s, m, re)) throw InputError("--templates", s, "TYPE:X,Y,W,H (e.g. knit:120,80,40,40)");
+  return {m[1], cv::Rect(std::stoi(m[2]), std::stoi(m[3]), std::stoi(m[4]), std::stoi(m[5]))};
+}
+
+std::vector<TemplateSpec> readTemplateFile(const std::string& file) {
+  std::ifstream is(file);
+  if (!is) throw InputError(file, "", "a readable templates JSON file");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(is);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(file, "", std::string("valid JSON (") + e.what() + ")");
+  }
+  if (!j.is_object() || !j.contains("templates") || !j["templates"].is_array())
+    throw InputError(file, "/templates", "an array of {\"type\": name, \"rect\": [x, y, w, h]}");
+  std::vector<TemplateSpec> out;
+  for (size_t i = 0; i < j["templates"].size(); ++i) {
+    const auto& t = j["templates"][i];
+    const std::string where = "/templates/" + std::to_string(i);
+    if (!t.is_object() || !t.contains("type") || !t["type"].is_string())
+      throw InputError(file, where + "/type", "a stitch type name such as \"knit\"");
+    if (!t.contains("rect") || !t["rect"].is_array() || t["rect"].size() != 4)
+      throw InputError(file, where + "/rect", "[x, y, w, h] in photo pixels");
+    for (const auto& v : t["rect"])
+      if (!v.is_number_integer()) throw InputError(file, where + "/rect", "[x, y, w, h] as integers");
+    const auto& r = t["rect"];
+    out.push_back({t["type"].get<std::string>(), cv::Rect(r[0].get<int>(), r[1].get<int>(), r[2].get<int>(), r[3].get<int>())});
+  }
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"knitscan: knitting instructions (chart, written, knitout) from one photo of knit-purl fabric"};
+  std::string photo, templatesFile, method = "bbsg", grid = "ilp", outDir = "knitscan-out";
+  std::vector<std::string> templates;
+  double scale = 1.0, gap = 1e-3, timeLimit = 30;
+  int threads = 0;
+  float blur = 3.f, lambdaG = 100.f;
+  bool noAlign = false, debug = false, quiet = false;
+  app.add_option("photo", photo, "photo of the fabric (PNG, JPEG, TIFF, ...)")->required();
+  app.add_option("--templates", templates, "one rectangle per stitch type: TYPE:X,Y,W,H in photo pixels")->expected(1, 16);
+  app.add_option("--templates-file", templatesFile, "templates as JSON: {\"templates\": [{\"type\": \"knit\", \"rect\": [x,y,w,h]}]}");
+  app.add_option("--method", method, "likelihood maps: bbsg (default), bbs, ncc or sad")
+      ->check(CLI::IsMember({"bbsg", "bbs", "ncc", "sad"}));
+  app.add_option("--grid", grid, "stitch grid: ilp (default, GLPK) or greedy")->check(CLI::IsMember({"ilp", "greedy"}));
+  app.add_option("-o,--output", outDir, "output directory (default knitscan-out)");
+  app.add_option("--scale", scale, "resize the photo by this factor first")->check(CLI::Range(0.05, 4.0));
+  app.add_option("--ilp-gap", gap, "GLPK relative MIP gap (default 1e-3)")->check(CLI::Range(0.0, 1.0));
+  app.add_option("--ilp-time-limit", timeLimit, "GLPK time limit per ILP in seconds (default 30)")->check(CLI::Range(0.1, 3600.0));
+  app.add_option("--threads", threads, "matching threads (default: all cores)")->check(CLI::Range(1, 1024));
+  app.add_option("--blur", blur, "Gaussian smoothing in pixels before BBS features (default 3)")->check(CLI::Range(0.0, 10.0));
+  app.add_option("--lambda-g", lambdaG, "gradient weight of BBSg, Eq. 4 (default 100)")->check(CLI::Range(0.0, 1e6));
+  app.add_flag("--no-align", noAlign, "skip the rotation of Sec. 4.1");
+  app.add_flag("--debug", debug, "on failure, still write the likelihood maps and the partial grid");
+  app.add_flag("-q,--quiet", quiet, "no progress output");
+  if (auto rc = parseCommandLine(app, argc, argv)) return *rc;
+
+  ProgressBar::installInterruptHandler();
+  ProgressBar bar(quiet);
+  return runReportingErrors("knitscan", [&] {
+    try {
+      std::vector<TemplateSpec> specs;
+      for (const auto& t : templates) specs.push_back(parseTemplate(t));
+      if (!templatesFile.empty())
+        for (auto& t : readTemplateFile(templatesFile)) specs.push_back(t);
+      if (specs.empty()) throw InputError(photo, "--templates", "one template per stitch type (--templates or --templates-file)");
+      if (!fs::exists(photo)) throw InputError(photo, "", "the photo does not exist");
+      const cv::Mat img = cv::imread(photo, cv::IMREAD_COLOR);
+      if (img.empty()) throw InputError(photo, "", "a readable image (PNG, JPEG, TIFF, ...); it is unreadable or corrupt");
+      if (fs::exists(outDir) && !fs::is_directory(outDir)) throw InputError(outDir, "", "an output directory, not a file");
+
+      ScanOptions o;
+      o.match.method = matchMethodFromName(method);
+      o.match.threads = threads;
+      o.match.blurSigma = blur;
+      o.match.lambdaG = lambdaG;
+      o.greedyGrid = grid == "greedy";
+      o.align = !noAlign;
+      o.scale = scale;
+      o.grid.mipGap = gap;
+      o.grid.timeLimitS = timeLimit;
+      o.progress = [&](const std::string& stage, double f) { return bar.update(stage, f); };
+      const ScanResult r = scanPhoto(img, photo, specs, o);
+      bar.finish();
+      for (const auto& w : r.warnings) std::fprintf(stderr, "knitscan: warning: %s\n", w.c_str());
+      writeScanOutputs(outDir, photo, r, o, debug);
+      if (!r.ok()) {
+        std::fprintf(stderr, "knitscan: %s: %s%s\n", photo.c_str(), r.failure.c_str(),
+                     debug ? " (maps and report written for inspection)" : " (rerun with --debug for the maps)");
+        return 3;
+      }
+      if (!quiet) {
+        double total = 0;
+        for (const auto& [name, s] : r.stageSeconds) total += s;
+        std::fprintf(stderr, "knitscan: rotated %.2f deg, grid %d x %d stitches, repeat %d x %d (starting at row %d, col %d), %zu cells corrected, %.2f s; %s/\n",
+                     r.alignment.angleDeg, r.grid.cols, r.grid.rows, r.repeat.cols, r.repeat.rows, r.repeat.startRow + 1,
+                     r.repeat.startCol + 1, r.repeat.correctedCells.size(), total, outDir.c_str());
+      }
+      return 0;
+    } catch (const Cancelled&) {
+      bar.finish();
+      AtomicFile::removeAllPending();
+      std::fprintf(stderr, "knitscan: interrupted\n");
+      return 130;
+    } catch (...) {
+      bar.finish();
+      throw;
+    }
+  });
+}
