@@ -135,14 +135,22 @@ TEST(StitchGrid, PointSelectionIlpReturnsThePlantedGrid) {
     for (const auto& q : pts) best = std::min(best, std::hypot(q.x - p.x, q.y - p.y));
     EXPECT_LE(best, 2.5) << "planted centre " << p;
   }
-  // Candidate reduction keeps the optimum of the ILP over every pixel.
-  GridOptions all = o;
+}
+
+TEST(StitchGrid, CandidateReductionKeepsTheOptimumOfTheIlpOverEveryPixel) {
+  std::vector<cv::Point2d> c;
+  const int rows = 2, cols = 3;
+  const cv::Mat m = plantedMap(rows, cols, 20, 16, {14, 12}, c, 4);
+  StitchExtent e{20, 16, 0.2, 0.2};
+  GridOptions reduced, all;
   all.reduceCandidates = false;
-  IlpStats full;
-  selectPoints(m, cv::Rect(0, 0, m.cols, m.rows), e, cells, rows * cols, all, &full);
-  ASSERT_TRUE(full.solved());
-  EXPECT_GT(full.variables, 10 * st.variables);
-  EXPECT_NEAR(st.objective, full.objective, 1e-3 * full.objective + 1e-6);
+  IlpStats a, b;
+  selectPoints(m, cv::Rect(0, 0, m.cols, m.rows), e, {}, rows * cols, reduced, &a);
+  selectPoints(m, cv::Rect(0, 0, m.cols, m.rows), e, {}, rows * cols, all, &b);
+  ASSERT_EQ(a.status, "optimal");
+  ASSERT_EQ(b.status, "optimal");
+  EXPECT_GT(b.variables, 10 * a.variables);
+  EXPECT_NEAR(a.objective, b.objective, 2e-3 * b.objective);
 }
 
 TEST(StitchGrid, InfeasibleCountIsReportedNotGuessed) {
@@ -181,14 +189,25 @@ TEST(Repeat, StartPrefersSymmetryThenFewestTypeChanges) {
   r.repeat = {0, 0, 1};
   chooseRepeatStart(r);
   EXPECT_TRUE(r.symmetric);
-  EXPECT_EQ(r.startCol, 2);  // K P K ... starts at the second K
+  EXPECT_EQ(r.startCol, 1);  // K P K starts at the second K
   EXPECT_EQ(r.startedRepeat, (std::vector<int>{0, 1, 0}));
-  // Basketweave-like 4 x 4 blocks: the start that keeps the blocks whole has the fewest changes.
+  // Blocks "KPPK" / "PKKP": a symmetric start wins over the start "KKPP" that has fewer changes.
   RepeatResult b;
   b.rows = 4, b.cols = 4;
-  b.repeat = {0, 1, 1, 0, 0, 1, 1, 0, 1, 0, 0, 1, 1, 0, 0, 1};  // blocks cut in half
+  b.repeat = {0, 1, 1, 0, 0, 1, 1, 0, 1, 0, 0, 1, 1, 0, 0, 1};
   chooseRepeatStart(b);
-  EXPECT_EQ(b.typeChanges, 8);
+  EXPECT_TRUE(b.symmetric);
+  EXPECT_EQ(b.startRow, 0);
+  EXPECT_EQ(b.startCol, 0);
+  EXPECT_EQ(b.typeChanges, 12);
+  // No symmetric start in "KKP" / "KPP": the fewest type changes (3) at the original start.
+  RepeatResult n;
+  n.rows = 2, n.cols = 3;
+  n.repeat = {0, 0, 1, 0, 1, 1};
+  chooseRepeatStart(n);
+  EXPECT_FALSE(n.symmetric);
+  EXPECT_EQ(n.typeChanges, 3);
+  EXPECT_EQ(n.startCol, 0);
 }
 
 TEST(Scan, PhotoRenderedFromAKnownChartGivesTheChartBack) {

@@ -1,5 +1,6 @@
 // knitrender as a user runs it: outputs and metadata, and one clear line with exit code 2
 // and no output file for every kind of bad input.
+#include <algorithm>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -241,4 +242,50 @@ TEST_F(Cli, KnitpatternConvertsBetweenForms) {
   Result bad = run("convert " + (dir / "none.txt").string() + " " + (dir / "x.json").string(), KNITPATTERN_EXE);
   EXPECT_EQ(bad.code, 2);
   EXPECT_NE(bad.output.find("none.txt: the pattern file does not exist"), std::string::npos) << bad.output;
+}
+
+TEST_F(Cli, KnitscanRecoversTheChartAndWritesEveryForm) {
+  const std::string photo = std::string(TEST_DATA_DIR) + "/knitscan/photo.png";
+  const fs::path out = dir / "scan";
+  Result r = run(photo + " --templates knit:240,225,40,32 purl:120,225,40,32 -q -o " + out.string(), KNITSCAN_EXE);
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* f : {"pattern.json", "chart.svg", "chart.png", "instructions.txt", "pattern.k", "grid_overlay.png",
+                        "likelihood_knit.png", "likelihood_purl.png", "likelihood_max.png", "report.json"})
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  const knit::Pattern p = knit::loadPattern(out / "pattern.json");
+  EXPECT_EQ(p.repeatWidth(), 6);
+  EXPECT_EQ(p.repeatHeight(), 4);
+  EXPECT_EQ(knit::loadPattern(out / "instructions.txt").chartRows(), p.chartRows());
+  // The recovered pattern renders as a knit patch.
+  fs::copy_file(out / "pattern.json", dir / "scanned.json");
+  fs::path s = write("tiny.json", replaced("\"pattern\": \"stockinette\"", "\"pattern\": \"scanned.json\""));
+  Result k = run(s.string() + " -q --spp 1 -o " + (dir / "t.exr").string());
+  EXPECT_EQ(k.code, 0) << k.output;
+}
+
+TEST_F(Cli, KnitscanRejectsBadInputWithOneLine) {
+  const std::string photo = std::string(TEST_DATA_DIR) + "/knitscan/photo.png";
+  const std::string out = " -q -o " + (dir / "scan").string();
+  const fs::path corrupt = write("corrupt.png", "not a png at all");
+  const fs::path tjson = write("t.json", "{\"templates\": [{\"type\": \"knit\", \"rect\": [1, 2, 3]}]}");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {(dir / "missing.png").string() + " --templates knit:1,1,40,40 purl:50,1,40,40", "missing.png: the photo does not exist"},
+      {corrupt.string() + " --templates knit:1,1,40,40 purl:50,1,40,40", "corrupt.png: a readable image"},
+      {photo + " --templates knit:460,225,40,32 purl:120,225,40,32", "template knit: a rectangle x,y,w,h inside the 480x386 image"},
+      {photo + " --templates knit:240,225,10,10 purl:120,225,40,32", "template knit: at least 12 px a side"},
+      {photo + " --templates knit:240,225,40,32", "one template per stitch type in the photo, at least two"},
+      {photo + " --templates knit:240,225,40", "TYPE:X,Y,W,H"},
+      {photo + " --templates knit:240,225,40,32 knit:120,225,40,32", "template knit: each stitch type once"},
+      {photo + " --templates-file " + tjson.string(), "t.json: /templates/0/rect: [x, y, w, h]"},
+  };
+  for (const auto& [args, want] : cases) {
+    Result r = run(args + out, KNITSCAN_EXE);
+    EXPECT_EQ(r.code, 2) << args << "\n" << r.output;
+    EXPECT_NE(r.output.find(want), std::string::npos) << args << "\n" << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+    EXPECT_FALSE(fs::exists(dir / "scan")) << args;
+  }
+  // Small templates warn (the paper's 30 px minimum) but still scan.
+  Result w = run(photo + " --templates knit:245,230,28,24 purl:125,230,28,24" + out, KNITSCAN_EXE);
+  EXPECT_NE(w.output.find("warning: template knit is 28x24 px"), std::string::npos) << w.output;
 }

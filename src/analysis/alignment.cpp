@@ -2,6 +2,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -39,7 +40,8 @@ Alignment estimateAlignment(const cv::Mat& image, double maxAngleDeg) {
       h[b1] += t * mag;
     }
   // Coarse: the dominant direction of the histogram folded to 90 degrees (a grid has two
-  // perpendicular directions), smoothed over +-10 degrees.
+  // perpendicular directions), smoothed over +-10 degrees. Gradient angles use image axes (y
+  // down), so a grid turned counter-clockwise turns its histogram the other way.
   const int quarter = kBins / 2, maxShift = int(std::round(maxAngleDeg * kBins / 180.0));
   std::vector<double> folded(quarter);
   for (int b = 0; b < quarter; ++b) folded[b] = h[b] + h[b + quarter];
@@ -51,10 +53,11 @@ Alignment estimateAlignment(const cv::Mat& image, double maxAngleDeg) {
     for (int k = -win; k <= win; ++k) v += folded[((s + k) % quarter + quarter) % quarter];
     if (v > best) best = v, coarse = s;
   }
-  // Fine: within +-10 degrees of it, the rotation whose column- and row-mean profiles of the
-  // central square have the most variance (wales and courses line up with the axes).
+  // Fine: the rotation whose column-mean (or row-mean) profile of the central square has the
+  // most variance relative to its median over all rotations: wales (or courses) line up with
+  // the axes. 1 degree steps over the whole range, then 0.1 degree steps around the best.
   const int side = int(std::min(image.cols, image.rows) / std::sqrt(2.0));
-  auto sharpness = [&](double deg) {
+  auto profiles = [&](double deg) {
     cv::Mat R = cv::getRotationMatrix2D(cv::Point2f(float(cx), float(cy)), deg, 1.0);
     R.at<double>(0, 2) -= cx - 0.5 * side;
     R.at<double>(1, 2) -= cy - 0.5 * side;
@@ -65,19 +68,35 @@ Alignment estimateAlignment(const cv::Mat& image, double maxAngleDeg) {
     cv::Scalar m1, s1, m2, s2;
     cv::meanStdDev(colMean, m1, s1);
     cv::meanStdDev(rowMean, m2, s2);
-    return s1[0] * s1[0] + s2[0] * s2[0];
+    return std::make_pair(s1[0] * s1[0], s2[0] * s2[0]);
   };
-  // Gradient angles use image axes (y down): a grid turned counter-clockwise on screen has its
-  // gradient directions turned clockwise, so the coarse rotation is the negated histogram shift.
-  const double coarseDeg = -coarse * 180.0 / kBins;
-  double bestDeg = coarseDeg, bestS = -1;
-  for (double step : {1.0, 0.1}) {
-    const double c0 = bestDeg, range = step == 1.0 ? 10.0 : 1.0;
-    for (double t = c0 - range; t <= c0 + range + 1e-9; t += step) {
-      if (std::abs(t) > maxAngleDeg) continue;
-      // Undo a grid rotation of t: rotate the image by -t.
-      const double v = sharpness(-t);
-      if (v > bestS) bestS = v, bestDeg = t;
+  // A grid turned counter-clockwise by t is made upright by rotating the image by -t.
+  std::vector<double> angles, colVar, rowVar;
+  for (double t = -std::floor(maxAngleDeg); t <= maxAngleDeg + 1e-9; t += 1.0) {
+    const auto [c, r] = profiles(-t);
+    angles.push_back(t), colVar.push_back(c), rowVar.push_back(r);
+  }
+  auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  const double colMed = std::max(1e-12, median(colVar)), rowMed = std::max(1e-12, median(rowVar));
+  double bestDeg = 0, bestS = -1;
+  bool useCols = true;
+  for (size_t i = 0; i < angles.size(); ++i) {
+    if (colVar[i] / colMed > bestS) bestS = colVar[i] / colMed, bestDeg = angles[i], useCols = true;
+    if (rowVar[i] / rowMed > bestS) bestS = rowVar[i] / rowMed, bestDeg = angles[i], useCols = false;
+  }
+  if (bestS < 1.5) {
+    // No profile stands out (fabric without clear wales or courses): the histogram's estimate.
+    bestDeg = -coarse * 180.0 / kBins;
+  } else {
+    const double c0 = bestDeg;
+    double best = -1;
+    for (double t = c0 - 1.0; t <= c0 + 1.0 + 1e-9; t += 0.1) {
+      const auto [c, r] = profiles(-t);
+      const double v = useCols ? c : r;
+      if (v > best) best = v, bestDeg = t;
     }
   }
   Alignment a;

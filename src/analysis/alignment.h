@@ -13,13 +13,15 @@ struct Alignment {
   cv::Size size;        ///< size of the aligned image (the largest upright rectangle inside)
 };
 
-/// The grid angle in two steps. Coarse: an orientation histogram of the photo's gradients
-/// (magnitude-weighted, 0.5 degree bins over 180 degrees, soft-binned, from a centred disc so the
-/// frame's edges do not vote), folded to 90 degrees and smoothed over +-10 degrees; its maximum
-/// within +-maxAngleDeg is the dominant direction. Fine: within 10 degrees of it (1 then 0.1
-/// degree steps), the rotation that maximizes the variance of the column- and row-mean profiles
-/// of the central square, where wales and courses line up with the image axes. Shading makes
-/// the histogram lopsided by a few degrees; the profiles are not fooled by it.
+/// The grid angle. Orientation histogram of the photo's gradients (magnitude-weighted, 0.5
+/// degree bins over 180 degrees, soft-binned, from a centred disc so the frame's edges do not
+/// vote), folded to 90 degrees (a grid has two perpendicular dominant directions) and smoothed
+/// over +-10 degrees: its maximum is the coarse estimate. Shading makes that histogram lopsided
+/// by several degrees, so the angle is decided by projection profiles: over +-maxAngleDeg in 1
+/// degree steps (then 0.1 around the best), the rotation whose column-mean or row-mean profile of
+/// the central square has the most variance relative to its median over all rotations (the wales
+/// or courses line up with an axis). Where no profile stands out by 1.5x, the histogram's
+/// estimate is used.
 Alignment estimateAlignment(const cv::Mat& image, double maxAngleDeg = 30);
 
 /// The photo rotated by the alignment and cropped to its upright rectangle. An alignment of

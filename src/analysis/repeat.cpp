@@ -1,5 +1,6 @@
 #include "analysis/repeat.h"
 
+#include <cmath>
 #include <stdexcept>
 
 namespace knit {
@@ -71,13 +72,21 @@ RepeatResult detectRepeat(const LabelGrid& m, int numTypes) {
   RepeatResult best;
   bool have = false;
   std::vector<int> rep;
+  // A larger repeat (a multiple of the true one above all) always matches D_s or beats it by
+  // absorbing errors into sparsely voted positions, so sizes are ranked by description length:
+  // log2(R C) bits to name each corrected cell plus log2(types) bits per repeat cell.
+  const double cellBits = std::log2(double(m.rows) * m.cols), typeBits = std::log2(double(std::max(2, numTypes)));
+  double bestCost = 0;
   for (int r = 1; r <= m.rows; ++r)
     for (int c = 1; c <= m.cols; ++c) {
       if (!(2 * r <= m.rows || 2 * c <= m.cols)) continue;
       const int d = majorityRepeat(m, numTypes, r, c, rep);
-      const bool better = !have || d < best.distance || (d == best.distance && r + c < best.rows + best.cols);
+      const double cost = d * cellBits + r * c * typeBits;
+      const bool better = !have || cost < bestCost - 1e-9 ||
+                          (std::abs(cost - bestCost) <= 1e-9 && r + c < best.rows + best.cols);
       if (better) {
         have = true;
+        bestCost = cost;
         best.rows = r, best.cols = c, best.distance = d, best.repeat = rep;
       }
     }

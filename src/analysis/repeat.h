@@ -32,7 +32,8 @@ struct RepeatResult {
 /// Sec. 4.5: every repeat size with at least two repeats in one direction (2r <= R or
 /// 2c <= C), the grid partitioned into tiles from the bottom left (the last ones unfinished),
 /// a majority vote per tile position (ties to the type with the larger summed likelihood), the
-/// sizes ranked by D_s, then by the smallest r + c. Sec. 4.6: of the r x c cyclic starts, those
+/// sizes ranked by D_s log2(R C) + r c log2(types) (D_s alone, as the paper ranks, lets a
+/// multiple of the repeat win by absorbing errors), then by the smallest r + c. Sec. 4.6: of the r x c cyclic starts, those
 /// whose repeat is symmetric along x if any, and among them the one with the fewest type
 /// changes (Law of Pragnanz); further ties to the lowest start. Needs a grid of at least 2 x 1.
 RepeatResult detectRepeat(const LabelGrid& m, int numTypes);

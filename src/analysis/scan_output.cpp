@@ -191,7 +191,7 @@ Pattern scannedPattern(const ScanResult& r) {
 }
 
 cv::Mat chartImage(const Pattern& p) {
-  const int s = 24, margin = 44, keyH = 64;
+  const int s = 24, margin = 44, keyH = 84;
   const int W = std::max(p.cols * s + 2 * margin, 420), H = p.rows * s + 2 * margin + keyH;
   cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
   const int x0 = (W - p.cols * s) / 2, y0 = margin;
@@ -223,8 +223,8 @@ cv::Mat chartImage(const Pattern& p) {
   cv::circle(img, cv::Point(margin + 8, ky + 16), 4, ink, cv::FILLED, cv::LINE_AA);
   cv::putText(img, p.inTheRound ? "purl" : "purl on RS, knit on WS", cv::Point(margin + 24, ky + 22), cv::FONT_HERSHEY_SIMPLEX, 0.45, ink,
               1, cv::LINE_AA);
-  cv::rectangle(img, cv::Rect(W / 2 + 20, ky - 14, 16, 16), cv::Scalar(30, 30, 220), 3);
-  cv::putText(img, "repeat", cv::Point(W / 2 + 44, ky), cv::FONT_HERSHEY_SIMPLEX, 0.45, ink, 1, cv::LINE_AA);
+  cv::rectangle(img, cv::Rect(margin, ky + 30, 16, 16), cv::Scalar(30, 30, 220), 3);
+  cv::putText(img, "repeat", cv::Point(margin + 24, ky + 44), cv::FONT_HERSHEY_SIMPLEX, 0.45, ink, 1, cv::LINE_AA);
   return img;
 }
 

@@ -31,7 +31,7 @@ struct GridOptions {
   double mipGap = 1e-3;        ///< GLPK relative MIP gap
   double timeLimitS = 30;      ///< GLPK time limit per ILP
   bool reduceCandidates = true;///< variables only at local maxima of the score (else every pixel)
-  int candidateRadius = 0;     ///< local-maximum neighbourhood radius in map pixels (0: w_min / 6)
+  int candidateRadius = 0;     ///< local-maximum neighbourhood radius in map pixels (0: min(w_min, h_min) / 6)
 };
 
 /// One ILP's outcome.

@@ -152,8 +152,11 @@ int countBestBuddies(const float* const* rows, const float* L, int N, int M, flo
 cv::Mat bbsMap(const cv::Mat& image, const cv::Rect& templ, const MatchOptions& o) {
   const int k = o.patchSize;
   const bool grad = o.method == MatchMethod::BBSg;
-  cv::Mat smooth = image, gray, gx, gy;
-  if (o.blurSigma > 0) cv::GaussianBlur(image, smooth, cv::Size(0, 0), o.blurSigma);
+  cv::Mat smooth, gray, gx, gy;
+  if (o.blurSigma > 0)
+    cv::GaussianBlur(image, smooth, cv::Size(0, 0), o.blurSigma);
+  else
+    smooth = image;
   cv::cvtColor(smooth, gray, cv::COLOR_BGR2GRAY);
   cv::Sobel(gray, gx, CV_32F, 1, 0, 3, 1.0 / 8);
   cv::Sobel(gray, gy, CV_32F, 0, 1, 3, 1.0 / 8);
