@@ -111,7 +111,9 @@ TEST(StitchGrid, StripCountsThePlantedColumns) {
   const cv::Mat m = plantedMap(3, 12, 20, 16, {15, 12}, c, 1);
   GridOptions o;
   const cv::Rect valid(0, 0, m.cols, m.rows);
-  const StripCount s = countAlongStrip(m, valid, 0, 20, 36, 20, 6, 24, o);
+  const StripCount strip = countAlongStrip(m, valid, 0, 20, 36, 20, 6, 24, o);
+  ASSERT_NE(strip.best(), nullptr);
+  const StripSolution& s = *strip.best();
   EXPECT_EQ(s.count, 12);
   ASSERT_EQ(s.positions.size(), 12u);
   for (int i = 0; i < 12; ++i) EXPECT_NEAR(s.positions[i], c[12 + i].x, 2.5);

@@ -289,3 +289,16 @@ TEST_F(Cli, KnitscanRejectsBadInputWithOneLine) {
   Result w = run(photo + " --templates knit:245,230,28,24 purl:125,230,28,24" + out, KNITSCAN_EXE);
   EXPECT_NE(w.output.find("warning: template knit is 28x24 px"), std::string::npos) << w.output;
 }
+
+TEST_F(Cli, KnitscanWithoutAGridExitsThreeAndKeepsTheEvidenceWithDebug) {
+  // The greedy baseline of Sec. 5 places more centres than the 11 x 11 grid has: no pattern.
+  const std::string photo = std::string(TEST_DATA_DIR) + "/knitscan/photo.png";
+  const fs::path out = dir / "scan";
+  Result r = run(photo + " --templates knit:240,225,40,32 purl:120,225,40,32 --grid greedy --debug -q -o " + out.string(),
+                 KNITSCAN_EXE);
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("the greedy search placed"), std::string::npos) << r.output;
+  for (const char* f : {"likelihood_knit.png", "likelihood_max.png", "grid_overlay.png", "report.json"})
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  EXPECT_FALSE(fs::exists(out / "pattern.json"));
+}

@@ -7,7 +7,9 @@
 #include <functional>
 #include <optional>
 
+#include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/progress.h"
 
 namespace knit {
 
@@ -23,14 +25,24 @@ inline std::optional<int> parseCommandLine(CLI::App& app, int argc, char** argv)
 }
 
 /// Runs a command's body, reporting knit::InputError as "tool: file: place: expected" with
-/// exit code 2 and any other exception with exit code 1.
-inline int runReportingErrors(const char* tool, const std::function<int()>& body) {
+/// exit code 2, an interruption (knit::Cancelled) with exit code 130 after removing every
+/// unfinished output, and any other exception with exit code 1. `beforeReport` runs first on
+/// every such exit (e.g. to end a progress line).
+inline int runReportingErrors(const char* tool, const std::function<int()>& body,
+                              const std::function<void()>& beforeReport = {}) {
   try {
     return body();
   } catch (const InputError& e) {
+    if (beforeReport) beforeReport();
     std::fprintf(stderr, "%s: %s\n", tool, e.what());
     return 2;
+  } catch (const Cancelled&) {
+    if (beforeReport) beforeReport();
+    AtomicFile::removeAllPending();
+    std::fprintf(stderr, "%s: interrupted, unfinished outputs removed\n", tool);
+    return 130;
   } catch (const std::exception& e) {
+    if (beforeReport) beforeReport();
     std::fprintf(stderr, "%s: error: %s\n", tool, e.what());
     return 1;
   }

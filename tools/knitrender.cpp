@@ -48,7 +48,7 @@ int main(int argc, char** argv) {
 
   ProgressBar::installInterruptHandler();
   ProgressBar bar(quiet);
-  try {
+  return runReportingErrors("knitrender", [&] {
     Scene scene = loadScene(scenePath);
     for (const auto& w : scene.warnings) std::fprintf(stderr, "knitrender: warning: %s\n", w.c_str());
     if (seed >= 0) scene.integrator.seed = uint64_t(seed);
@@ -125,18 +125,5 @@ int main(int argc, char** argv) {
                    rs.paths / rs.seconds * 1e-6, outPath.c_str(), pngPath.c_str());
     }
     return 0;
-  } catch (const InputError& e) {
-    bar.finish();
-    std::fprintf(stderr, "knitrender: %s\n", e.what());
-    return 2;
-  } catch (const Cancelled&) {
-    bar.finish();
-    AtomicFile::removeAllPending();
-    std::fprintf(stderr, "knitrender: interrupted, no output written\n");
-    return 130;
-  } catch (const std::exception& e) {
-    bar.finish();
-    std::fprintf(stderr, "knitrender: error: %s\n", e.what());
-    return 1;
-  }
+  }, [&] { bar.finish(); });
 }

@@ -88,53 +88,43 @@ int main(int argc, char** argv) {
   ProgressBar::installInterruptHandler();
   ProgressBar bar(quiet);
   return runReportingErrors("knitscan", [&] {
-    try {
-      std::vector<TemplateSpec> specs;
-      for (const auto& t : templates) specs.push_back(parseTemplate(t));
-      if (!templatesFile.empty())
-        for (auto& t : readTemplateFile(templatesFile)) specs.push_back(t);
-      if (specs.empty()) throw InputError(photo, "--templates", "one template per stitch type (--templates or --templates-file)");
-      if (!fs::exists(photo)) throw InputError(photo, "", "the photo does not exist");
-      const cv::Mat img = cv::imread(photo, cv::IMREAD_COLOR);
-      if (img.empty()) throw InputError(photo, "", "a readable image (PNG, JPEG, TIFF, ...); it is unreadable or corrupt");
-      if (fs::exists(outDir) && !fs::is_directory(outDir)) throw InputError(outDir, "", "an output directory, not a file");
+    std::vector<TemplateSpec> specs;
+    for (const auto& t : templates) specs.push_back(parseTemplate(t));
+    if (!templatesFile.empty())
+      for (auto& t : readTemplateFile(templatesFile)) specs.push_back(t);
+    if (specs.empty()) throw InputError(photo, "--templates", "one template per stitch type (--templates or --templates-file)");
+    if (!fs::exists(photo)) throw InputError(photo, "", "the photo does not exist");
+    const cv::Mat img = cv::imread(photo, cv::IMREAD_COLOR);
+    if (img.empty()) throw InputError(photo, "", "a readable image (PNG, JPEG, TIFF, ...); it is unreadable or corrupt");
+    if (fs::exists(outDir) && !fs::is_directory(outDir)) throw InputError(outDir, "", "an output directory, not a file");
 
-      ScanOptions o;
-      o.match.method = matchMethodFromName(method);
-      o.match.threads = threads;
-      o.match.blurSigma = blur;
-      o.match.lambdaG = lambdaG;
-      o.greedyGrid = grid == "greedy";
-      o.align = !noAlign;
-      o.scale = scale;
-      o.grid.mipGap = gap;
-      o.grid.timeLimitS = timeLimit;
-      o.progress = [&](const std::string& stage, double f) { return bar.update(stage, f); };
-      const ScanResult r = scanPhoto(img, photo, specs, o);
-      bar.finish();
-      for (const auto& w : r.warnings) std::fprintf(stderr, "knitscan: warning: %s\n", w.c_str());
-      writeScanOutputs(outDir, photo, r, o, debug);
-      if (!r.ok()) {
-        std::fprintf(stderr, "knitscan: %s: %s%s\n", photo.c_str(), r.failure.c_str(),
-                     debug ? " (maps and report written for inspection)" : " (rerun with --debug for the maps)");
-        return 3;
-      }
-      if (!quiet) {
-        double total = 0;
-        for (const auto& [name, s] : r.stageSeconds) total += s;
-        std::fprintf(stderr, "knitscan: rotated %.2f deg, grid %d x %d stitches, repeat %d x %d (starting at row %d, col %d), %zu cells corrected, %.2f s; %s/\n",
-                     r.alignment.angleDeg, r.grid.cols, r.grid.rows, r.repeat.cols, r.repeat.rows, r.repeat.startRow + 1,
-                     r.repeat.startCol + 1, r.repeat.correctedCells.size(), total, outDir.c_str());
-      }
-      return 0;
-    } catch (const Cancelled&) {
-      bar.finish();
-      AtomicFile::removeAllPending();
-      std::fprintf(stderr, "knitscan: interrupted\n");
-      return 130;
-    } catch (...) {
-      bar.finish();
-      throw;
+    ScanOptions o;
+    o.match.method = matchMethodFromName(method);
+    o.match.threads = threads;
+    o.match.blurSigma = blur;
+    o.match.lambdaG = lambdaG;
+    o.greedyGrid = grid == "greedy";
+    o.align = !noAlign;
+    o.scale = scale;
+    o.grid.mipGap = gap;
+    o.grid.timeLimitS = timeLimit;
+    o.progress = [&](const std::string& stage, double f) { return bar.update(stage, f); };
+    const ScanResult r = scanPhoto(img, photo, specs, o);
+    bar.finish();
+    for (const auto& w : r.warnings) std::fprintf(stderr, "knitscan: warning: %s\n", w.c_str());
+    writeScanOutputs(outDir, photo, r, o, debug);
+    if (!r.ok()) {
+      std::fprintf(stderr, "knitscan: %s: %s%s\n", photo.c_str(), r.failure.c_str(),
+                   debug ? " (maps and report written for inspection)" : " (rerun with --debug for the maps)");
+      return 3;
     }
-  });
+    if (!quiet) {
+      double total = 0;
+      for (const auto& [name, s] : r.stageSeconds) total += s;
+      std::fprintf(stderr, "knitscan: rotated %.2f deg, grid %d x %d stitches, repeat %d x %d (starting at row %d, col %d), %zu cells corrected, %.2f s; %s/\n",
+                   r.alignment.angleDeg, r.grid.cols, r.grid.rows, r.repeat.cols, r.repeat.rows, r.repeat.startRow + 1,
+                   r.repeat.startCol + 1, r.repeat.correctedCells.size(), total, outDir.c_str());
+    }
+    return 0;
+  }, [&] { bar.finish(); });
 }

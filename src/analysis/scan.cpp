@@ -20,25 +20,26 @@ std::string rectText(const cv::Rect& r) {
   return std::to_string(r.x) + "," + std::to_string(r.y) + "," + std::to_string(r.width) + "," + std::to_string(r.height);
 }
 
-/// The strip counts of all templates combined (Sec. 4.4.2): the count with the largest summed
-/// normalized objective, and the strips that chose it.
-int combineCounts(const std::vector<StripCount>& strips, std::vector<const StripCount*>& agreeing) {
-  std::map<int, double> sum;
+/// The strip counts of all templates combined (Sec. 4.4.2): the count of the single best
+/// normalized objective over every strip, the strip that attained it (for the report), and the
+/// strips' solutions at that count (for Sec. 4.4.3). Returns 0 when no strip had a solution.
+int chooseCount(const std::vector<StripCount>& strips, const StripCount*& winner,
+                std::vector<const StripSolution*>& atCount) {
+  const StripSolution* best = nullptr;
+  winner = nullptr;
   for (const auto& s : strips)
-    for (const auto& [n, v] : s.objectives) sum[n] += v;
-  int best = 0;
-  double bestV = -1;
-  for (const auto& [n, v] : sum)
-    if (v > bestV) bestV = v, best = n;
-  agreeing.clear();
+    if (const StripSolution* b = s.best(); b && (!best || b->normalizedObjective > best->normalizedObjective))
+      best = b, winner = &s;
+  atCount.clear();
+  if (!best) return 0;
   for (const auto& s : strips)
-    if (s.count == best) agreeing.push_back(&s);
-  return best;
+    if (const StripSolution* a = s.find(best->count)) atCount.push_back(a);
+  return best->count;
 }
 
 /// Mean spacing of the strips' selected centres and the uncertainty u = max |d - mean| / mean
 /// (Sec. 4.4.3), clamped to [lo, hi]; also the span (first and last centre, averaged).
-void spacing(const std::vector<const StripCount*>& strips, double lo, double hi, double& mean, double& u, double& first,
+void spacing(const std::vector<const StripSolution*>& strips, double lo, double hi, double& mean, double& u, double& first,
              double& last) {
   std::vector<double> d;
   first = last = 0;
@@ -154,6 +155,8 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
     return res;
   }
   std::vector<StripCount> hStrips, vStrips;
+  // Counts from c_min = w / W_max to c_max = 2 w / W_min (Sec. 4.4.2). The lower bound matters:
+  // objective / n rewards fewer, better points, so counts below the true one must be ruled out.
   const double u = o.grid.stripTolerance;
   for (size_t i = 0; i < res.templates.size(); ++i) {
     progress("grid size", double(i) / res.templates.size());
@@ -165,15 +168,16 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
     vStrips.push_back(countAlongStrip(small, valid, 1, int(std::floor(cx - hw)), int(std::ceil(cx + hw)), avgH * d,
                                       int(valid.height / (maxH * d)), int(std::ceil(2 * valid.height / (minH * d))) + 1, o.grid));
   }
-  std::vector<const StripCount*> hAgree, vAgree;
-  const int cols = combineCounts(hStrips, hAgree), rows = combineCounts(vStrips, vAgree);
+  std::vector<const StripSolution*> hAgree, vAgree;
+  const StripCount *hWin, *vWin;
+  const int cols = chooseCount(hStrips, hWin, hAgree), rows = chooseCount(vStrips, vWin, vAgree);
   endStage("grid size");
-  if (cols < 1 || rows < 1 || hAgree.empty() || vAgree.empty()) {
+  if (cols < 1 || rows < 1) {
     res.failure = "no feasible number of stitch columns or rows along the template strips (Sec. 4.4.2)";
     return res;
   }
-  res.columnsStrip = *hAgree.front();
-  res.rowsStrip = *vAgree.front();
+  res.columnsStrip = *hWin;
+  res.rowsStrip = *vWin;
 
   // Sec. 4.4.3: stitch extent and its uncertainty from the strips' solutions.
   StitchExtent e;
@@ -204,6 +208,7 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
   if (o.greedyGrid) {
     centers = greedyCenters(res.merged.score, full, o.greedyThreshold);
     if (int(centers.size()) != rows * cols) {
+      res.grid.rows = rows, res.grid.cols = cols;
       res.grid.centers = centers;
       endStage("grid");
       res.failure = "the greedy search placed " + std::to_string(centers.size()) + " stitch centres, the grid needs " +
@@ -219,6 +224,7 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
       pts = selectPoints(small, valid, e, cells, rows * cols, dense, &ilp);
     }
     if (!ilp.solved()) {
+      res.grid.rows = rows, res.grid.cols = cols;
       res.grid.ilp = ilp;
       endStage("grid");
       res.failure = "the stitch-grid ILP (" + std::to_string(rows) + "x" + std::to_string(cols) + " stitches, " +

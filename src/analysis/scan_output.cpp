@@ -4,7 +4,6 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include <fstream>
 #include <stdexcept>
 
 #include "core/atomic_file.h"
@@ -19,16 +18,6 @@ using json = nlohmann::json;
 void writeImage(const std::filesystem::path& file, const cv::Mat& img) {
   AtomicFile out(file);
   if (!cv::imwrite(out.tempPath().string(), img)) throw std::runtime_error(file.string() + ": write failed");
-  out.commit();
-}
-
-void writeText(const std::filesystem::path& file, const std::string& text) {
-  AtomicFile out(file);
-  {
-    std::ofstream os(out.tempPath(), std::ios::binary);
-    os << text;
-    if (!os) throw std::runtime_error(file.string() + ": write failed");
-  }
   out.commit();
 }
 
@@ -123,9 +112,10 @@ json reportJson(const std::string& photo, const ScanResult& r, const ScanOptions
                  {"rect_aligned", {r.templates[i].x, r.templates[i].y, r.templates[i].width, r.templates[i].height}}});
   j["templates"] = t;
   auto strip = [](const StripCount& s) {
-    json o = {{"count", s.count}, {"normalized_objective", s.normalizedObjective}, {"seconds", s.seconds}};
+    const StripSolution* b = s.best();
+    json o = {{"count", b ? b->count : 0}, {"normalized_objective", b ? b->normalizedObjective : 0.0}, {"seconds", s.seconds}};
     json obj = json::array();
-    for (const auto& [n, v] : s.objectives) obj.push_back({n, v});
+    for (const auto& sol : s.solutions) obj.push_back({sol.count, sol.normalizedObjective});
     o["objective_per_count"] = obj;
     return o;
   };
@@ -250,7 +240,7 @@ void writeScanOutputs(const std::filesystem::path& dir, const std::string& photo
       savePattern(dir / "pattern.k", p);
     }
   }
-  writeText(dir / "report.json", reportJson(photoName, r, o).dump(2) + "\n");
+  writeFileAtomically(dir / "report.json", reportJson(photoName, r, o).dump(2) + "\n");
 }
 
 }  // namespace knit

@@ -229,18 +229,26 @@ StripCount countAlongStrip(const cv::Mat& score, const cv::Rect& valid, int axis
     IlpStats st;
     const std::vector<cv::Point> pts = selectPoints(line, lineValid, e, {}, n, o, &st);
     if (!st.solved()) continue;
-    const double norm = st.objective / n;
-    result.objectives.emplace_back(n, norm);
-    if (norm > result.normalizedObjective) {
-      result.normalizedObjective = norm;
-      result.count = n;
-      result.positions.clear();
-      for (const auto& p : pts) result.positions.push_back(p.x);
-      std::sort(result.positions.begin(), result.positions.end());
-    }
+    StripSolution sol{n, st.objective / n, {}};
+    for (const auto& p : pts) sol.positions.push_back(p.x);
+    std::sort(sol.positions.begin(), sol.positions.end());
+    result.solutions.push_back(std::move(sol));
   }
   result.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   return result;
+}
+
+const StripSolution* StripCount::best() const {
+  const StripSolution* b = nullptr;
+  for (const auto& s : solutions)
+    if (!b || s.normalizedObjective > b->normalizedObjective) b = &s;
+  return b;
+}
+
+const StripSolution* StripCount::find(int n) const {
+  for (const auto& s : solutions)
+    if (s.count == n) return &s;
+  return nullptr;
 }
 
 StitchGrid sortIntoGrid(const std::vector<cv::Point2f>& points, int rows, int cols, const cv::Mat& label,

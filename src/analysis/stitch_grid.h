@@ -25,8 +25,9 @@ struct GridOptions {
   double downsize = 0.5;       ///< likelihood maps are scaled by this before the ILPs (Sec. 5)
   double stripTolerance = 0.25;///< u_y of Sec. 4.4.2: strip half-height beyond the template, and
                                ///< the size uncertainty of the strip ILPs (25% of the template)
-  double minUncertainty = 0.2; ///< floor of u_w, u_h: map pixels are quantized and the strips
-                               ///< sample few stitches
+  double minUncertainty = 0.3; ///< floor of u_w, u_h: map pixels are quantized, candidates
+                               ///< (local maxima) sit up to their radius off the stitch centre,
+                               ///< and the strips sample few stitches
   double maxUncertainty = 0.4;
   double mipGap = 1e-3;        ///< GLPK relative MIP gap
   double timeLimitS = 30;      ///< GLPK time limit per ILP
@@ -53,13 +54,19 @@ std::vector<cv::Point> selectPoints(const cv::Mat& score, const cv::Rect& valid,
 /// Sec. 4.4.2: the count of stitches along a strip of the map (axis 0: a horizontal strip
 /// [from, to) of rows, counting columns; axis 1: a vertical strip of columns, counting rows).
 /// Every count n in [nMin, nMax] is solved as a one-row point selection (the strip's best pixel
-/// per position along it) and scored by its objective / n; the best count wins.
-struct StripCount {
+/// per position along it) and scored by its objective / n.
+struct StripSolution {
   int count = 0;
   double normalizedObjective = 0;
-  std::vector<double> positions;                 ///< selected centres along the strip (map pixels)
-  std::vector<std::pair<int, double>> objectives;///< (n, objective / n) for every feasible n
+  std::vector<double> positions;  ///< selected centres along the strip (map pixels), sorted
+};
+struct StripCount {
+  std::vector<StripSolution> solutions;  ///< one per feasible count, ascending
   double seconds = 0;
+  /// The solution with the largest normalized objective; nullptr when no count was feasible.
+  const StripSolution* best() const;
+  /// The solution for count n, or nullptr.
+  const StripSolution* find(int n) const;
 };
 StripCount countAlongStrip(const cv::Mat& score, const cv::Rect& valid, int axis, int from, int to, double extent,
                            int nMin, int nMax, const GridOptions& o);

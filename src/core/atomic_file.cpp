@@ -2,7 +2,9 @@
 
 #include <unistd.h>
 
+#include <fstream>
 #include <mutex>
+#include <stdexcept>
 #include <set>
 
 namespace knit {
@@ -46,6 +48,16 @@ void AtomicFile::removeAllPending() {
     std::error_code ec;
     std::filesystem::remove(p, ec);
   }
+}
+
+void writeFileAtomically(const std::filesystem::path& file, const std::string& text) {
+  AtomicFile out(file);
+  {
+    std::ofstream os(out.tempPath(), std::ios::binary);
+    os << text;
+    if (!os) throw std::runtime_error(file.string() + ": write failed");
+  }
+  out.commit();
 }
 
 }  // namespace knit

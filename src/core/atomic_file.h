@@ -31,4 +31,8 @@ class AtomicFile {
   bool committed_ = false;
 };
 
+/// Writes `text` to `file` through an AtomicFile; throws std::runtime_error naming the file
+/// when the write fails.
+void writeFileAtomically(const std::filesystem::path& file, const std::string& text);
+
 }  // namespace knit

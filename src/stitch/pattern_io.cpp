@@ -58,16 +58,6 @@ std::string readAll(const std::filesystem::path& file) {
   return ss.str();
 }
 
-void writeAll(const std::filesystem::path& file, const std::string& text) {
-  AtomicFile out(file);
-  {
-    std::ofstream os(out.tempPath(), std::ios::binary);
-    os << text;
-    if (!os) throw std::runtime_error(file.string() + ": write failed");
-  }
-  out.commit();
-}
-
 bool endsWith(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
@@ -455,11 +445,11 @@ Pattern loadPattern(const std::filesystem::path& file) {
 
 void savePattern(const std::filesystem::path& file, const Pattern& p, const std::string& title) {
   const std::string name = file.filename().string();
-  if (endsWith(name, ".json")) writeAll(file, patternJson(p));
-  else if (endsWith(name, "instructions.txt")) writeAll(file, writtenInstructions(p));
-  else if (endsWith(name, ".txt")) writeAll(file, chartText(p));
-  else if (endsWith(name, ".svg")) writeAll(file, chartSvg(p, title));
-  else if (endsWith(name, ".k")) writeAll(file, knitout(p));
+  if (endsWith(name, ".json")) writeFileAtomically(file, patternJson(p));
+  else if (endsWith(name, "instructions.txt")) writeFileAtomically(file, writtenInstructions(p));
+  else if (endsWith(name, ".txt")) writeFileAtomically(file, chartText(p));
+  else if (endsWith(name, ".svg")) writeFileAtomically(file, chartSvg(p, title));
+  else if (endsWith(name, ".k")) writeFileAtomically(file, knitout(p));
   else throw InputError(file.string(), "", "expected a pattern file ending in .json, .txt, instructions.txt, .svg or .k");
 }
 

@@ -100,15 +100,7 @@ std::string yarnParamsJson(const YarnParams& y) {
   return j.dump(2) + "\n";
 }
 
-void saveYarnFile(const std::filesystem::path& file, const YarnParams& p) {
-  AtomicFile out(file);
-  {
-    std::ofstream os(out.tempPath(), std::ios::binary);
-    os << yarnParamsJson(p);
-    if (!os) throw std::runtime_error(file.string() + ": write failed");
-  }
-  out.commit();
-}
+void saveYarnFile(const std::filesystem::path& file, const YarnParams& p) { writeFileAtomically(file, yarnParamsJson(p)); }
 
 void writeFibersObj(const std::filesystem::path& file, const FiberSet& fibers) {
   AtomicFile out(file);
