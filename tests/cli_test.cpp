@@ -302,3 +302,12 @@ TEST_F(Cli, KnitscanWithoutAGridExitsThreeAndKeepsTheEvidenceWithDebug) {
     EXPECT_TRUE(fs::exists(out / f)) << f;
   EXPECT_FALSE(fs::exists(out / "pattern.json"));
 }
+
+TEST_F(Cli, KnitscanRefusesAPhotoWithFewerThanTwoRepeats) {
+  // A 280x225 crop of the test photo: 7 x 7 stitches of a 6 x 4 repeat.
+  const std::string photo = std::string(TEST_DATA_DIR) + "/knitscan/one_repeat.png";
+  Result r = run(photo + " --templates knit:240,64,40,32 purl:120,64,40,32 -q -o " + (dir / "scan").string(), KNITSCAN_EXE);
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("no repeat appears twice"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "scan" / "pattern.json"));
+}
