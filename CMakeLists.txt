@@ -22,6 +22,7 @@ add_subdirectory(src/stitch)
 add_subdirectory(src/volume)
 add_subdirectory(src/render)
 add_subdirectory(src/analysis)
+add_subdirectory(src/evaluation)
 add_subdirectory(tools)
 
 if(KNIT_BUILD_TESTS)

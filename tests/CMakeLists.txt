@@ -52,3 +52,6 @@ target_link_libraries(analysis_test PRIVATE knit_analysis opencv_imgcodecs openc
 
 knit_test(regression_test regression_test.cpp)
 target_link_libraries(regression_test PRIVATE knit_render)
+
+knit_test(evaluation_test evaluation_test.cpp)
+target_link_libraries(evaluation_test PRIVATE knit_evaluation opencv_imgproc)

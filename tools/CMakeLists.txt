@@ -13,3 +13,6 @@ target_link_libraries(knitpattern PRIVATE knit_stitch CLI11::CLI11)
 
 add_executable(knitscan knitscan.cpp)
 target_link_libraries(knitscan PRIVATE knit_analysis knit_cli CLI11::CLI11 opencv_imgcodecs)
+
+add_executable(knitbench knitbench.cpp)
+target_link_libraries(knitbench PRIVATE knit_evaluation knit_cli CLI11::CLI11 opencv_imgcodecs opencv_imgproc)

@@ -12,7 +12,27 @@ namespace {
 constexpr int kBins = 360;  // 0.5 degree bins over [0, 180)
 }
 
-Alignment estimateAlignment(const cv::Mat& image, double maxAngleDeg) {
+namespace {
+/// Power of a profile (a row or column of means) at periods in [lo, hi] pixels: the DFT of the
+/// mean-free profile, summed over those frequencies.
+double bandPower(const cv::Mat& profile, double lo, double hi) {
+  cv::Mat p = profile.reshape(1, 1).clone();
+  p -= cv::mean(p)[0];
+  cv::Mat spec;
+  cv::dft(p, spec, cv::DFT_COMPLEX_OUTPUT);
+  const int n = p.cols;
+  double power = 0;
+  for (int k = 1; k <= n / 2; ++k) {
+    const double period = double(n) / k;
+    if (period < lo || period > hi) continue;
+    const cv::Vec2f c = spec.at<cv::Vec2f>(0, k);
+    power += double(c[0]) * c[0] + double(c[1]) * c[1];
+  }
+  return power;
+}
+}  // namespace
+
+Alignment estimateAlignment(const cv::Mat& image, double maxAngleDeg, cv::Size2d stitch) {
   cv::Mat gray, gx, gy;
   if (image.channels() == 3)
     cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
@@ -53,10 +73,14 @@ Alignment estimateAlignment(const cv::Mat& image, double maxAngleDeg) {
     for (int k = -win; k <= win; ++k) v += folded[((s + k) % quarter + quarter) % quarter];
     if (v > best) best = v, coarse = s;
   }
-  // Fine: the rotation whose column-mean (or row-mean) profile of the central square has the
-  // most variance relative to its median over all rotations: wales (or courses) line up with
-  // the axes. 1 degree steps over the whole range, then 0.1 degree steps around the best.
+  // Fine: the rotation at which the wales (or courses) line up with an image axis, judged by
+  // the column-mean (row-mean) profile of the central square: 1 degree steps over the whole
+  // range, then 0.1 degree steps around the best.
   const int side = int(std::min(image.cols, image.rows) / std::sqrt(2.0));
+  const bool banded = stitch.width > 0 && stitch.height > 0;
+  struct Profiles {
+    double colVar, rowVar, colBand, rowBand;
+  };
   auto profiles = [&](double deg) {
     cv::Mat R = cv::getRotationMatrix2D(cv::Point2f(float(cx), float(cy)), deg, 1.0);
     R.at<double>(0, 2) -= cx - 0.5 * side;
@@ -68,34 +92,56 @@ Alignment estimateAlignment(const cv::Mat& image, double maxAngleDeg) {
     cv::Scalar m1, s1, m2, s2;
     cv::meanStdDev(colMean, m1, s1);
     cv::meanStdDev(rowMean, m2, s2);
-    return std::make_pair(s1[0] * s1[0], s2[0] * s2[0]);
+    Profiles p{s1[0] * s1[0], s2[0] * s2[0], 0, 0};
+    if (banded) {
+      // Wales repeat every stitch width along a row, courses every stitch height; a chart's
+      // motifs (diagonals, blocks) and the lattice's diagonals have other periods.
+      p.colBand = bandPower(colMean, 0.8 * stitch.width, 1.3 * stitch.width);
+      p.rowBand = bandPower(rowMean, 0.8 * stitch.height, 1.3 * stitch.height);
+    }
+    return p;
   };
   // A grid turned counter-clockwise by t is made upright by rotating the image by -t.
-  std::vector<double> angles, colVar, rowVar;
+  std::vector<double> angles;
+  std::vector<Profiles> prof;
   for (double t = -std::floor(maxAngleDeg); t <= maxAngleDeg + 1e-9; t += 1.0) {
-    const auto [c, r] = profiles(-t);
-    angles.push_back(t), colVar.push_back(c), rowVar.push_back(r);
+    angles.push_back(t);
+    prof.push_back(profiles(-t));
   }
-  auto median = [](std::vector<double> v) {
+  auto median = [&](double Profiles::*field) {
+    std::vector<double> v;
+    for (const auto& p : prof) v.push_back(p.*field);
     std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-    return v[v.size() / 2];
+    return std::max(1e-12, v[v.size() / 2]);
   };
-  const double colMed = std::max(1e-12, median(colVar)), rowMed = std::max(1e-12, median(rowVar));
+  const double colMed = median(&Profiles::colVar), rowMed = median(&Profiles::rowVar);
   double bestDeg = 0, bestS = -1;
   bool useCols = true;
-  for (size_t i = 0; i < angles.size(); ++i) {
-    if (colVar[i] / colMed > bestS) bestS = colVar[i] / colMed, bestDeg = angles[i], useCols = true;
-    if (rowVar[i] / rowMed > bestS) bestS = rowVar[i] / rowMed, bestDeg = angles[i], useCols = false;
+  if (banded) {
+    // Wales and courses line up at once only at the grid's angle (one family of diagonal
+    // lattice lines lines up with one axis alone): the geometric mean of both band powers.
+    const double cb = median(&Profiles::colBand), rb = median(&Profiles::rowBand);
+    for (size_t i = 0; i < angles.size(); ++i) {
+      const double c = prof[i].colBand / cb, r = prof[i].rowBand / rb, g = std::sqrt(c * r);
+      if (g > bestS) bestS = g, bestDeg = angles[i], useCols = prof[i].colVar / colMed >= prof[i].rowVar / rowMed;
+    }
+  } else {
+    for (size_t i = 0; i < angles.size(); ++i) {
+      if (prof[i].colVar / colMed > bestS) bestS = prof[i].colVar / colMed, bestDeg = angles[i], useCols = true;
+      if (prof[i].rowVar / rowMed > bestS) bestS = prof[i].rowVar / rowMed, bestDeg = angles[i], useCols = false;
+    }
   }
   if (bestS < 1.5) {
     // No profile stands out (fabric without clear wales or courses): the histogram's estimate.
     bestDeg = -coarse * 180.0 / kBins;
   } else {
-    const double c0 = bestDeg;
+    // Around the best whole degree, the variance of the sharper profile (its every period)
+    // places the angle to 0.1 degree.
+    const double c0 = bestDeg, reach = banded ? 1.5 : 1.0;
     double best = -1;
-    for (double t = c0 - 1.0; t <= c0 + 1.0 + 1e-9; t += 0.1) {
-      const auto [c, r] = profiles(-t);
-      const double v = useCols ? c : r;
+    for (double t = c0 - reach; t <= c0 + reach + 1e-9; t += 0.1) {
+      const Profiles p = profiles(-t);
+      const double v = useCols ? p.colVar : p.rowVar;
       if (v > best) best = v, bestDeg = t;
     }
   }

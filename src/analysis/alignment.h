@@ -21,11 +21,13 @@ struct Alignment {
 /// degree steps (then 0.1 around the best), the rotation whose column-mean or row-mean profile of
 /// the central square has the most variance relative to its median over all rotations (the wales
 /// or courses line up with an axis). Where no profile stands out by 1.5x, the histogram's
-/// estimate is used.
-Alignment estimateAlignment(const cv::Mat& image, double maxAngleDeg = 30);
+/// estimate is used. With the stitch size known (from the templates), a profile's measure is its
+/// power at the stitch periods only (0.7 to 1.45 stitch widths for the column means, heights
+/// for the row means), so that a chart's larger motifs (diagonals, blocks) do not decide.
+Alignment estimateAlignment(const cv::Mat& image, double maxAngleDeg = 30, cv::Size2d stitch = {});
 
 /// The photo rotated by the alignment and cropped to its upright rectangle. An alignment of
 /// less than minAngleDeg is applied as the identity (no resampling).
-cv::Mat applyAlignment(const cv::Mat& image, Alignment& a, double minAngleDeg = 0.25);
+cv::Mat applyAlignment(const cv::Mat& image, Alignment& a, double minAngleDeg = 0.5);
 
 }  // namespace knit

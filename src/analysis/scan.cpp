@@ -104,7 +104,9 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
   // Sec. 4.1: align the stitch grid with the image axes; templates follow their centres.
   progress("align", 0);
   if (o.align) {
-    res.alignment = estimateAlignment(img);
+    cv::Size2d stitch(0, 0);
+    for (const auto& r : rects) stitch.width += r.width / double(rects.size()), stitch.height += r.height / double(rects.size());
+    res.alignment = estimateAlignment(img, 30, stitch);
     res.aligned = applyAlignment(img, res.alignment);
   } else {
     res.alignment.size = img.size();

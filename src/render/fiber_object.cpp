@@ -64,7 +64,8 @@ FiberVolume buildFiberVolume(const Scene& sc, const ProgressFn& progress, BuildS
     const ViewFrustum frustum = ViewFrustum::perspective(sc.camera.position, sc.camera.target, sc.camera.up, sc.camera.fovDeg,
                                                          double(sc.camera.width) / sc.camera.height);
     std::vector<bool> rowSeen(pattern.rows, false);
-    const double margin = std::max(obj.stitchWidthMm, obj.stitchHeightMm);
+    const PatchWarp warp = obj.warp();
+    const double margin = std::max(obj.stitchWidthMm, obj.stitchHeightMm) + warp.maxDisplacement();
     Eigen::Vector3d clipLo = Eigen::Vector3d::Constant(1e30), clipHi = Eigen::Vector3d::Constant(-1e30), lo, hi;
     for (int f : visibleStitches(mesh, shape, obj.yarn.yarnRadius(), frustum, margin)) {
       rowSeen[mesh.faces[f].row] = true;
@@ -75,15 +76,18 @@ FiberVolume buildFiberVolume(const Scene& sc, const ProgressFn& progress, BuildS
     // Only the fibers of those stitches (the view widened by a stitch keeps what casts
     // shadows into it, as the patch is a few mm thick) are voxelized, and 2 mm more for the
     // flyaways that reach into it.
-    clipLo.array() -= 2.0;
-    clipHi.array() += 2.0;
+    clipLo.array() -= 2.0 + warp.maxDisplacement();
+    clipHi.array() += 2.0 + warp.maxDisplacement();
     for (int row = 0; row < pattern.rows; ++row) {
       if (progress && !progress("build", double(row) / pattern.rows)) throw Cancelled{};
       if (!rowSeen[row]) {
         ++st.rowsCulled;
         continue;
       }
-      Centerline centerline(rowCenterline(pattern, shape, row));
+      std::vector<Eigen::Vector3d> points = rowCenterline(pattern, shape, row);
+      if (!warp.identity())
+        for (auto& q : points) q.head<2>() = warp.apply(q.head<2>());
+      Centerline centerline(std::move(points));
       auto t0 = std::chrono::steady_clock::now();
       FiberSet straight = generateYarn(obj.yarn, centerline.length(), deriveSeed(obj.yarn.seed, uint64_t(row)), &fly);
       st.secondsYarn += since(t0);

@@ -25,6 +25,8 @@ float aces(float x) {
 float srgb(float x) { return x <= 0.0031308f ? 12.92f * x : 1.055f * std::pow(x, 1 / 2.4f) - 0.055f; }
 }  // namespace
 
+float displayValue(float linear) { return srgb(aces(linear)); }
+
 void writeExr(const std::filesystem::path& file, const Film& film, const std::map<std::string, std::string>& meta) {
   OIIO::ImageSpec spec(film.width, film.height, 3, OIIO::TypeDesc::FLOAT);
   spec.attribute("compression", "zip");
@@ -37,7 +39,7 @@ void writePng(const std::filesystem::path& file, const Film& film, double exposu
   const float scale = float(std::pow(2.0, exposureEv));
   for (size_t i = 0; i < film.pixels.size(); ++i)
     for (int c = 0; c < 3; ++c)
-      px[3 * i + c] = (unsigned char)std::lround(255.0f * srgb(aces(film.pixels[i][c] * scale)));
+      px[3 * i + c] = (unsigned char)std::lround(255.0f * displayValue(film.pixels[i][c] * scale));
   OIIO::ImageSpec spec(film.width, film.height, 3, OIIO::TypeDesc::UINT8);
   writeImage(file, spec, px.data(), OIIO::TypeDesc::UINT8, "png");
 }

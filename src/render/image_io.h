@@ -13,6 +13,10 @@ namespace knit {
 /// (e.g. "knit:spp").
 void writeExr(const std::filesystem::path& file, const Film& film, const std::map<std::string, std::string>& meta);
 
+/// A linear value as the PNG shows it, in [0, 1]: the ACES filmic curve (Narkowicz 2015), then
+/// sRGB encoding.
+float displayValue(float linear);
+
 /// Writes an sRGB PNG: exposure (stops), the ACES filmic curve (Narkowicz 2015), sRGB encoding.
 void writePng(const std::filesystem::path& file, const Film& film, double exposureEv);
 

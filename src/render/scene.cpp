@@ -108,6 +108,12 @@ void readPatch(Obj o, Scene& sc) {
   }
   p.stitchWidthMm = o.num("stitch_width_mm", p.stitchWidthMm, 0, 100, true);
   p.stitchHeightMm = o.num("stitch_height_mm", p.stitchHeightMm, 0, 100, true);
+  if (o.has("irregularity")) {
+    Obj io(o.raw("irregularity"), o.path("irregularity"), sc.file.string());
+    p.irregularity.stitchJitter = io.num("stitch_jitter", 0, 0, 0.25);
+    p.irregularity.rowJitter = io.num("row_jitter", 0, 0, 0.3);
+    p.irregularity.seed = io.u64("seed", 1);
+  }
   readFiberCommon(o, sc);
 }
 

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "stitch/irregularity.h"
 #include "stitch/loops.h"
 #include "stitch/pattern.h"
 #include "yarn/yarn_params.h"
@@ -51,6 +52,7 @@ struct FiberObject {
   std::string patternName;   ///< name, "chart" or the pattern file path, for reports
   int cols = 12, rows = 12;  ///< size in stitches
   double stitchWidthMm = 4.0, stitchHeightMm = 3.2;
+  Irregularity irregularity;  ///< hand-knit unevenness (none by default)
   // straight_yarn: along x, centred on the origin
   double lengthMm = 24;
   // both
@@ -65,6 +67,8 @@ struct FiberObject {
   double densityScale = 1;        ///< multiplies the physical extinction
 
   Pattern pattern() const { return repeat.tiled(rows, cols); }
+  /// The in-plane displacement of the hand-knit irregularity (identity when there is none).
+  PatchWarp warp() const { return PatchWarp(irregularity, rows, cols, stitchWidthMm, stitchHeightMm); }
   LoopShape loopShape() const { return loopShapeFor(stitchWidthMm, stitchHeightMm, yarn.yarnRadius()); }
   /// Centre of the object (mm): the patch's middle, or the origin for a straight yarn.
   Eigen::Vector3d centre() const;

@@ -1,0 +1,516 @@
+// knitbench: knitscan's evaluation on photos with known charts (Trunz et al. 2019, Sec. 5).
+//   knitbench generate -o DIR [--preset full|ci] [--count N] [--seed S]
+//       renders N photos of random or named knit-purl charts with their ground truth
+//   knitbench evaluate DIR [--configs bbsg,bbs,...] [--check-eg BOUND]
+//       scans every photo with each method/setting: results.csv, summary.md, and the
+//       speed-against-accuracy chart (speed_accuracy.csv/.png)
+//   knitbench sweep -o DIR [--bases N] [--seed S] [--perturbations noise,blur,...]
+//       perturbs a few base renders step by step and charts each method's e_G against it
+#include <CLI/CLI.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <sstream>
+
+#include "analysis/scan.h"
+#include "cli_main.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/random.h"
+#include "evaluation/chart.h"
+#include "evaluation/scan_case.h"
+#include "progress_bar.h"
+
+namespace fs = std::filesystem;
+using namespace knit;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+/// A method or setting compared in the evaluation.
+struct Config {
+  std::string name, description;
+  std::function<void(ScanOptions&)> set;
+};
+
+const std::vector<Config>& configs() {
+  static const std::vector<Config> all = {
+      {"bbsg", "BBSg likelihoods, ILP grid (the default)", [](ScanOptions&) {}},
+      {"bbs", "BBS (Dekel et al.) likelihoods, ILP grid", [](ScanOptions& o) { o.match.method = MatchMethod::BBS; }},
+      {"ncc", "normalized cross-correlation, ILP grid", [](ScanOptions& o) { o.match.method = MatchMethod::NCC; }},
+      {"sad", "sum of absolute differences, ILP grid", [](ScanOptions& o) { o.match.method = MatchMethod::SAD; }},
+      {"bbsg-greedy", "BBSg likelihoods, greedy grid (Sec. 5 baseline)", [](ScanOptions& o) { o.greedyGrid = true; }},
+      {"bbsg-k5", "BBSg with 5x5 patches", [](ScanOptions& o) { o.match.patchSize = 5; }},
+      {"bbsg-full-map", "BBSg, ILP on the full-size map (no 0.5 downsizing)", [](ScanOptions& o) { o.grid.downsize = 1.0; }},
+      {"bbsg-gap5", "BBSg, ILP stopped at a 5% MIP gap", [](ScanOptions& o) { o.grid.mipGap = 0.05; }},
+      {"bbsg-scale0.75", "BBSg on the photo scaled by 0.75", [](ScanOptions& o) { o.scale = 0.75; }},
+      {"bbsg-scale0.5", "BBSg on the photo scaled by 0.5", [](ScanOptions& o) { o.scale = 0.5; }},
+  };
+  return all;
+}
+
+const Config& configByName(const std::string& n) {
+  for (const auto& c : configs())
+    if (c.name == n) return c;
+  std::string list;
+  for (const auto& c : configs()) list += (list.empty() ? "" : ", ") + c.name;
+  throw InputError("--configs", n, "one of " + list);
+}
+
+std::vector<std::string> splitList(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  for (std::string item; std::getline(ss, item, ',');)
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+struct Run {
+  ScanMetrics m;
+  double seconds = 0;
+  std::map<std::string, double> stages;
+};
+
+Run scanCase(const cv::Mat& photo, const std::string& name, const CaseTruth& truth, const Config& cfg, double ilpTimeLimit) {
+  ScanOptions o;
+  o.grid.timeLimitS = ilpTimeLimit;
+  cfg.set(o);
+  const std::vector<TemplateSpec> templates = {{"knit", truth.knitTemplate}, {"purl", truth.purlTemplate}};
+  Run run;
+  const auto t0 = Clock::now();
+  ScanResult res;
+  try {
+    res = scanPhoto(photo, name, templates, o);
+  } catch (const InputError& e) {
+    // A template that the scale makes too small: the scan is refused, which counts as lost.
+    res.failure = e.what();
+  }
+  run.seconds = since(t0);
+  for (const auto& [stage, s] : res.stageSeconds) run.stages[stage] += s;
+  run.m = evaluateScan(res, truth, o.scale);
+  return run;
+}
+
+std::string csvEscape(std::string s) {
+  for (char& c : s)
+    if (c == ',' || c == '\n' || c == '"') c = ';';
+  return s;
+}
+
+/// e_G with a lost grid counted as all wrong, for charts and bounds.
+double eGAllOf(const ScanMetrics& m) { return m.grid.sizeOk ? m.grid.eG : 1.0; }
+
+// ---------------------------------------------------------------------------------------
+int generate(const std::string& outDir, const std::string& presetName, int count, uint64_t seed, int spp, bool quiet) {
+  const BenchPreset preset = presetName == "ci" ? BenchPreset::ci() : BenchPreset::full();
+  if (presetName != "ci" && presetName != "full") throw InputError("--preset", presetName, "full or ci");
+  fs::create_directories(outDir);
+  ProgressBar bar(quiet);
+  const auto start = Clock::now();
+  for (int i = 0; i < count; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "case_%03d", i);
+    const fs::path dir = fs::path(outDir) / name;
+    ScanCase c = drawCase(preset, seed, i);
+    if (spp > 0) c.scene.integrator.spp = spp;
+    // A case already generated from the same scene is kept.
+    if (fs::exists(dir / "truth.json") && fs::exists(dir / "photo.png")) {
+      std::ifstream in(dir / "scene.json");
+      std::stringstream old;
+      old << in.rdbuf();
+      bool readable = true;
+      try {
+        readTruth(dir);
+      } catch (const InputError&) {
+        readable = false;
+      }
+      if (old.str() == c.sceneJson && spp <= 0 && readable) continue;
+    }
+    fs::create_directories(dir);
+    auto progress = [&](const std::string& stage, double f) {
+      // One stage for the whole set, so that the ETA is the set's (each case is build + render).
+      const double part = stage == "render" ? 0.5 + 0.5 * std::clamp(f, 0.0, 1.0) : 0.5 * std::clamp(f, 0.0, 1.0);
+      return bar.update("generate " + std::to_string(count) + " cases", (i + part) / count);
+    };
+    try {
+      writeFileAtomically(dir / "scene.json", c.sceneJson);
+      Film film = renderCase(c, progress);
+      CaseTruth truth = computeTruth(c.scene, c.repeat);
+      cv::Mat img = filmToMat(film);
+      applySensor(img, c.sensor, truth);
+      const cv::Mat photo = toneMap(img);
+      AtomicFile png(dir / "photo.png"), overlay(dir / "truth_overlay.png");
+      if (!cv::imwrite(png.tempPath().string(), photo) || !cv::imwrite(overlay.tempPath().string(), truthOverlay(photo, truth)))
+        throw std::runtime_error(dir.string() + ": cannot write the photo");
+      writeTruth(dir, truth, &c);
+      overlay.commit();
+      png.commit();
+    } catch (...) {
+      fs::remove_all(dir);
+      throw;
+    }
+  }
+  bar.finish();
+  if (!quiet) std::fprintf(stderr, "knitbench: %d cases in %s (%.0f s)\n", count, outDir.c_str(), since(start));
+  return 0;
+}
+
+// ---------------------------------------------------------------------------------------
+struct Summary {
+  int images = 0, sizeOk = 0, repeatOk = 0, withPattern = 0, rowsMis = 0, colsMis = 0;
+  double ePx = 0, eG = 0, eP = 0, eGAll = 0, seconds = 0;
+  int ePxCount = 0;
+  std::map<std::string, double> stages;
+  void add(const Run& r) {
+    ++images;
+    seconds += r.seconds;
+    for (const auto& [k, v] : r.stages) stages[k] += v;
+    if (!std::isnan(r.m.ePx)) ePx += r.m.ePx, ++ePxCount;
+    eGAll += eGAllOf(r.m);
+    rowsMis += r.m.grid.rowsMiscounted;
+    colsMis += r.m.grid.colsMiscounted;
+    repeatOk += r.m.repeatOk;
+    if (r.m.grid.sizeOk) {
+      ++sizeOk;
+      eG += r.m.grid.eG;
+      if (r.m.grid.wrongCorrected >= 0) eP += r.m.grid.eP, ++withPattern;
+    }
+  }
+  double meanEG() const { return sizeOk ? eG / sizeOk : NAN; }
+  double meanEP() const { return withPattern ? eP / withPattern : NAN; }
+};
+
+std::string num(double v, int digits = 3) {
+  if (std::isnan(v)) return "–";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.*f", digits, v);
+  return b;
+}
+
+int evaluate(const std::string& dirName, const std::string& configList, double ilpTimeLimit, double checkEG, bool quiet) {
+  const fs::path dir = dirName;
+  std::vector<fs::path> cases;
+  if (fs::is_directory(dir))
+    for (const auto& e : fs::directory_iterator(dir))
+      if (e.is_directory() && fs::exists(e.path() / "truth.json")) cases.push_back(e.path());
+  std::sort(cases.begin(), cases.end());
+  if (cases.empty()) throw InputError(dirName, "", "a directory of cases written by knitbench generate (case_*/truth.json)");
+  std::vector<const Config*> cfgs;
+  for (const auto& n : splitList(configList)) cfgs.push_back(&configByName(n));
+  if (cfgs.empty()) throw InputError("--configs", configList, "at least one configuration");
+
+  ProgressBar bar(quiet);
+  std::ostringstream csv;
+  csv << "case,config,grid_found,grid_ok,rows_miscounted,cols_miscounted,cells,unmatched,missing,e_px,e_g,e_p,repeat_ok,repeat,angle_error_deg,seconds,align_s,match_s,strips_s,grid_s,repeat_s,failure\n";
+  std::vector<Summary> sums(cfgs.size());
+  const size_t total = cases.size() * cfgs.size();
+  size_t done = 0;
+  for (const auto& cdir : cases) {
+    const CaseTruth truth = readTruth(cdir);
+    const std::string photoFile = (cdir / "photo.png").string();
+    const cv::Mat photo = cv::imread(photoFile, cv::IMREAD_COLOR);
+    if (photo.empty()) throw InputError(photoFile, "", "a readable photo written by knitbench generate");
+    for (size_t k = 0; k < cfgs.size(); ++k) {
+      if (!bar.update("evaluate", double(done) / total)) throw Cancelled{};
+      const Run r = scanCase(photo, photoFile, truth, *cfgs[k], ilpTimeLimit);
+      sums[k].add(r);
+      auto st = [&](const char* s) { auto it = r.stages.find(s); return it == r.stages.end() ? 0.0 : it->second; };
+      csv << cdir.filename().string() << ',' << cfgs[k]->name << ',' << r.m.grid.found << ',' << r.m.grid.sizeOk << ','
+          << r.m.grid.rowsMiscounted << ',' << r.m.grid.colsMiscounted << ',' << r.m.grid.cells << ',' << r.m.grid.unmatched << ','
+          << r.m.grid.missing << ',' << num(r.m.ePx, 4) << ','
+          << num(r.m.grid.found ? r.m.grid.eG : NAN, 4) << ',' << num(r.m.grid.wrongCorrected >= 0 ? r.m.grid.eP : NAN, 4) << ','
+          << r.m.repeatOk << ',' << r.m.repeatCols << 'x' << r.m.repeatRows << ',' << num(r.m.angleErrorDeg, 2) << ',' << num(r.seconds, 3) << ',' << num(st("align"), 3)
+          << ',' << num(st("match"), 3) << ',' << num(st("grid size"), 3) << ',' << num(st("grid"), 3) << ',' << num(st("repeat"), 3) << ','
+          << csvEscape(r.m.failure) << '\n';
+      ++done;
+    }
+  }
+  bar.finish();
+  writeFileAtomically(dir / "results.csv", csv.str());
+
+  std::ostringstream md, sa;
+  md << "| configuration | e_Px | e_G | e_P | grid lost | rows miscounted | columns miscounted | repeat right | e_G, lost = 1 | s per image |\n"
+     << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+  sa << "config,seconds_per_image,e_g_lost_as_1,e_g_found,grid_lost_share\n";
+  ChartSeries points;
+  points.name = "configurations";
+  points.lines = false;
+  for (size_t k = 0; k < cfgs.size(); ++k) {
+    const Summary& s = sums[k];
+    const double n = s.images;
+    md << "| " << cfgs[k]->name << " | " << num(s.ePxCount ? s.ePx / s.ePxCount : NAN) << " | " << num(s.meanEG()) << " | "
+       << num(s.meanEP()) << " | " << num(100.0 * (n - s.sizeOk) / n, 0) << " % | " << num(100.0 * s.rowsMis / n, 0) << " % | "
+       << num(100.0 * s.colsMis / n, 0) << " % | " << num(100.0 * s.repeatOk / n, 0) << " % | " << num(s.eGAll / n) << " | "
+       << num(s.seconds / n, 2) << " |\n";
+    sa << cfgs[k]->name << ',' << num(s.seconds / n, 3) << ',' << num(s.eGAll / n, 4) << ',' << num(s.meanEG(), 4) << ','
+       << num((n - s.sizeOk) / n, 3) << '\n';
+    points.points.emplace_back(s.seconds / n, s.eGAll / n);
+    points.pointLabels.push_back(cfgs[k]->name);
+  }
+  md << "\n" << cases.size() << " images; e_G and e_P over the images whose grid is right (as Table 2 of the paper), "
+     << "e_P where a repeat was found; ILP time limit " << num(ilpTimeLimit, 0) << " s.\n";
+  writeFileAtomically(dir / "summary.md", md.str());
+  writeFileAtomically(dir / "speed_accuracy.csv", sa.str());
+  if (cfgs.size() > 1) {
+    ChartSpec spec;
+    spec.title = "knitscan: time against e_G (" + std::to_string(cases.size()) + " images)";
+    spec.xLabel = "seconds per image (log scale)";
+    spec.yLabel = "mean e_G (lost grid = 1)";
+    spec.logX = true;
+    double yMax = 0;
+    for (const auto& p : points.points) yMax = std::max(yMax, p.y);
+    spec.yMax = std::max(0.05, std::ceil(yMax * 10 + 0.5) / 10);
+    spec.hLines = {0.02};
+    writeChart(dir / "speed_accuracy.png", spec, {points});
+  }
+  std::printf("%s", md.str().c_str());
+  if (checkEG >= 0) {
+    const double eg = sums[0].eGAll / sums[0].images;
+    if (eg > checkEG) {
+      std::fprintf(stderr, "knitbench: %s: mean e_G %.4f (lost grid = 1) exceeds the bound %.4f\n", cfgs[0]->name.c_str(), eg, checkEG);
+      return 1;
+    }
+  }
+  return 0;
+}
+
+// ---------------------------------------------------------------------------------------
+/// A perturbation of the sweep: its levels, ordered from mild to severe.
+struct Perturbation {
+  std::string name, unit;
+  std::vector<double> levels;
+};
+
+const std::vector<Perturbation>& perturbations() {
+  static const std::vector<Perturbation> all = {
+      {"noise", "noise sigma (linear units at 1)", {0, 0.02, 0.05, 0.1, 0.2, 0.4}},
+      {"blur", "Gaussian blur sigma (px)", {0, 1, 2, 3, 4, 6}},
+      {"rotation", "in-plane rotation (deg)", {0, 5, 10, 15, 20, 30}},
+      {"template_size", "template width (px)", {60, 45, 30, 25, 20, 15}},
+      {"underexposure", "exposure (EV)", {0, -1, -2, -3, -4}},
+      {"overexposure", "exposure (EV)", {0, 1, 2, 3, 4}},
+      {"occlusion", "share of stitches occluded", {0, 0.05, 0.1, 0.2, 0.3, 0.4}},
+      {"irregularity", "stitch jitter (stitch sizes; row jitter half of it)", {0, 0.04, 0.08, 0.12, 0.16, 0.2}},
+  };
+  return all;
+}
+
+/// A base photo of the sweep: its linear render (larger than the frame, so that rotated crops
+/// stay inside) and truth.
+struct Base {
+  ScanCase c;
+  cv::Mat linear;
+  CaseTruth truth;
+};
+
+int sweep(const std::string& outDir, int bases, uint64_t seed, const std::string& perturbList, const std::string& methodList,
+          double ilpTimeLimit, bool quiet) {
+  std::vector<const Perturbation*> ps;
+  for (const auto& n : splitList(perturbList)) {
+    const Perturbation* found = nullptr;
+    for (const auto& p : perturbations())
+      if (p.name == n) found = &p;
+    if (!found) {
+      std::string list;
+      for (const auto& p : perturbations()) list += (list.empty() ? "" : ", ") + p.name;
+      throw InputError("--perturbations", n, "one of " + list);
+    }
+    ps.push_back(found);
+  }
+  std::vector<const Config*> methods;
+  for (const auto& n : splitList(methodList)) methods.push_back(&configByName(n));
+  fs::create_directories(outDir);
+
+  // Base cases: upright, sharp, regular, stitch width 40 px; the frame is rendered 1.5x
+  // larger each way and the perturbed photos are crops of its centre.
+  BenchPreset preset = BenchPreset::full();
+  preset.maxRepeat = 6;
+  preset.maxRepeats = 3;
+  preset.maxSide = 420;
+  preset.stitchPxMin = preset.stitchPxMax = 40;
+  preset.maxRotationDeg = preset.maxTiltDeg = 0;
+  preset.maxStitchJitter = preset.maxRowJitter = 0;
+  preset.maxNoise = preset.maxBlurPx = preset.maxExposureEv = 0;
+  preset.spp = 8;
+  const double enlarge = 1.5;
+  bool needIrregular = false;
+  for (auto* p : ps) needIrregular |= p->name == "irregularity";
+
+  ProgressBar bar(quiet);
+  size_t renders = size_t(bases) * (needIrregular ? perturbations().back().levels.size() : 1), rendered = 0;
+  size_t scans = 0, scanned = 0;
+  for (auto* p : ps) scans += p->levels.size() * methods.size() * bases;
+  const double renderWeight = 0.4;  // share of the progress bar for rendering
+  auto renderBase = [&](int b, double jitter) {
+    Base base;
+    base.c = drawCase(preset, seed, b);
+    Scene& sc = base.c.scene;
+    const cv::Size frame(sc.camera.width, sc.camera.height);
+    sc.camera.width = int(std::lround(frame.width * enlarge));
+    sc.camera.height = int(std::lround(frame.height * enlarge));
+    sc.camera.fovDeg = 2 * std::atan(std::tan(sc.camera.fovDeg * M_PI / 360) * enlarge) * 180 / M_PI;
+    sc.object.cols = int(std::ceil(sc.object.cols * enlarge * 1.2)) + 2;
+    sc.object.rows = int(std::ceil(sc.object.rows * enlarge * 1.2)) + 2;
+    const double mmW = sc.object.cols * sc.object.stitchWidthMm, mmH = sc.object.rows * sc.object.stitchHeightMm;
+    const Eigen::Vector3d shift = Eigen::Vector3d(0.5 * mmW, 0.5 * mmH, 0) - sc.camera.target;
+    sc.camera.target += shift;
+    sc.camera.position += shift;
+    sc.object.irregularity.stitchJitter = jitter;
+    sc.object.irregularity.rowJitter = 0.5 * jitter;
+    Film film = renderCase(base.c, [&](const std::string& stage, double f) {
+      const double part = stage == "render" ? 0.5 + 0.5 * std::clamp(f, 0.0, 1.0) : 0.5 * std::clamp(f, 0.0, 1.0);
+      return bar.update("sweep", renderWeight * (rendered + part) / renders + (1 - renderWeight) * double(scanned) / scans);
+    });
+    ++rendered;
+    base.linear = filmToMat(film);
+    base.truth = computeTruth(sc, base.c.repeat);
+    // The frame: the centre crop of the original size.
+    base.c.scene.camera.width = frame.width;
+    base.c.scene.camera.height = frame.height;
+    return base;
+  };
+  std::vector<Base> plain;
+  for (int b = 0; b < bases; ++b) plain.push_back(renderBase(b, 0));
+
+  std::ostringstream csv, md;
+  csv << "perturbation,level,base,method,grid_ok,e_px,e_g,e_p,seconds,failure\n";
+  md << "| perturbation | " ;
+  for (auto* m : methods) md << m->name << " | ";
+  md << "\n| --- |";
+  for (size_t i = 0; i < methods.size(); ++i) md << " --- |";
+  md << "\n";
+  for (auto* p : ps) {
+    std::map<std::string, std::vector<double>> meanEG;  // per method, per level
+    for (size_t li = 0; li < p->levels.size(); ++li) {
+      const double level = p->levels[li];
+      for (int b = 0; b < bases; ++b) {
+        Base base = p->name == "irregularity" && level > 0 ? renderBase(b, level) : plain[b];
+        cv::Mat img = base.linear.clone();
+        CaseTruth truth = base.truth;
+        truth.mask = base.truth.mask.clone();
+        const cv::Size frame(base.c.scene.camera.width, base.c.scene.camera.height);
+        const cv::Point2d centre(0.5 * (img.cols - 1), 0.5 * (img.rows - 1));
+        double angle = 0, scale = 1;
+        if (p->name == "rotation") angle = level;
+        if (p->name == "template_size") scale = level / truth.stitchPx.width;
+        // Rotate about the render's centre, scale, and cut out the frame.
+        cv::Mat A = cv::getRotationMatrix2D(centre, angle, scale);
+        const cv::Size out(int(std::lround(frame.width * scale)), int(std::lround(frame.height * scale)));
+        A.at<double>(0, 2) += 0.5 * (out.width - 1) - centre.x;
+        A.at<double>(1, 2) += 0.5 * (out.height - 1) - centre.y;
+        transformCase(img, truth, A, out);
+        SensorEffects s;
+        s.seed = deriveSeed(seed, 1000 + b);
+        if (p->name == "noise") s.noiseSigma = level;
+        if (p->name == "blur") s.blurSigmaPx = level;
+        if (p->name == "underexposure" || p->name == "overexposure") s.exposureEv = level;
+        if (p->name == "occlusion") s.occludedShare = level;
+        applySensor(img, s, truth);
+        const cv::Mat photo = toneMap(img);
+        if (b == 0) {
+          char name[96];
+          std::snprintf(name, sizeof name, "%s_%g.png", p->name.c_str(), level);
+          cv::imwrite((fs::path(outDir) / name).string(), photo);
+        }
+        for (auto* m : methods) {
+          if (!bar.update("sweep", renderWeight * rendered / renders + (1 - renderWeight) * double(scanned) / scans))
+            throw Cancelled{};
+          const Run r = scanCase(photo, p->name, truth, *m, ilpTimeLimit);
+          ++scanned;
+          auto& v = meanEG[m->name];
+          v.resize(p->levels.size(), 0.0);
+          v[li] += eGAllOf(r.m) / bases;
+          csv << p->name << ',' << level << ',' << b << ',' << m->name << ',' << r.m.grid.sizeOk << ',' << num(r.m.ePx, 4) << ','
+              << num(r.m.grid.found ? r.m.grid.eG : NAN, 4) << ',' << num(r.m.grid.wrongCorrected >= 0 ? r.m.grid.eP : NAN, 4)
+              << ',' << num(r.seconds, 3) << ',' << csvEscape(r.m.failure) << '\n';
+        }
+      }
+    }
+    std::vector<ChartSeries> series;
+    md << "| " << p->name << " (" << p->unit << ") |";
+    for (auto* m : methods) {
+      ChartSeries s;
+      s.name = m->name;
+      const auto& v = meanEG[m->name];
+      std::string breakdown = "beyond " + num(p->levels.back(), 2);
+      for (size_t li = 0; li < v.size(); ++li) {
+        s.points.emplace_back(p->levels[li], v[li]);
+        if (v[li] > 0.1 && breakdown.rfind("beyond", 0) == 0) breakdown = li == 0 ? "fails at " + num(p->levels[0], 2) : num(p->levels[li], 2);
+      }
+      md << ' ' << breakdown << " |";
+      series.push_back(s);
+    }
+    md << "\n";
+    ChartSpec spec;
+    spec.title = "knitscan e_G against " + p->name + " (" + std::to_string(bases) + " photos)";
+    spec.xLabel = p->unit;
+    spec.yLabel = "mean e_G (lost grid = 1)";
+    spec.hLines = {0.1};
+    writeChart(fs::path(outDir) / ("sweep_" + p->name + ".png"), spec, series);
+  }
+  bar.finish();
+  md << "\nBreakdown point: the first level at which the mean e_G over the " << bases
+     << " photos, a lost grid counted as 1, exceeds 0.1.\n";
+  writeFileAtomically(fs::path(outDir) / "sweep.csv", csv.str());
+  writeFileAtomically(fs::path(outDir) / "breakdown.md", md.str());
+  std::printf("%s", md.str().c_str());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"knitbench: knitscan's evaluation on rendered photos with known charts"};
+  app.require_subcommand(1);
+  bool quiet = false;
+
+  auto* gen = app.add_subcommand("generate", "render benchmark photos with their ground truth");
+  std::string genOut, preset = "full";
+  int count = 40, spp = 0;
+  uint64_t seed = 1;
+  gen->add_option("-o,--output", genOut, "output directory")->required();
+  gen->add_option("--preset", preset, "full (up to 800 px, repeats up to 12x12) or ci (a few small photos)")->capture_default_str();
+  gen->add_option("--count", count, "number of photos")->capture_default_str()->check(CLI::Range(1, 100000));
+  gen->add_option("--seed", seed, "seed of the set")->capture_default_str();
+  gen->add_option("--spp", spp, "samples per pixel (default: the preset's)")->check(CLI::Range(1, 1 << 20));
+
+  auto* ev = app.add_subcommand("evaluate", "scan every photo of a set with each configuration and measure it");
+  std::string evDir, configList = "bbsg,bbs,ncc,sad,bbsg-greedy";
+  double ilpTime = 10, checkEG = -1;
+  ev->add_option("DIR", evDir, "directory written by knitbench generate")->required();
+  ev->add_option("--configs", configList, "comma-separated configurations (bbsg, bbs, ncc, sad, bbsg-greedy, bbsg-k5, "
+                                           "bbsg-full-map, bbsg-gap5, bbsg-scale0.75, bbsg-scale0.5)")->capture_default_str();
+  ev->add_option("--ilp-time-limit", ilpTime, "GLPK time limit per ILP (s)")->capture_default_str()->check(CLI::PositiveNumber);
+  ev->add_option("--check-eg", checkEG, "exit 1 if the first configuration's mean e_G (lost grid = 1) exceeds this");
+
+  auto* sw = app.add_subcommand("sweep", "chart each method's e_G against one perturbation at a time");
+  std::string swOut, perturbList = "noise,blur,rotation,template_size,underexposure,overexposure,occlusion,irregularity",
+                     methodList = "bbsg,bbs,ncc,sad";
+  int bases = 3;
+  uint64_t swSeed = 7;
+  sw->add_option("-o,--output", swOut, "output directory")->required();
+  sw->add_option("--bases", bases, "base photos per level")->capture_default_str()->check(CLI::Range(1, 100));
+  sw->add_option("--seed", swSeed, "seed of the base photos")->capture_default_str();
+  sw->add_option("--perturbations", perturbList, "comma-separated perturbations")->capture_default_str();
+  sw->add_option("--methods", methodList, "comma-separated configurations")->capture_default_str();
+  sw->add_option("--ilp-time-limit", ilpTime, "GLPK time limit per ILP (s)")->capture_default_str()->check(CLI::PositiveNumber);
+
+  for (auto* sub : {gen, ev, sw}) sub->add_flag("-q,--quiet", quiet, "no progress output");
+  if (auto code = parseCommandLine(app, argc, argv)) return *code;
+  ProgressBar::installInterruptHandler();
+  return runReportingErrors("knitbench", [&]() -> int {
+    if (*gen) return generate(genOut, preset, count, seed, spp, quiet);
+    if (*ev) return evaluate(evDir, configList, ilpTime, checkEG, quiet);
+    return sweep(swOut, bases, swSeed, perturbList, methodList, ilpTime, quiet);
+  });
+}
