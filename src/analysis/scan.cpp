@@ -172,7 +172,7 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
   }
   std::vector<const StripSolution*> hAgree, vAgree;
   const StripCount *hWin, *vWin;
-  const int cols = chooseCount(hStrips, hWin, hAgree), rows = chooseCount(vStrips, vWin, vAgree);
+  int cols = chooseCount(hStrips, hWin, hAgree), rows = chooseCount(vStrips, vWin, vAgree);
   endStage("grid size");
   if (cols < 1 || rows < 1) {
     res.failure = "no feasible number of stitch columns or rows along the template strips (Sec. 4.4.2)";
@@ -181,43 +181,74 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
   res.columnsStrip = *hWin;
   res.rowsStrip = *vWin;
 
-  // Sec. 4.4.3: stitch extent and its uncertainty from the strips' solutions.
-  StitchExtent e;
-  double x0, x1, y0, y1;
-  spacing(hAgree, o.grid.minUncertainty, o.grid.maxUncertainty, e.w, e.uw, x0, x1);
-  spacing(vAgree, o.grid.minUncertainty, o.grid.maxUncertainty, e.h, e.uh, y0, y1);
-  if (cols == 1) e.w = avgW * d, e.uw = u;
-  if (rows == 1) e.h = avgH * d, e.uh = u;
+  // The counts to try: the winning strip's best, then its runner-up. A column of stitches
+  // whose centres lie just inside the photo's usable area can score nearly as well either way
+  // along a strip, and only the count that matches the whole area keeps Eq. 7 feasible.
+  auto rankedCounts = [](const StripCount& s) {
+    std::vector<const StripSolution*> v;
+    for (const auto& sol : s.solutions) v.push_back(&sol);
+    std::sort(v.begin(), v.end(), [](auto* a, auto* b) { return a->normalizedObjective > b->normalizedObjective; });
+    std::vector<int> out;
+    for (size_t i = 0; i < v.size() && i < 2; ++i) out.push_back(v[i]->count);
+    return out;
+  };
+  std::vector<std::pair<int, int>> attempts;  // (cols, rows)
+  for (int c : rankedCounts(*hWin))
+    for (int r : rankedCounts(*vWin)) attempts.emplace_back(c, r);
+  std::stable_sort(attempts.begin(), attempts.end(), [&](auto a, auto b) {
+    return (a.first != cols) + (a.second != rows) < (b.first != cols) + (b.second != rows);
+  });
+  if (o.greedyGrid) attempts.resize(1);
 
-  // Eq. 8 cells: an r x c regular grid over the span the strips found, each cell a pitch
-  // times (1 - u) wide and high around its regular position.
-  std::vector<cv::Rect> cells;
-  const double px = cols > 1 ? (x1 - x0) / (cols - 1) : e.w, py = rows > 1 ? (y1 - y0) / (rows - 1) : e.h;
-  for (int r = 0; r < rows; ++r)
-    for (int c = 0; c < cols; ++c) {
-      const double cx = x0 + c * px, cy = y0 + r * py;
-      const double hw = 0.5 * px * (1 - e.uw), hh = 0.5 * py * (1 - e.uh);
-      cells.push_back(cv::Rect(cv::Point(int(std::floor(cx - hw)), int(std::floor(cy - hh))),
-                               cv::Point(int(std::ceil(cx + hw)) + 1, int(std::ceil(cy + hh)) + 1)) &
-                      valid);
-    }
-
-  // Sec. 4.4.1 (or the greedy baseline of Sec. 5): the stitch centres.
   progress("grid", 0);
   std::vector<cv::Point2f> centers;
-  StitchExtent full{e.w / d, e.h / d, e.uw, e.uh};
+  StitchExtent e, full;
   IlpStats ilp;
-  if (o.greedyGrid) {
-    centers = greedyCenters(res.merged.score, full, o.greedyThreshold);
-    if (int(centers.size()) != rows * cols) {
-      res.grid.rows = rows, res.grid.cols = cols;
-      res.grid.centers = centers;
-      endStage("grid");
-      res.failure = "the greedy search placed " + std::to_string(centers.size()) + " stitch centres, the grid needs " +
-                    std::to_string(rows) + "x" + std::to_string(cols) + " = " + std::to_string(rows * cols);
-      return res;
+  bool solved = false;
+  for (const auto& [tryCols, tryRows] : attempts) {
+    if (tryCols < 1 || tryRows < 1) continue;
+    // Sec. 4.4.3: stitch extent and its uncertainty from the strips' solutions at this count.
+    for (const auto* strips : {&hStrips, &vStrips}) {
+      auto& agree = strips == &hStrips ? hAgree : vAgree;
+      agree.clear();
+      for (const auto& s : *strips)
+        if (const StripSolution* a = s.find(strips == &hStrips ? tryCols : tryRows)) agree.push_back(a);
     }
-  } else {
+    double x0, x1, y0, y1;
+    spacing(hAgree, o.grid.minUncertainty, o.grid.maxUncertainty, e.w, e.uw, x0, x1);
+    spacing(vAgree, o.grid.minUncertainty, o.grid.maxUncertainty, e.h, e.uh, y0, y1);
+    if (tryCols == 1) e.w = avgW * d, e.uw = u;
+    if (tryRows == 1) e.h = avgH * d, e.uh = u;
+
+    // Eq. 8 cells: an r x c regular grid over the span the strips found, each cell a pitch
+    // times (1 - u) wide and high around its regular position.
+    std::vector<cv::Rect> cells;
+    const double px = tryCols > 1 ? (x1 - x0) / (tryCols - 1) : e.w, py = tryRows > 1 ? (y1 - y0) / (tryRows - 1) : e.h;
+    for (int r = 0; r < tryRows; ++r)
+      for (int c = 0; c < tryCols; ++c) {
+        const double cx = x0 + c * px, cy = y0 + r * py;
+        const double hw = 0.5 * px * (1 - e.uw), hh = 0.5 * py * (1 - e.uh);
+        cells.push_back(cv::Rect(cv::Point(int(std::floor(cx - hw)), int(std::floor(cy - hh))),
+                                 cv::Point(int(std::ceil(cx + hw)) + 1, int(std::ceil(cy + hh)) + 1)) &
+                        valid);
+      }
+    cols = tryCols, rows = tryRows;
+    full = StitchExtent{e.w / d, e.h / d, e.uw, e.uh};
+
+    // Sec. 4.4.1 (or the greedy baseline of Sec. 5): the stitch centres.
+    if (o.greedyGrid) {
+      centers = greedyCenters(res.merged.score, full, o.greedyThreshold);
+      if (int(centers.size()) != rows * cols) {
+        res.grid.rows = rows, res.grid.cols = cols;
+        res.grid.centers = centers;
+        endStage("grid");
+        res.failure = "the greedy search placed " + std::to_string(centers.size()) + " stitch centres, the grid needs " +
+                      std::to_string(rows) + "x" + std::to_string(cols) + " = " + std::to_string(rows * cols);
+        return res;
+      }
+      solved = true;
+      break;
+    }
     std::vector<cv::Point> pts = selectPoints(small, valid, e, cells, rows * cols, o.grid, &ilp);
     if (!ilp.solved() && o.grid.reduceCandidates && o.grid.candidateRadius != 1) {
       // Local maxima of a noisy map can be too sparse for a lattice: retry with 3x3 maxima.
@@ -225,15 +256,19 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
       dense.candidateRadius = 1;
       pts = selectPoints(small, valid, e, cells, rows * cols, dense, &ilp);
     }
-    if (!ilp.solved()) {
-      res.grid.rows = rows, res.grid.cols = cols;
-      res.grid.ilp = ilp;
-      endStage("grid");
-      res.failure = "the stitch-grid ILP (" + std::to_string(rows) + "x" + std::to_string(cols) + " stitches, " +
-                    std::to_string(ilp.variables) + " variables) has no solution: " + ilp.status;
-      return res;
+    if (ilp.solved()) {
+      for (const auto& p : pts) centers.emplace_back(float((p.x + 0.5) / d - 0.5), float((p.y + 0.5) / d - 0.5));
+      solved = true;
+      break;
     }
-    for (const auto& p : pts) centers.emplace_back(float((p.x + 0.5) / d - 0.5), float((p.y + 0.5) / d - 0.5));
+  }
+  if (!solved) {
+    res.grid.rows = rows, res.grid.cols = cols;
+    res.grid.ilp = ilp;
+    endStage("grid");
+    res.failure = "the stitch-grid ILP (" + std::to_string(rows) + "x" + std::to_string(cols) + " stitches, " +
+                  std::to_string(ilp.variables) + " variables) has no solution: " + ilp.status;
+    return res;
   }
   res.grid = sortIntoGrid(centers, rows, cols, res.merged.label, res.merged.score);
   res.grid.extent = full;
