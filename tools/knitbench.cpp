@@ -53,6 +53,8 @@ const std::vector<Config>& configs() {
       {"bbsg-k5", "BBSg with 5x5 patches", [](ScanOptions& o) { o.match.patchSize = 5; }},
       {"bbsg-full-map", "BBSg, ILP on the full-size map (no 0.5 downsizing)", [](ScanOptions& o) { o.grid.downsize = 1.0; }},
       {"bbsg-gap5", "BBSg, ILP stopped at a 5% MIP gap", [](ScanOptions& o) { o.grid.mipGap = 0.05; }},
+      {"bbsg-u0.2", "BBSg, stitch-size uncertainty floored at 0.2 (default 0.3)", [](ScanOptions& o) { o.grid.minUncertainty = 0.2; }},
+      {"bbsg-u0.4", "BBSg, stitch-size uncertainty floored at 0.4", [](ScanOptions& o) { o.grid.minUncertainty = 0.4; o.grid.maxUncertainty = 0.45; }},
       {"bbsg-scale0.75", "BBSg on the photo scaled by 0.75", [](ScanOptions& o) { o.scale = 0.75; }},
       {"bbsg-scale0.5", "BBSg on the photo scaled by 0.5", [](ScanOptions& o) { o.scale = 0.5; }},
   };
@@ -211,7 +213,7 @@ int evaluate(const std::string& dirName, const std::string& configList, double i
 
   ProgressBar bar(quiet);
   std::ostringstream csv;
-  csv << "case,config,grid_found,grid_ok,rows_miscounted,cols_miscounted,cells,unmatched,missing,e_px,e_g,e_p,repeat_ok,repeat,angle_error_deg,seconds,align_s,match_s,strips_s,grid_s,repeat_s,failure\n";
+  csv << "case,config,grid_found,grid_ok,rows_miscounted,cols_miscounted,grid,true_cols,true_rows,cells,unmatched,missing,e_px,e_g,e_p,repeat_ok,repeat,angle_error_deg,seconds,align_s,match_s,strips_s,grid_s,repeat_s,failure\n";
   std::vector<Summary> sums(cfgs.size());
   const size_t total = cases.size() * cfgs.size();
   size_t done = 0;
@@ -226,7 +228,9 @@ int evaluate(const std::string& dirName, const std::string& configList, double i
       sums[k].add(r);
       auto st = [&](const char* s) { auto it = r.stages.find(s); return it == r.stages.end() ? 0.0 : it->second; };
       csv << cdir.filename().string() << ',' << cfgs[k]->name << ',' << r.m.grid.found << ',' << r.m.grid.sizeOk << ','
-          << r.m.grid.rowsMiscounted << ',' << r.m.grid.colsMiscounted << ',' << r.m.grid.cells << ',' << r.m.grid.unmatched << ','
+          << r.m.grid.rowsMiscounted << ',' << r.m.grid.colsMiscounted << ',' << r.m.gridCols << 'x' << r.m.gridRows << ','
+          << r.m.grid.colsTruthMin << '-' << r.m.grid.colsTruthMax << ',' << r.m.grid.rowsTruthMin << '-' << r.m.grid.rowsTruthMax << ','
+          << r.m.grid.cells << ',' << r.m.grid.unmatched << ','
           << r.m.grid.missing << ',' << num(r.m.ePx, 4) << ','
           << num(r.m.grid.found ? r.m.grid.eG : NAN, 4) << ',' << num(r.m.grid.wrongCorrected >= 0 ? r.m.grid.eP : NAN, 4) << ','
           << r.m.repeatOk << ',' << r.m.repeatCols << 'x' << r.m.repeatRows << ',' << num(r.m.angleErrorDeg, 2) << ',' << num(r.seconds, 3) << ',' << num(st("align"), 3)

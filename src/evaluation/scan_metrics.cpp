@@ -146,6 +146,8 @@ ScanMetrics evaluateScan(const ScanResult& res, const CaseTruth& truth, double s
       for (int l : res.repeat.corrected.labels) g.corrected.push_back(typeOf(l));
   }
   out.grid = compareGrid(g, stitches, px, domain);
+  out.gridRows = res.grid.rows;
+  out.gridCols = res.grid.cols;
   out.repeatRows = res.repeat.rows;
   out.repeatCols = res.repeat.cols;
   out.repeatOk = res.repeat.rows == truth.repeatRows && res.repeat.cols == truth.repeatCols;

@@ -78,6 +78,7 @@ struct ScanMetrics {
   GridMetrics grid;
   bool repeatOk = false;  ///< the repeat size equals the chart's smallest repeat
   int repeatRows = 0, repeatCols = 0;
+  int gridRows = 0, gridCols = 0;  ///< the grid size the scan settled on (also when its ILP failed)
   double angleErrorDeg = 0;  ///< |alignment angle - the rows' true direction|, modulo 90 degrees
   std::string failure;
 };
