@@ -32,10 +32,11 @@ target_compile_definitions(cli_test PRIVATE KNITRENDER_EXE="$<TARGET_FILE:knitre
                                             KNITYARN_EXE="$<TARGET_FILE:knityarn>"
                                             KNITPATTERN_EXE="$<TARGET_FILE:knitpattern>"
                                             KNITSCAN_EXE="$<TARGET_FILE:knitscan>"
+                                            KNITBENCH_EXE="$<TARGET_FILE:knitbench>"
                                             VDB_PRINT_EXE="${VDB_PRINT}"
                                             SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes"
                                             TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
-add_dependencies(cli_test knitrender knityarn knitpattern knitscan)
+add_dependencies(cli_test knitrender knityarn knitpattern knitscan knitbench)
 target_link_libraries(cli_test PRIVATE knit_render)
 
 knit_test(yarn_model_test yarn_model_test.cpp)

@@ -311,3 +311,40 @@ TEST_F(Cli, KnitscanRefusesAPhotoWithFewerThanTwoRepeats) {
   EXPECT_NE(r.output.find("no repeat appears twice"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(dir / "scan" / "pattern.json"));
 }
+
+TEST_F(Cli, KnitbenchCiSetKeepsTheDefaultWithinItsRecordedBound) {
+  // The CI-sized benchmark (docs/EVALUATION.md): three rendered photos with their truth; the
+  // default method's mean e_G (a lost grid counting as 1) was 0.000 on it when recorded, and
+  // the bound is the target of 0.02.
+  const fs::path set = dir / "set";
+  Result g = run("generate --preset ci --count 3 --seed 1 -q -o " + set.string(), KNITBENCH_EXE);
+  ASSERT_EQ(g.code, 0) << g.output;
+  for (const char* f : {"scene.json", "photo.png", "truth.json", "mask.png", "truth_overlay.png"})
+    EXPECT_TRUE(fs::exists(set / "case_002" / f)) << f;
+  // The scene of a case renders with knitrender as it stands.
+  Result k = run((set / "case_000" / "scene.json").string() + " -q --spp 1 -o " + (dir / "c.exr").string());
+  EXPECT_EQ(k.code, 0) << k.output;
+  Result e = run("evaluate " + set.string() + " --configs bbsg,ncc --check-eg 0.02 -q", KNITBENCH_EXE);
+  EXPECT_EQ(e.code, 0) << e.output;
+  EXPECT_NE(e.output.find("| bbsg |"), std::string::npos) << e.output;
+  std::ifstream csv(set / "results.csv");
+  const std::string text((std::istreambuf_iterator<char>(csv)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 1 + 3 * 2) << text;
+  for (const char* f : {"summary.md", "speed_accuracy.csv", "speed_accuracy.png"}) EXPECT_TRUE(fs::exists(set / f)) << f;
+}
+
+TEST_F(Cli, KnitbenchRejectsBadInputWithOneLine) {
+  fs::create_directories(dir / "empty");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"evaluate " + (dir / "empty").string(), "a directory of cases written by knitbench generate"},
+      {"generate --preset huge -o " + (dir / "g").string(), "--preset: huge: full or ci"},
+      {"evaluate " + (dir / "empty").string() + " --configs bbsg,xyz", "--configs: xyz: one of bbsg"},
+  };
+  for (const auto& [args, want] : cases) {
+    Result r = run(args + " -q", KNITBENCH_EXE);
+    EXPECT_EQ(r.code, 2) << args << "\n" << r.output;
+    EXPECT_NE(r.output.find(want), std::string::npos) << args << "\n" << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+  }
+  EXPECT_FALSE(fs::exists(dir / "g" / "case_000"));
+}

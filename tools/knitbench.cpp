@@ -200,6 +200,9 @@ std::string num(double v, int digits = 3) {
 }
 
 int evaluate(const std::string& dirName, const std::string& configList, double ilpTimeLimit, double checkEG, bool quiet) {
+  std::vector<const Config*> cfgs;
+  for (const auto& n : splitList(configList)) cfgs.push_back(&configByName(n));
+  if (cfgs.empty()) throw InputError("--configs", configList, "at least one configuration");
   const fs::path dir = dirName;
   std::vector<fs::path> cases;
   if (fs::is_directory(dir))
@@ -207,9 +210,6 @@ int evaluate(const std::string& dirName, const std::string& configList, double i
       if (e.is_directory() && fs::exists(e.path() / "truth.json")) cases.push_back(e.path());
   std::sort(cases.begin(), cases.end());
   if (cases.empty()) throw InputError(dirName, "", "a directory of cases written by knitbench generate (case_*/truth.json)");
-  std::vector<const Config*> cfgs;
-  for (const auto& n : splitList(configList)) cfgs.push_back(&configByName(n));
-  if (cfgs.empty()) throw InputError("--configs", configList, "at least one configuration");
 
   ProgressBar bar(quiet);
   std::ostringstream csv;
