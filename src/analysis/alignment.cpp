@@ -118,13 +118,22 @@ Alignment estimateAlignment(const cv::Mat& image, double maxAngleDeg, cv::Size2d
   double bestDeg = 0, bestS = -1;
   bool useCols = true;
   if (banded) {
-    // Wales and courses line up at once only at the grid's angle (one family of diagonal
-    // lattice lines lines up with one axis alone): the geometric mean of both band powers.
+    // Wales and courses line up at once only at the grid's angle; a family of diagonal lattice
+    // lines, or a chart's diagonal motif, lines up with one axis alone (its band power can be
+    // 40 times the median while the other axis stays below it). So the geometric mean of both
+    // band powers decides among the angles where both exceed their medians, and elsewhere only
+    // if there is no such angle.
     const double cb = median(&Profiles::colBand), rb = median(&Profiles::rowBand);
+    double anyS = -1, anyDeg = 0;
+    bool anyCols = true;
     for (size_t i = 0; i < angles.size(); ++i) {
       const double c = prof[i].colBand / cb, r = prof[i].rowBand / rb, g = std::sqrt(c * r);
-      if (g > bestS) bestS = g, bestDeg = angles[i], useCols = prof[i].colVar / colMed >= prof[i].rowVar / rowMed;
+      // The finer search then follows the sharper of the two profiles.
+      const bool cols = prof[i].colVar / colMed >= prof[i].rowVar / rowMed;
+      if (g > anyS) anyS = g, anyDeg = angles[i], anyCols = cols;
+      if (std::min(c, r) >= 1 && g > bestS) bestS = g, bestDeg = angles[i], useCols = cols;
     }
+    if (bestS < 0) bestS = anyS, bestDeg = anyDeg, useCols = anyCols;
   } else {
     for (size_t i = 0; i < angles.size(); ++i) {
       if (prof[i].colVar / colMed > bestS) bestS = prof[i].colVar / colMed, bestDeg = angles[i], useCols = true;
