@@ -6,6 +6,8 @@
 //       speed-against-accuracy chart (speed_accuracy.csv/.png)
 //   knitbench sweep -o DIR [--bases N] [--seed S] [--perturbations noise,blur,...]
 //       perturbs a few base renders step by step and charts each method's e_G against it
+//   knitbench chart DIR
+//       redraws the charts of an evaluate or sweep directory from its CSV files
 #include <CLI/CLI.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -18,6 +20,7 @@
 #include <fstream>
 #include <functional>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include "analysis/scan.h"
@@ -108,6 +111,9 @@ std::string csvEscape(std::string s) {
     if (c == ',' || c == '\n' || c == '"') c = ';';
   return s;
 }
+
+void drawSpeedAccuracy(const fs::path& dir);
+std::string drawSweep(const fs::path& dir);
 
 /// e_G with a lost grid counted as all wrong, for charts and bounds.
 double eGAllOf(const ScanMetrics& m) { return m.grid.sizeOk ? m.grid.eG : 1.0; }
@@ -245,10 +251,7 @@ int evaluate(const std::string& dirName, const std::string& configList, double i
   std::ostringstream md, sa;
   md << "| configuration | e_Px | e_G | e_P | grid lost | rows miscounted | columns miscounted | repeat right | e_G, lost = 1 | s per image |\n"
      << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
-  sa << "config,seconds_per_image,e_g_lost_as_1,e_g_found,grid_lost_share\n";
-  ChartSeries points;
-  points.name = "configurations";
-  points.lines = false;
+  sa << "config,seconds_per_image,e_g_lost_as_1,e_g_found,grid_lost_share,images\n";
   for (size_t k = 0; k < cfgs.size(); ++k) {
     const Summary& s = sums[k];
     const double n = s.images;
@@ -257,26 +260,13 @@ int evaluate(const std::string& dirName, const std::string& configList, double i
        << num(100.0 * s.colsMis / n, 0) << " % | " << num(100.0 * s.repeatOk / n, 0) << " % | " << num(s.eGAll / n) << " | "
        << num(s.seconds / n, 2) << " |\n";
     sa << cfgs[k]->name << ',' << num(s.seconds / n, 3) << ',' << num(s.eGAll / n, 4) << ',' << num(s.meanEG(), 4) << ','
-       << num((n - s.sizeOk) / n, 3) << '\n';
-    points.points.emplace_back(s.seconds / n, s.eGAll / n);
-    points.pointLabels.push_back(cfgs[k]->name);
+       << num((n - s.sizeOk) / n, 3) << ',' << s.images << '\n';
   }
   md << "\n" << cases.size() << " images; e_G and e_P over the images whose grid is right (as Table 2 of the paper), "
      << "e_P where a repeat was found; ILP time limit " << num(ilpTimeLimit, 0) << " s.\n";
   writeFileAtomically(dir / "summary.md", md.str());
   writeFileAtomically(dir / "speed_accuracy.csv", sa.str());
-  if (cfgs.size() > 1) {
-    ChartSpec spec;
-    spec.title = "knitscan: time against e_G (" + std::to_string(cases.size()) + " images)";
-    spec.xLabel = "seconds per image (log scale)";
-    spec.yLabel = "mean e_G (lost grid = 1)";
-    spec.logX = true;
-    double yMax = 0;
-    for (const auto& p : points.points) yMax = std::max(yMax, p.y);
-    spec.yMax = std::max(0.05, std::ceil(yMax * 10 + 0.5) / 10);
-    spec.hLines = {0.02};
-    writeChart(dir / "speed_accuracy.png", spec, {points});
-  }
+  drawSpeedAccuracy(dir);
   std::printf("%s", md.str().c_str());
   if (checkEG >= 0) {
     const double eg = sums[0].eGAll / sums[0].images;
@@ -307,6 +297,118 @@ const std::vector<Perturbation>& perturbations() {
       {"irregularity", "stitch jitter (stitch sizes; row jitter half of it)", {0, 0.04, 0.08, 0.12, 0.16, 0.2}},
   };
   return all;
+}
+
+/// Rows of a CSV file written by knitbench (no quoted fields).
+std::vector<std::map<std::string, std::string>> readCsv(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in) throw InputError(file.string(), "", "a CSV file written by knitbench");
+  std::vector<std::string> header;
+  std::vector<std::map<std::string, std::string>> rows;
+  for (std::string line; std::getline(in, line);) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string cell; std::getline(ss, cell, ',');) f.push_back(cell);
+    if (header.empty()) {
+      header = f;
+      continue;
+    }
+    std::map<std::string, std::string> row;
+    for (size_t i = 0; i < header.size(); ++i) row[header[i]] = i < f.size() ? f[i] : "";
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+double csvNum(const std::map<std::string, std::string>& row, const std::string& key) {
+  const auto it = row.find(key);
+  if (it == row.end() || it->second.empty() || it->second == "–") return NAN;
+  return std::strtod(it->second.c_str(), nullptr);
+}
+
+/// speed_accuracy.png from speed_accuracy.csv: one point per configuration.
+void drawSpeedAccuracy(const fs::path& dir) {
+  std::vector<ChartSeries> series;
+  double yMax = 0;
+  std::string images = "?";
+  for (const auto& row : readCsv(dir / "speed_accuracy.csv")) {
+    ChartSeries s;
+    s.name = row.at("config");
+    s.lines = false;
+    s.points.emplace_back(csvNum(row, "seconds_per_image"), csvNum(row, "e_g_lost_as_1"));
+    s.pointLabels.push_back(s.name);
+    yMax = std::max(yMax, s.points.back().y);
+    if (row.count("images")) images = row.at("images");
+    series.push_back(s);
+  }
+  if (series.size() < 2) return;
+  ChartSpec spec;
+  spec.title = "knitscan: time against e_G on " + images + " photos (dashed: the 0.02 target)";
+  spec.xLabel = "seconds per image (log scale)";
+  spec.yLabel = "mean e_G, a lost grid counted as 1";
+  spec.logX = true;
+  spec.yMax = std::min(1.0, std::max(0.1, std::ceil(yMax * 5 + 0.25) / 5));
+  spec.hLines = {0.02};
+  writeChart(dir / "speed_accuracy.png", spec, series);
+}
+
+/// sweep_<perturbation>.png and breakdown.md from sweep.csv; returns the breakdown table.
+std::string drawSweep(const fs::path& dir) {
+  const auto rows = readCsv(dir / "sweep.csv");
+  std::vector<std::string> order, methods;
+  std::map<std::string, std::map<std::string, std::map<double, std::pair<double, int>>>> acc;  // p -> method -> level
+  std::set<std::string> basesSeen;
+  for (const auto& r : rows) {
+    const std::string& p = r.at("perturbation");
+    const std::string& m = r.at("method");
+    if (std::find(order.begin(), order.end(), p) == order.end()) order.push_back(p);
+    if (std::find(methods.begin(), methods.end(), m) == methods.end()) methods.push_back(m);
+    basesSeen.insert(r.at("base"));
+    const double eg = r.at("grid_ok") == "1" ? csvNum(r, "e_g") : 1.0;
+    auto& a = acc[p][m][csvNum(r, "level")];
+    a.first += std::isnan(eg) ? 1.0 : eg;
+    a.second += 1;
+  }
+  std::ostringstream md;
+  md << "| perturbation |";
+  for (const auto& m : methods) md << ' ' << m << " |";
+  md << "\n| --- |";
+  for (size_t i = 0; i < methods.size(); ++i) md << " --- |";
+  md << "\n";
+  for (const auto& p : order) {
+    const Perturbation* pert = nullptr;
+    for (const auto& q : perturbations())
+      if (q.name == p) pert = &q;
+    if (!pert) continue;
+    md << "| " << p << " (" << pert->unit << ") |";
+    std::vector<ChartSeries> series;
+    for (const auto& m : methods) {
+      ChartSeries s;
+      s.name = m;
+      std::string breakdown = "none up to " + num(pert->levels.back(), 2);
+      for (double level : pert->levels) {
+        const auto it = acc[p][m].find(level);
+        if (it == acc[p][m].end()) continue;
+        const double mean = it->second.first / it->second.second;
+        s.points.emplace_back(level, mean);
+        if (mean > 0.1 && breakdown.rfind("none", 0) == 0)
+          breakdown = level == pert->levels.front() ? "fails unperturbed" : num(level, 2);
+      }
+      md << ' ' << breakdown << " |";
+      series.push_back(s);
+    }
+    md << "\n";
+    ChartSpec spec;
+    spec.title = "knitscan: e_G against " + p + " (" + std::to_string(basesSeen.size()) + " photos; dashed: 0.1)";
+    spec.xLabel = pert->unit;
+    spec.yLabel = "mean e_G, a lost grid counted as 1";
+    spec.hLines = {0.1};
+    writeChart(dir / ("sweep_" + p + ".png"), spec, series);
+  }
+  md << "\nBreakdown point: the first level at which the mean e_G over the " << basesSeen.size()
+     << " photos, a lost grid counted as 1, exceeds 0.1.\n";
+  writeFileAtomically(dir / "breakdown.md", md.str());
+  return md.str();
 }
 
 /// A base photo of the sweep: its linear render (larger than the frame, so that rotated crops
@@ -386,15 +488,9 @@ int sweep(const std::string& outDir, int bases, uint64_t seed, const std::string
   std::vector<Base> plain;
   for (int b = 0; b < bases; ++b) plain.push_back(renderBase(b, 0));
 
-  std::ostringstream csv, md;
+  std::ostringstream csv;
   csv << "perturbation,level,base,method,grid_ok,e_px,e_g,e_p,seconds,failure\n";
-  md << "| perturbation | " ;
-  for (auto* m : methods) md << m->name << " | ";
-  md << "\n| --- |";
-  for (size_t i = 0; i < methods.size(); ++i) md << " --- |";
-  md << "\n";
   for (auto* p : ps) {
-    std::map<std::string, std::vector<double>> meanEG;  // per method, per level
     for (size_t li = 0; li < p->levels.size(); ++li) {
       const double level = p->levels[li];
       for (int b = 0; b < bases; ++b) {
@@ -431,43 +527,16 @@ int sweep(const std::string& outDir, int bases, uint64_t seed, const std::string
             throw Cancelled{};
           const Run r = scanCase(photo, p->name, truth, *m, ilpTimeLimit);
           ++scanned;
-          auto& v = meanEG[m->name];
-          v.resize(p->levels.size(), 0.0);
-          v[li] += eGAllOf(r.m) / bases;
           csv << p->name << ',' << level << ',' << b << ',' << m->name << ',' << r.m.grid.sizeOk << ',' << num(r.m.ePx, 4) << ','
               << num(r.m.grid.found ? r.m.grid.eG : NAN, 4) << ',' << num(r.m.grid.wrongCorrected >= 0 ? r.m.grid.eP : NAN, 4)
               << ',' << num(r.seconds, 3) << ',' << csvEscape(r.m.failure) << '\n';
         }
       }
     }
-    std::vector<ChartSeries> series;
-    md << "| " << p->name << " (" << p->unit << ") |";
-    for (auto* m : methods) {
-      ChartSeries s;
-      s.name = m->name;
-      const auto& v = meanEG[m->name];
-      std::string breakdown = "beyond " + num(p->levels.back(), 2);
-      for (size_t li = 0; li < v.size(); ++li) {
-        s.points.emplace_back(p->levels[li], v[li]);
-        if (v[li] > 0.1 && breakdown.rfind("beyond", 0) == 0) breakdown = li == 0 ? "fails at " + num(p->levels[0], 2) : num(p->levels[li], 2);
-      }
-      md << ' ' << breakdown << " |";
-      series.push_back(s);
-    }
-    md << "\n";
-    ChartSpec spec;
-    spec.title = "knitscan e_G against " + p->name + " (" + std::to_string(bases) + " photos)";
-    spec.xLabel = p->unit;
-    spec.yLabel = "mean e_G (lost grid = 1)";
-    spec.hLines = {0.1};
-    writeChart(fs::path(outDir) / ("sweep_" + p->name + ".png"), spec, series);
   }
   bar.finish();
-  md << "\nBreakdown point: the first level at which the mean e_G over the " << bases
-     << " photos, a lost grid counted as 1, exceeds 0.1.\n";
   writeFileAtomically(fs::path(outDir) / "sweep.csv", csv.str());
-  writeFileAtomically(fs::path(outDir) / "breakdown.md", md.str());
-  std::printf("%s", md.str().c_str());
+  std::printf("%s", drawSweep(outDir).c_str());
   return 0;
 }
 
@@ -509,12 +578,23 @@ int main(int argc, char** argv) {
   sw->add_option("--methods", methodList, "comma-separated configurations")->capture_default_str();
   sw->add_option("--ilp-time-limit", ilpTime, "GLPK time limit per ILP (s)")->capture_default_str()->check(CLI::PositiveNumber);
 
-  for (auto* sub : {gen, ev, sw}) sub->add_flag("-q,--quiet", quiet, "no progress output");
+  auto* ch = app.add_subcommand("chart", "redraw the charts of an evaluate or sweep directory from its CSV files");
+  std::string chDir;
+  ch->add_option("DIR", chDir, "directory with speed_accuracy.csv or sweep.csv")->required();
+
+  for (auto* sub : {gen, ev, sw, ch}) sub->add_flag("-q,--quiet", quiet, "no progress output");
   if (auto code = parseCommandLine(app, argc, argv)) return *code;
   ProgressBar::installInterruptHandler();
   return runReportingErrors("knitbench", [&]() -> int {
     if (*gen) return generate(genOut, preset, count, seed, spp, quiet);
     if (*ev) return evaluate(evDir, configList, ilpTime, checkEG, quiet);
+    if (*ch) {
+      const bool sa = fs::exists(fs::path(chDir) / "speed_accuracy.csv"), sweepCsv = fs::exists(fs::path(chDir) / "sweep.csv");
+      if (!sa && !sweepCsv) throw InputError(chDir, "", "a directory with speed_accuracy.csv or sweep.csv");
+      if (sa) drawSpeedAccuracy(chDir);
+      if (sweepCsv) std::printf("%s", drawSweep(chDir).c_str());
+      return 0;
+    }
     return sweep(swOut, bases, swSeed, perturbList, methodList, ilpTime, quiet);
   });
 }

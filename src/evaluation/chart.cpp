@@ -13,7 +13,8 @@ namespace knit {
 namespace {
 
 const cv::Scalar kColours[] = {{180, 119, 31}, {14, 127, 255}, {44, 160, 44}, {40, 39, 214}, {189, 103, 148},
-                               {75, 86, 140},  {194, 119, 227}, {127, 127, 127}, {34, 189, 188}, {207, 190, 23}};
+                               {75, 86, 140},  {194, 119, 227}, {127, 127, 127}, {34, 189, 188}, {207, 190, 23},
+                               {0, 0, 0},      {60, 160, 250}};
 
 std::string fmt(double v) {
   char b[32];
@@ -34,7 +35,7 @@ void text(cv::Mat& img, const std::string& s, cv::Point p, double scale = 0.5, i
 
 cv::Mat drawChart(const ChartSpec& spec, const std::vector<ChartSeries>& series) {
   cv::Mat img(spec.size, CV_8UC3, cv::Scalar(255, 255, 255));
-  const int left = 80, right = 230, top = 50, bottom = 70;
+  const int left = 80, right = 230, top = 72, bottom = 70;
   const cv::Rect frame(left, top, spec.size.width - left - right, spec.size.height - top - bottom);
   double xMin = 1e300, xMax = -1e300;
   for (const auto& s : series)
@@ -76,21 +77,36 @@ cv::Mat drawChart(const ChartSpec& spec, const std::vector<ChartSeries>& series)
   for (double y : spec.hLines)
     for (int x = frame.x; x < frame.x + frame.width; x += 12) cv::line(img, {x, py(y)}, {std::min(x + 6, frame.x + frame.width), py(y)}, {90, 90, 200}, 1);
   cv::rectangle(img, frame, {60, 60, 60});
-  text(img, spec.title, {frame.x + frame.width / 2, 30}, 0.6, 1, {0, 0, 0});
+  text(img, spec.title, {frame.x + frame.width / 2, 28}, 0.6, 1, {0, 0, 0});
   text(img, spec.xLabel, {frame.x + frame.width / 2, spec.size.height - 20}, 0.5, 1);
   // The y label, written horizontally above the axis.
-  text(img, spec.yLabel, {8, frame.y - 12}, 0.5, 0);
+  text(img, spec.yLabel, {8, frame.y - 14}, 0.5, 0);
 
+  std::vector<cv::Rect> taken;  // point labels placed so far, so that none covers another
   for (size_t i = 0; i < series.size(); ++i) {
     const auto& s = series[i];
-    const cv::Scalar c = kColours[i % 10];
+    const cv::Scalar c = kColours[i % 12];
     std::vector<cv::Point> pts;
     for (const auto& p : s.points)
       if (!spec.logX || p.x > 0) pts.emplace_back(px(p.x), py(p.y));
     if (s.lines && pts.size() > 1) cv::polylines(img, pts, false, c, 2, cv::LINE_AA);
     for (size_t k = 0; k < pts.size(); ++k) {
       cv::circle(img, pts[k], 5, c, cv::FILLED, cv::LINE_AA);
-      if (k < s.pointLabels.size() && !s.pointLabels[k].empty()) text(img, s.pointLabels[k], pts[k] + cv::Point(8, -6), 0.42, 0, c);
+      if (k < s.pointLabels.size() && !s.pointLabels[k].empty()) {
+        int base = 0;
+        const cv::Size sz = cv::getTextSize(s.pointLabels[k], cv::FONT_HERSHEY_SIMPLEX, 0.42, 1, &base);
+        cv::Point at = pts[k] + cv::Point(8, -6);
+        if (at.x + sz.width > frame.x + frame.width) at.x = pts[k].x - 8 - sz.width;  // keep it inside the frame
+        for (int tries = 0; tries < 8; ++tries) {
+          const cv::Rect box(at.x, at.y - sz.height, sz.width, sz.height + base);
+          bool free = true;
+          for (const auto& t : taken) free = free && (t & box).area() == 0;
+          if (free) break;
+          at.y += tries % 2 ? -(tries + 1) * 8 : (tries + 1) * 8;  // below, above, further below, ...
+        }
+        taken.emplace_back(at.x, at.y - sz.height, sz.width, sz.height + base);
+        text(img, s.pointLabels[k], at, 0.42, 0, c);
+      }
     }
     const int ly = frame.y + 10 + int(i) * 24;
     cv::line(img, {frame.x + frame.width + 15, ly}, {frame.x + frame.width + 40, ly}, c, 2, cv::LINE_AA);
