@@ -356,7 +356,7 @@ void drawSpeedAccuracy(const fs::path& dir) {
 std::string drawSweep(const fs::path& dir) {
   const auto rows = readCsv(dir / "sweep.csv");
   std::vector<std::string> order, methods;
-  std::map<std::string, std::map<std::string, std::map<double, std::pair<double, int>>>> acc;  // p -> method -> level
+  std::map<std::string, std::map<std::string, std::map<double, std::vector<double>>>> acc;  // p -> method -> level -> e_G per photo
   std::set<std::string> basesSeen;
   for (const auto& r : rows) {
     const std::string& p = r.at("perturbation");
@@ -365,9 +365,7 @@ std::string drawSweep(const fs::path& dir) {
     if (std::find(methods.begin(), methods.end(), m) == methods.end()) methods.push_back(m);
     basesSeen.insert(r.at("base"));
     const double eg = r.at("grid_ok") == "1" ? csvNum(r, "e_g") : 1.0;
-    auto& a = acc[p][m][csvNum(r, "level")];
-    a.first += std::isnan(eg) ? 1.0 : eg;
-    a.second += 1;
+    acc[p][m][csvNum(r, "level")].push_back(std::isnan(eg) ? 1.0 : eg);
   }
   std::ostringstream md;
   md << "| perturbation |";
@@ -385,28 +383,41 @@ std::string drawSweep(const fs::path& dir) {
     for (const auto& m : methods) {
       ChartSeries s;
       s.name = m;
-      std::string breakdown = "none up to " + num(pert->levels.back(), 2);
+      std::vector<std::pair<double, double>> medians;  // level, median e_G
       for (double level : pert->levels) {
         const auto it = acc[p][m].find(level);
         if (it == acc[p][m].end()) continue;
-        const double mean = it->second.first / it->second.second;
-        s.points.emplace_back(level, mean);
-        if (mean > 0.1 && breakdown.rfind("none", 0) == 0)
-          breakdown = level == pert->levels.front() ? "fails unperturbed" : num(level, 2);
+        // The median over the photos: a single photo whose grid is lost does not decide.
+        std::vector<double> v = it->second;
+        std::sort(v.begin(), v.end());
+        const double median = v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+        s.points.emplace_back(level, median);
+        medians.emplace_back(level, median);
       }
+      // The breakdown point: the mildest level from which on every level fails (median e_G
+      // above 0.1); failing levels before it, after which the method recovers, are listed.
+      size_t from = medians.size();
+      while (from > 0 && medians[from - 1].second > 0.1) --from;
+      std::string breakdown = from == medians.size() ? "none up to " + num(pert->levels.back(), 2)
+                              : from == 0            ? "fails unperturbed"
+                                                     : num(medians[from].first, 2);
+      std::string isolated;
+      for (size_t i = 0; i < from; ++i)
+        if (medians[i].second > 0.1) isolated += (isolated.empty() ? "" : ", ") + num(medians[i].first, 2);
+      if (!isolated.empty()) breakdown += " (fails at " + isolated + ", recovers after)";
       md << ' ' << breakdown << " |";
       series.push_back(s);
     }
     md << "\n";
     ChartSpec spec;
-    spec.title = "knitscan: e_G against " + p + " (" + std::to_string(basesSeen.size()) + " photos; dashed: 0.1)";
+    spec.title = "knitscan: e_G against " + p + " (median of " + std::to_string(basesSeen.size()) + " photos; dashed: 0.1)";
     spec.xLabel = pert->unit;
-    spec.yLabel = "mean e_G, a lost grid counted as 1";
+    spec.yLabel = "e_G, a lost grid counted as 1";
     spec.hLines = {0.1};
     writeChart(dir / ("sweep_" + p + ".png"), spec, series);
   }
-  md << "\nBreakdown point: the first level at which the mean e_G over the " << basesSeen.size()
-     << " photos, a lost grid counted as 1, exceeds 0.1.\n";
+  md << "\nBreakdown point: the mildest level from which on the median e_G over the " << basesSeen.size()
+     << " photos, a lost grid counted as 1, exceeds 0.1 at every level.\n";
   writeFileAtomically(dir / "breakdown.md", md.str());
   return md.str();
 }
