@@ -348,3 +348,21 @@ TEST_F(Cli, KnitbenchRejectsBadInputWithOneLine) {
   }
   EXPECT_FALSE(fs::exists(dir / "g" / "case_000"));
 }
+
+TEST_F(Cli, KnitbenchSweepWritesItsTableChartAndPhotos) {
+  // One base photo, one perturbation, one method: a row per level, a chart, the breakdown.
+  const fs::path out = dir / "sweep";
+  Result r = run("sweep --bases 1 --perturbations underexposure --methods ncc -q -o " + out.string(), KNITBENCH_EXE);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("| underexposure (exposure (EV)) |"), std::string::npos) << r.output;
+  std::ifstream csv(out / "sweep.csv");
+  const std::string text((std::istreambuf_iterator<char>(csv)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 1 + 5) << text;  // levels 0, -1, -2, -3, -4
+  for (const char* f : {"sweep_underexposure.png", "breakdown.md", "underexposure_0.png", "underexposure_-4.png"})
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  // The charts are redrawn from the CSV alone.
+  fs::remove(out / "sweep_underexposure.png");
+  Result c = run("chart -q " + out.string(), KNITBENCH_EXE);
+  EXPECT_EQ(c.code, 0) << c.output;
+  EXPECT_TRUE(fs::exists(out / "sweep_underexposure.png"));
+}

@@ -531,7 +531,9 @@ int sweep(const std::string& outDir, int bases, uint64_t seed, const std::string
         if (b == 0) {
           char name[96];
           std::snprintf(name, sizeof name, "%s_%g.png", p->name.c_str(), level);
-          cv::imwrite((fs::path(outDir) / name).string(), photo);
+          AtomicFile f(fs::path(outDir) / name);
+          if (!cv::imwrite(f.tempPath().string(), photo)) throw std::runtime_error((fs::path(outDir) / name).string() + ": cannot write");
+          f.commit();
         }
         for (auto* m : methods) {
           if (!bar.update("sweep", renderWeight * rendered / renders + (1 - renderWeight) * double(scanned) / scans))
