@@ -205,62 +205,77 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
   StitchExtent e, full;
   IlpStats ilp;
   bool solved = false;
-  for (const auto& [tryCols, tryRows] : attempts) {
-    if (tryCols < 1 || tryRows < 1) continue;
-    // Sec. 4.4.3: stitch extent and its uncertainty from the strips' solutions at this count.
-    for (const auto* strips : {&hStrips, &vStrips}) {
-      auto& agree = strips == &hStrips ? hAgree : vAgree;
-      agree.clear();
-      for (const auto& s : *strips)
-        if (const StripSolution* a = s.find(strips == &hStrips ? tryCols : tryRows)) agree.push_back(a);
-    }
-    double x0, x1, y0, y1;
-    spacing(hAgree, o.grid.minUncertainty, o.grid.maxUncertainty, e.w, e.uw, x0, x1);
-    spacing(vAgree, o.grid.minUncertainty, o.grid.maxUncertainty, e.h, e.uh, y0, y1);
-    if (tryCols == 1) e.w = avgW * d, e.uw = u;
-    if (tryRows == 1) e.h = avgH * d, e.uh = u;
-
-    // Eq. 8 cells: an r x c regular grid over the span the strips found, each cell a pitch
-    // times (1 - u) wide and high around its regular position.
-    std::vector<cv::Rect> cells;
-    const double px = tryCols > 1 ? (x1 - x0) / (tryCols - 1) : e.w, py = tryRows > 1 ? (y1 - y0) / (tryRows - 1) : e.h;
-    for (int r = 0; r < tryRows; ++r)
-      for (int c = 0; c < tryCols; ++c) {
-        const double cx = x0 + c * px, cy = y0 + r * py;
-        const double hw = 0.5 * px * (1 - e.uw), hh = 0.5 * py * (1 - e.uh);
-        cells.push_back(cv::Rect(cv::Point(int(std::floor(cx - hw)), int(std::floor(cy - hh))),
-                                 cv::Point(int(std::ceil(cx + hw)) + 1, int(std::ceil(cy + hh)) + 1)) &
-                        valid);
+  // When no count is feasible, the whole search is repeated once with the size uncertainty
+  // floored at 0.4 (wider P_max, narrower P_min and cells): on the 30 benchmark photos this
+  // floor lost 2 grids where 0.3 lost 7 (docs/EVALUATION.md).
+  std::vector<GridOptions> floors{o.grid};
+  if (o.widenUncertainty && !o.greedyGrid && o.grid.minUncertainty < 0.4) {
+    GridOptions w = o.grid;
+    w.minUncertainty = 0.4;
+    w.maxUncertainty = std::max(0.45, w.maxUncertainty);
+    floors.push_back(w);
+  }
+  for (size_t fi = 0; fi < floors.size() && !solved; ++fi) {
+    const GridOptions& g = floors[fi];
+    for (const auto& [tryCols, tryRows] : attempts) {
+      if (tryCols < 1 || tryRows < 1) continue;
+      // Sec. 4.4.3: stitch extent and its uncertainty from the strips' solutions at this count.
+      for (const auto* strips : {&hStrips, &vStrips}) {
+        auto& agree = strips == &hStrips ? hAgree : vAgree;
+        agree.clear();
+        for (const auto& s : *strips)
+          if (const StripSolution* a = s.find(strips == &hStrips ? tryCols : tryRows)) agree.push_back(a);
       }
-    cols = tryCols, rows = tryRows;
-    full = StitchExtent{e.w / d, e.h / d, e.uw, e.uh};
+      double x0, x1, y0, y1;
+      spacing(hAgree, g.minUncertainty, g.maxUncertainty, e.w, e.uw, x0, x1);
+      spacing(vAgree, g.minUncertainty, g.maxUncertainty, e.h, e.uh, y0, y1);
+      if (tryCols == 1) e.w = avgW * d, e.uw = u;
+      if (tryRows == 1) e.h = avgH * d, e.uh = u;
 
-    // Sec. 4.4.1 (or the greedy baseline of Sec. 5): the stitch centres.
-    if (o.greedyGrid) {
-      centers = greedyCenters(res.merged.score, full, o.greedyThreshold);
-      if (int(centers.size()) != rows * cols) {
-        res.grid.rows = rows, res.grid.cols = cols;
-        res.grid.centers = centers;
-        endStage("grid");
-        res.failure = "the greedy search placed " + std::to_string(centers.size()) + " stitch centres, the grid needs " +
-                      std::to_string(rows) + "x" + std::to_string(cols) + " = " + std::to_string(rows * cols);
-        return res;
+      // Eq. 8 cells: an r x c regular grid over the span the strips found, each cell a pitch
+      // times (1 - u) wide and high around its regular position.
+      std::vector<cv::Rect> cells;
+      const double px = tryCols > 1 ? (x1 - x0) / (tryCols - 1) : e.w, py = tryRows > 1 ? (y1 - y0) / (tryRows - 1) : e.h;
+      for (int r = 0; r < tryRows; ++r)
+        for (int c = 0; c < tryCols; ++c) {
+          const double cx = x0 + c * px, cy = y0 + r * py;
+          const double hw = 0.5 * px * (1 - e.uw), hh = 0.5 * py * (1 - e.uh);
+          cells.push_back(cv::Rect(cv::Point(int(std::floor(cx - hw)), int(std::floor(cy - hh))),
+                                   cv::Point(int(std::ceil(cx + hw)) + 1, int(std::ceil(cy + hh)) + 1)) &
+                          valid);
+        }
+      cols = tryCols, rows = tryRows;
+      full = StitchExtent{e.w / d, e.h / d, e.uw, e.uh};
+
+      // Sec. 4.4.1 (or the greedy baseline of Sec. 5): the stitch centres.
+      if (o.greedyGrid) {
+        centers = greedyCenters(res.merged.score, full, o.greedyThreshold);
+        if (int(centers.size()) != rows * cols) {
+          res.grid.rows = rows, res.grid.cols = cols;
+          res.grid.centers = centers;
+          endStage("grid");
+          res.failure = "the greedy search placed " + std::to_string(centers.size()) + " stitch centres, the grid needs " +
+                        std::to_string(rows) + "x" + std::to_string(cols) + " = " + std::to_string(rows * cols);
+          return res;
+        }
+        solved = true;
+        break;
       }
-      solved = true;
-      break;
+      std::vector<cv::Point> pts = selectPoints(small, valid, e, cells, rows * cols, g, &ilp);
+      if (!ilp.solved() && g.reduceCandidates && g.candidateRadius != 1) {
+        // Local maxima of a noisy map can be too sparse for a lattice: retry with 3x3 maxima.
+        GridOptions dense = g;
+        dense.candidateRadius = 1;
+        pts = selectPoints(small, valid, e, cells, rows * cols, dense, &ilp);
+      }
+      if (ilp.solved()) {
+        for (const auto& p : pts) centers.emplace_back(float((p.x + 0.5) / d - 0.5), float((p.y + 0.5) / d - 0.5));
+        solved = true;
+        break;
+      }
     }
-    std::vector<cv::Point> pts = selectPoints(small, valid, e, cells, rows * cols, o.grid, &ilp);
-    if (!ilp.solved() && o.grid.reduceCandidates && o.grid.candidateRadius != 1) {
-      // Local maxima of a noisy map can be too sparse for a lattice: retry with 3x3 maxima.
-      GridOptions dense = o.grid;
-      dense.candidateRadius = 1;
-      pts = selectPoints(small, valid, e, cells, rows * cols, dense, &ilp);
-    }
-    if (ilp.solved()) {
-      for (const auto& p : pts) centers.emplace_back(float((p.x + 0.5) / d - 0.5), float((p.y + 0.5) / d - 0.5));
-      solved = true;
-      break;
-    }
+    if (solved && fi > 0)
+      res.warnings.push_back("the grid needed the size uncertainty widened to " + std::to_string(g.minUncertainty).substr(0, 4));
   }
   if (!solved) {
     res.grid.rows = rows, res.grid.cols = cols;

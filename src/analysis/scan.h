@@ -27,6 +27,7 @@ struct ScanOptions {
   GridOptions grid;
   bool align = true;              ///< Sec. 4.1 rotation
   bool greedyGrid = false;        ///< the greedy baseline of Sec. 5 instead of the ILP
+  bool widenUncertainty = true;   ///< retry an infeasible grid with the uncertainty floored at 0.4
   double greedyThreshold = 0.2;   ///< t of Sec. 5
   double scale = 1.0;             ///< the photo is resized by this before anything else
   ProgressFn progress;
