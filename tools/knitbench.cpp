@@ -461,11 +461,14 @@ int sweep(const std::string& outDir, int bases, uint64_t seed, const std::string
   preset.maxNoise = preset.maxBlurPx = preset.maxExposureEv = 0;
   preset.spp = 8;
   const double enlarge = 1.5;
-  bool needIrregular = false;
-  for (auto* p : ps) needIrregular |= p->name == "irregularity";
+  // Renders: each base once, plus one per base and non-zero irregularity level.
+  size_t irregularRenders = 0;
+  for (auto* p : ps)
+    if (p->name == "irregularity")
+      for (double level : p->levels) irregularRenders += level > 0;
 
   ProgressBar bar(quiet);
-  size_t renders = size_t(bases) * (needIrregular ? perturbations().back().levels.size() : 1), rendered = 0;
+  size_t renders = size_t(bases) * (1 + irregularRenders), rendered = 0;
   size_t scans = 0, scanned = 0;
   for (auto* p : ps) scans += p->levels.size() * methods.size() * bases;
   const double renderWeight = 0.4;  // share of the progress bar for rendering
