@@ -4,8 +4,10 @@
 #include <cmath>
 
 #include "stitch/centerline.h"
+#include "stitch/contacts.h"
 #include "stitch/loops.h"
 #include "stitch/pattern.h"
+#include "stitch/relax.h"
 #include "yarn/generator.h"
 
 using namespace knit;
@@ -148,3 +150,104 @@ TEST(Centerline, DeformedFibersKeepTheirDistanceToTheCenterline) {
     }
   EXPECT_GT(checked, 100);
 }
+
+TEST(Contacts, SegmentDistanceOnKnownConfigurations) {
+  using V = Eigen::Vector3d;
+  double u, v;
+  // Skew perpendicular segments 0.7 apart in z, crossing at their middles.
+  EXPECT_NEAR(segmentDistance(V(-1, 0, 0), V(1, 0, 0), V(0, -1, 0.7), V(0, 1, 0.7), u, v), 0.7, 1e-12);
+  EXPECT_NEAR(u, 0.5, 1e-12);
+  EXPECT_NEAR(v, 0.5, 1e-12);
+  // Parallel segments, offset along their axis: the closest points are an overlap's ends.
+  EXPECT_NEAR(segmentDistance(V(0, 0, 0), V(2, 0, 0), V(1, 0.3, 0), V(3, 0.3, 0), u, v), 0.3, 1e-12);
+  // Beyond an end: from endpoint (1,0,0) to endpoint (2,1,0).
+  EXPECT_NEAR(segmentDistance(V(0, 0, 0), V(1, 0, 0), V(2, 1, 0), V(2, 3, 0), u, v), std::sqrt(2.0), 1e-12);
+  EXPECT_EQ(u, 1.0);
+  EXPECT_EQ(v, 0.0);
+}
+
+TEST(Contacts, AdjacentPiecesOfOneYarnAreNotContacts) {
+  // A hairpin: two straight legs 1.2 r apart joined by a half circle of radius 0.6 r. The legs
+  // are a contact (their closest points lie far apart along the yarn); neighbouring samples
+  // of one leg, and the bend itself, are not.
+  const double r = 0.5, rho = 0.6 * r;
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i <= 40; ++i) pts.emplace_back(-10 + 0.25 * i, rho, 0);
+  for (int i = 1; i < 20; ++i) pts.emplace_back(rho * std::sin(M_PI * i / 20), rho * std::cos(M_PI * i / 20), 0);
+  for (int i = 0; i <= 40; ++i) pts.emplace_back(-0.25 * i, -rho, 0);
+  const ContactReport rep = contactReport({pts}, r);
+  EXPECT_NEAR(rep.minDistance, 2 * rho, 1e-9);
+  EXPECT_NEAR(rep.worstOverlap, 2 * r - 2 * rho, 1e-9);
+  for (const auto& p : closeSegmentPairs({pts}, 2 * r, adjacencyWindow(r))) EXPECT_GE(p.distance, 2 * rho - 1e-9);
+  // A straight yarn, however finely sampled, has no contact with itself.
+  std::vector<Eigen::Vector3d> line;
+  for (int i = 0; i <= 200; ++i) line.emplace_back(0.01 * i, 0, 0);
+  EXPECT_EQ(contactReport({line}, r).overlappingPairs, 0u);
+}
+
+TEST(Relax, CatmullRomWeightsArePartitionOfUnityAndC1) {
+  const int cps = 4, n = 3 * cps + 1;
+  // A linear displacement field is reproduced exactly (also at the extrapolated ends), and
+  // one-sided derivatives of a random field agree at control points.
+  std::vector<double> field(n);
+  for (int k = 0; k < n; ++k) field[k] = std::sin(1.7 * k) + 0.3 * k;
+  auto eval = [&](double t, bool linear) {
+    int idx[4];
+    double w[4], sum = 0, val = 0;
+    const int m = controlWeights(t, cps, n, idx, w);
+    for (int q = 0; q < m; ++q) {
+      sum += w[q];
+      val += w[q] * (linear ? 2.0 * idx[q] : field[idx[q]]);
+    }
+    EXPECT_NEAR(sum, 1.0, 1e-12) << t;
+    return val;
+  };
+  for (double t = 0; t <= 3.0; t += 0.01) EXPECT_NEAR(eval(t, true), 2.0 * t * cps, 1e-9) << t;
+  for (int k = 1; k < n - 1; ++k) {
+    const double t = double(k) / cps, h = 1e-6;
+    const double left = (eval(t - h, false) - eval(t - 2 * h, false)) / h;
+    const double right = (eval(t + 2 * h, false) - eval(t + h, false)) / h;
+    EXPECT_NEAR(left, right, 1e-3 * (1 + std::abs(left))) << k;
+    EXPECT_NEAR(eval(t, false), field[k], 1e-12);
+  }
+}
+
+namespace {
+// After relaxation: non-adjacent yarn at least 1.9 radii apart on the rendered polylines, the
+// curve still C1-smooth, every knit loop still in front of the head of the loop below it
+// (purl behind), and the yarn length within the given change.
+void expectRelaxed(const Pattern& p, double maxLengthChange) {
+  const double r = 0.68;
+  const LoopShape s = loopShapeFor(3.6, 2.9, r);
+  RelaxOptions o;
+  o.yarnRadius = r;
+  const RelaxedPatch rp = relaxPatch(p, s, o);
+  const ContactReport before = contactReport(RelaxedPatch(p, s, 0, p.rows, o.controlPerStitch).rows(), r);
+  const ContactReport after = contactReport(rp.rows(), r);
+  EXPECT_LT(before.minDistance, 1.9 * r) << "the template should overlap, or the test shows nothing";
+  EXPECT_GE(after.minDistance, 1.9 * r);
+  EXPECT_DOUBLE_EQ(after.minDistance, rp.stats.after.minDistance);
+  EXPECT_LT(std::abs(rp.stats.lengthChange), maxLengthChange);
+  for (int row = 0; row < p.rows; ++row) {
+    const auto pts = rp.rowCenterline(row);
+    for (size_t i = 2; i < pts.size(); ++i) {
+      Eigen::Vector3d a = (pts[i - 1] - pts[i - 2]).normalized(), b = (pts[i] - pts[i - 1]).normalized();
+      ASSERT_GT(a.dot(b), std::cos(25 * M_PI / 180)) << "row " << row << " sample " << i;
+    }
+    if (row == 0) continue;
+    for (int col = 0; col < p.cols; ++col) {
+      const double leg = rp.point(row, col + 0.25).z(), head = rp.point(row - 1, col + 0.5).z();
+      if (p.at(row, col) == Stitch::Knit) EXPECT_GT(leg, head + r) << row << "," << col;
+      else EXPECT_LT(leg, head - r) << row << "," << col;
+    }
+  }
+}
+}  // namespace
+
+TEST(Relax, StockinetteKeepsYarnTwoRadiiApart) {
+  // The default gauge is tight for this yarn: the template's interlocking yarns come within
+  // 0.74 r; relaxed, the loops deepen and the yarn grows by about a fifth.
+  expectRelaxed(namedPattern("stockinette").tiled(6, 6), 0.3);
+}
+
+TEST(Relax, MixedChartKeepsYarnTwoRadiiApart) { expectRelaxed(mixed(), 0.3); }

@@ -3,10 +3,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <memory>
 
 #include "core/random.h"
 #include "stitch/centerline.h"
 #include "stitch/loops.h"
+#include "stitch/relax.h"
 #include "stitch/stitch_mesh.h"
 #include "yarn/flyaways.h"
 #include "yarn/generator.h"
@@ -78,13 +80,29 @@ FiberVolume buildFiberVolume(const Scene& sc, const ProgressFn& progress, BuildS
     // flyaways that reach into it.
     clipLo.array() -= 2.0 + warp.maxDisplacement();
     clipHi.array() += 2.0 + warp.maxDisplacement();
+    // Relaxation of the rows that are generated, and one more on each side, so the first and
+    // last of them are pressed by their neighbours as in the whole patch.
+    std::unique_ptr<RelaxedPatch> relaxed;
+    if (obj.relax) {
+      const auto first = std::find(rowSeen.begin(), rowSeen.end(), true);
+      const auto last = std::find(rowSeen.rbegin(), rowSeen.rend(), true);
+      if (first != rowSeen.end()) {
+        RelaxOptions ro;
+        ro.yarnRadius = obj.yarn.yarnRadius();
+        const int r0 = std::max(0, int(first - rowSeen.begin()) - 1);
+        const int r1 = std::min(pattern.rows, int(rowSeen.rend() - last) + 1);
+        relaxed = std::make_unique<RelaxedPatch>(relaxPatch(pattern, shape, ro, r0, r1, progress));
+        st.relaxed = true;
+        st.relax = relaxed->stats;
+      }
+    }
     for (int row = 0; row < pattern.rows; ++row) {
       if (progress && !progress("build", double(row) / pattern.rows)) throw Cancelled{};
       if (!rowSeen[row]) {
         ++st.rowsCulled;
         continue;
       }
-      std::vector<Eigen::Vector3d> points = rowCenterline(pattern, shape, row);
+      std::vector<Eigen::Vector3d> points = relaxed ? relaxed->rowCenterline(row) : rowCenterline(pattern, shape, row);
       if (!warp.identity())
         for (auto& q : points) q.head<2>() = warp.apply(q.head<2>());
       Centerline centerline(std::move(points));

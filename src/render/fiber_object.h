@@ -1,10 +1,11 @@
 // The forward path from a scene's fiber object to a voxel medium. For a knit patch: pattern
 // -> loop centerlines -> straight yarn fibers with flyaways (Ch. 5.4) -> fibers deformed
-// along each row -> voxel grids; for a straight yarn, the fibers laid along x.
+// along each row (after the yarn contacts are relaxed, where the scene asks) -> voxel grids; for a straight yarn, the fibers laid along x.
 #pragma once
 
 #include "core/progress.h"
 #include "render/scene.h"
+#include "stitch/relax.h"
 #include "volume/fiber_volume.h"
 
 namespace knit {
@@ -17,6 +18,8 @@ struct BuildStats {
   double fiberVolumeMm3 = 0;   ///< volume of all fibers (length x cross-section)
   double voxelSizeMm = 0;
   double secondsYarn = 0, secondsDeform = 0, secondsVoxelize = 0;
+  bool relaxed = false;        ///< yarn contacts were relaxed (scene key "relax")
+  RelaxStats relax;            ///< of the relaxed rows: contacts before and after, length change, time
 };
 
 /// The voxel size the object is modeled at: the scene's value, or for "auto" the camera's

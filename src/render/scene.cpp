@@ -114,6 +114,7 @@ void readPatch(Obj o, Scene& sc) {
     p.irregularity.rowJitter = io.num("row_jitter", 0, 0, 0.3);
     p.irregularity.seed = io.u64("seed", 1);
   }
+  p.relax = o.boolean("relax", false);
   readFiberCommon(o, sc);
 }
 

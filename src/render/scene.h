@@ -53,6 +53,7 @@ struct FiberObject {
   int cols = 12, rows = 12;  ///< size in stitches
   double stitchWidthMm = 4.0, stitchHeightMm = 3.2;
   Irregularity irregularity;  ///< hand-knit unevenness (none by default)
+  bool relax = false;         ///< relax yarn contacts (stitch/relax.h) before the fibers are laid
   // straight_yarn: along x, centred on the origin
   double lengthMm = 24;
   // both
