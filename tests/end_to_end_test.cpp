@@ -128,3 +128,19 @@ TEST(EndToEnd, RowsOutsideTheViewAreNotBuilt) {
   EXPECT_EQ(whole.rowsCulled, 0);
   EXPECT_NEAR(v.totalVolume(), whole.fiberVolumeMm3, 0.02 * whole.fiberVolumeMm3);  // nothing clipped
 }
+
+TEST(EndToEnd, RelaxedPatchKeepsItsYarnApart) {
+  // The scene key "relax": the rows that are built are relaxed first (with a row of margin),
+  // and the build reports how far apart the yarn ended up.
+  Scene sc = loadScene("data/tiny.json");
+  EXPECT_FALSE(sc.object.relax);
+  sc.object.relax = true;
+  BuildStats st;
+  FiberVolume v = buildFiberVolume(sc, {}, &st);
+  ASSERT_TRUE(st.relaxed);
+  const double r = sc.object.yarn.yarnRadius();
+  EXPECT_LT(st.relax.before.minDistance, 1.9 * r);
+  EXPECT_GE(st.relax.after.minDistance, 1.9 * r);
+  EXPECT_GT(st.yarnLengthMm, 0);
+  EXPECT_NEAR(v.totalVolume(), st.fiberVolumeMm3, 0.05 * st.fiberVolumeMm3);
+}

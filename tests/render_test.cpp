@@ -195,4 +195,7 @@ TEST(Scene, ErrorsNameTheJsonPointer) {
   EXPECT_EQ(err(R"({)" + lights + R"(, "objects": [{"type": "knit_patch", "pattern": ["KP", "KX"]}]})"),
             "s.json: /objects/0/pattern: bad chart: row 2, column 2: 'X', expected K or P");
   EXPECT_EQ(err(R"({)" + lights + R"(, "objects": [{"type": "knit_patch"}]})"), "no error");
+  EXPECT_EQ(err(R"({)" + lights + R"(, "objects": [{"type": "knit_patch", "relax": true}]})"), "no error");
+  EXPECT_NE(err(R"({)" + lights + R"(, "objects": [{"type": "knit_patch", "relax": 1}]})").find("/objects/0/relax"),
+            std::string::npos);
 }

@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <set>
+#include <tuple>
 
 #include "stitch/centerline.h"
 #include "stitch/contacts.h"
@@ -185,6 +187,29 @@ TEST(Contacts, AdjacentPiecesOfOneYarnAreNotContacts) {
   EXPECT_EQ(contactReport({line}, r).overlappingPairs, 0u);
 }
 
+TEST(Contacts, QueryFlagsGiveThePairsOfTheFlaggedSegments) {
+  // Restricting the search to flagged segments returns exactly the pairs of the full search
+  // that have a flagged segment, each once.
+  const Pattern p = namedPattern("seed").tiled(3, 3);
+  const double r = 0.68;
+  const Polylines rows = RelaxedPatch(p, loopShapeFor(3.6, 2.9, r), 0, 3, 12).rows(16);
+  const int perRow = int(rows[0].size()) - 1;
+  std::vector<char> flags(rows.size() * perRow, 0);
+  for (int s = 10; s < 30; ++s) flags[perRow + s] = 1;  // a stretch of the middle row
+  auto flagged = [&](int c, int s) { return flags[size_t(c) * perRow + s] != 0; };
+  std::set<std::tuple<int, int, int, int>> expected, got;
+  for (const auto& q : closeSegmentPairs(rows, 2 * r, adjacencyWindow(r)))
+    if (flagged(q.curveA, q.segA) || flagged(q.curveB, q.segB)) expected.insert({q.curveA, q.segA, q.curveB, q.segB});
+  size_t visits = 0;
+  forEachCloseSegmentPair(rows, 2 * r, adjacencyWindow(r), [&](const SegmentPair& q) {
+    ++visits;
+    got.insert({q.curveA, q.segA, q.curveB, q.segB});
+  }, &flags);
+  EXPECT_FALSE(expected.empty());
+  EXPECT_EQ(got, expected);
+  EXPECT_EQ(visits, expected.size());
+}
+
 TEST(Relax, CatmullRomWeightsArePartitionOfUnityAndC1) {
   const int cps = 4, n = 3 * cps + 1;
   // A linear displacement field is reproduced exactly (also at the extrapolated ends), and
@@ -251,3 +276,28 @@ TEST(Relax, StockinetteKeepsYarnTwoRadiiApart) {
 }
 
 TEST(Relax, MixedChartKeepsYarnTwoRadiiApart) { expectRelaxed(mixed(), 0.3); }
+
+TEST(Relax, LargePatchStartsFromARelaxedTileOfItsRepeat) {
+  // A 30x30 seed patch starts from a relaxed 10x10 tile of its 2x2 repeat, and ends as far
+  // apart as a patch relaxed on its own; the copied displacements are continuous across the
+  // repeats (the curve stays C1).
+  const Pattern p = namedPattern("seed").tiled(30, 30);
+  const double r = 0.68;
+  RelaxOptions o;
+  o.yarnRadius = r;
+  const RelaxedPatch rp = relaxPatch(p, loopShapeFor(3.6, 2.9, r), o);
+  EXPECT_TRUE(rp.stats.tiled);
+  EXPECT_GE(rp.stats.after.minDistance, 1.9 * r);
+  EXPECT_LT(std::abs(rp.stats.lengthChange), 0.02);
+  for (int row : {0, 13, 29}) {
+    const auto pts = rp.rowCenterline(row);
+    for (size_t i = 2; i < pts.size(); ++i) {
+      Eigen::Vector3d a = (pts[i - 1] - pts[i - 2]).normalized(), b = (pts[i] - pts[i - 1]).normalized();
+      ASSERT_GT(a.dot(b), std::cos(25 * M_PI / 180)) << "row " << row << " sample " << i;
+    }
+  }
+  // Without a repeat smaller than the patch there is nothing to tile.
+  RelaxOptions none = o;
+  none.tileStitches = 0;
+  EXPECT_FALSE(relaxPatch(namedPattern("seed").tiled(4, 4), loopShapeFor(3.6, 2.9, r), none).stats.tiled);
+}

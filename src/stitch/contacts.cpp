@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <boost/iterator/counting_iterator.hpp>
 #include <cmath>
+#include <stdexcept>
 
 namespace knit {
 namespace {
@@ -62,7 +63,7 @@ double segmentDistance(const Vec3& p0, const Vec3& p1, const Vec3& q0, const Vec
 }
 
 void forEachCloseSegmentPair(const Polylines& curves, double maxDistance, double arcWindow,
-                             const std::function<void(const SegmentPair&)>& visit) {
+                             const std::function<void(const SegmentPair&)>& visit, const std::vector<char>* queryFrom) {
   std::vector<Segment> segs;
   std::vector<Point> mids;
   double longest = 0;
@@ -86,18 +87,20 @@ void forEachCloseSegmentPair(const Polylines& curves, double maxDistance, double
   // Two segments within maxDistance have midpoints within maxDistance + (la + lb) / 2.
   const double radius = maxDistance + longest;
   std::vector<size_t> hits;
+  if (queryFrom && queryFrom->size() != segs.size()) throw std::invalid_argument("forEachCloseSegmentPair: one query flag per segment expected");
   for (size_t a = 0; a < segs.size(); ++a) {
+    if (queryFrom && !(*queryFrom)[a]) continue;
     hits.clear();
     tree.search(std::back_inserter(hits), Sphere(mids[a], radius, 0.0, Traits(pmap)));
     std::sort(hits.begin(), hits.end());
-    const Segment& sa = segs[a];
-    const Vec3& p0 = curves[sa.curve][sa.index];
-    const Vec3& p1 = curves[sa.curve][sa.index + 1];
     for (size_t b : hits) {
-      if (b <= a) continue;
-      const Segment& sb = segs[b];
+      // Each pair once: from its first segment, or from the only flagged one.
+      if (b == a || (b < a && (!queryFrom || (*queryFrom)[b]))) continue;
+      const Segment& sa = segs[std::min(a, b)];
+      const Segment& sb = segs[std::max(a, b)];
       double u, v;
-      const double d = segmentDistance(p0, p1, curves[sb.curve][sb.index], curves[sb.curve][sb.index + 1], u, v);
+      const double d = segmentDistance(curves[sa.curve][sa.index], curves[sa.curve][sa.index + 1], curves[sb.curve][sb.index],
+                                       curves[sb.curve][sb.index + 1], u, v);
       if (d >= maxDistance) continue;
       if (sa.curve == sb.curve && std::abs((sa.arc0 + u * sa.length) - (sb.arc0 + v * sb.length)) < arcWindow) continue;
       visit({sa.curve, sa.index, sb.curve, sb.index, u, v, d});

@@ -32,10 +32,12 @@ struct SegmentPair {
 /// (curveA, segA, curveB, segB), with curveA < curveB or (curveA == curveB and segA < segB).
 std::vector<SegmentPair> closeSegmentPairs(const Polylines& curves, double maxDistance, double arcWindow);
 
-/// The same pairs in the same order, handed to `visit` one at a time instead of stored (a
-/// template patch of 100x100 stitches has millions of them).
+/// The same pairs, handed to `visit` one at a time instead of stored (a template patch of
+/// 100x100 stitches has millions of them). With `queryFrom` (one flag per segment, curve by
+/// curve), only pairs with at least one flagged segment.
 void forEachCloseSegmentPair(const Polylines& curves, double maxDistance, double arcWindow,
-                             const std::function<void(const SegmentPair&)>& visit);
+                             const std::function<void(const SegmentPair&)>& visit,
+                             const std::vector<char>* queryFrom = nullptr);
 
 /// How far yarn of radius r passes through yarn: the smallest distance between non-adjacent
 /// segments (arc window pi r) against the 2r at which two yarns touch.

@@ -191,39 +191,24 @@ Polylines RelaxedPatch::rows(int sps) const {
   return out;
 }
 
-RelaxedPatch relaxPatch(const Pattern& pattern, const LoopShape& shape, const RelaxOptions& o, int rowBegin, int rowEnd,
-                        const ProgressFn& progress) {
-  const auto t0 = std::chrono::steady_clock::now();
-  if (rowEnd < 0) rowEnd = pattern.rows;
-  rowBegin = std::clamp(rowBegin, 0, pattern.rows);
-  rowEnd = std::clamp(rowEnd, rowBegin, pattern.rows);
-  RelaxedPatch rp(pattern, shape, rowBegin, rowEnd, o.controlPerStitch);
-  const double r = o.yarnRadius, target = (o.contactDistance + o.margin) * r;
-  const Polylines before = rp.rows();
-  rp.stats.before = contactReport(before, r);
-  const double lengthBefore = totalLength(before);
-  const int nRows = rowEnd - rowBegin, n = rp.controlPoints(), cps = o.controlPerStitch, mps = o.measurePerStitch;
+namespace {
 
-  std::vector<std::vector<double>> start(nRows, std::vector<double>(3 * size_t(n), 0.0));
-  ceres::Problem::Options po;
-  po.enable_fast_removal = true;
-  ceres::Problem problem(po);
-  // The template's control polygon: its segments' lengths are kept.
-  for (int row = rowBegin; row < rowEnd; ++row) {
-    std::vector<double>& d = rp.displacement(row);
-    std::vector<Vec3> templ(n);
-    for (int k = 0; k < n; ++k) templ[k] = loopPoint(pattern, shape, row, double(k) / cps);
-    for (int k = 0; k < n; ++k) {
-      problem.AddResidualBlock(new AnchorCost(o.anchorWeight), nullptr, &d[3 * k]);
-      problem.AddResidualBlock(new StepCost(&start[row - rowBegin][3 * k], o.stepWeight), nullptr, &d[3 * k]);
-      if (k + 1 < n) {
-        const Vec3 e = templ[k + 1] - templ[k];
-        problem.AddResidualBlock(new LengthCost(e, e.norm(), o.lengthWeight), nullptr, &d[3 * k], &d[3 * k + 3]);
-      }
-      if (k > 0 && k + 1 < n)
-        problem.AddResidualBlock(new BendCost(o.bendWeight), nullptr, &d[3 * k - 3], &d[3 * k], &d[3 * k + 3]);
-    }
-  }
+// Rounds of contact search and solve on rp (Sec. "Relaxation" in relax.h). Each round finds
+// the close pairs from the segments that moved in the previous round (all in the first),
+// makes the control points near contacts closer than 2r "hot", and solves a Ceres problem
+// over the hot points only (their neighbours held constant), so that the cost of a round
+// follows the contacts left, not the patch. Returns the rounds run.
+int runRounds(RelaxedPatch& rp, const RelaxOptions& o, const ProgressFn& progress, double progressLo, double progressHi) {
+  const Pattern& pattern = rp.pattern();
+  const LoopShape& shape = rp.shape();
+  const int rowBegin = rp.rowBegin(), nRows = rp.rowEnd() - rp.rowBegin(), n = rp.controlPoints();
+  const int cps = o.controlPerStitch, mps = o.measurePerStitch, segsPerRow = pattern.cols * mps;
+  const double r = o.yarnRadius, target = (o.contactDistance + o.margin) * r;
+  if (nRows <= 0) return 0;
+
+  std::vector<std::vector<Vec3>> templ(nRows, std::vector<Vec3>(n));
+  for (int c = 0; c < nRows; ++c)
+    for (int k = 0; k < n; ++k) templ[c][k] = loopPoint(pattern, shape, rowBegin + c, double(k) / cps);
 
   ceres::Solver::Options so;
   // Conjugate gradients on the normal equations with a block Jacobi preconditioner: the
@@ -237,16 +222,19 @@ RelaxedPatch relaxPatch(const Pattern& pattern, const LoopShape& shape, const Re
   so.minimizer_progress_to_stdout = false;
   so.function_tolerance = 1e-7;
 
-  std::vector<ceres::ResidualBlockId> contactBlocks;
-  for (int round = 0; round < o.maxRounds && nRows > 0; ++round) {
-    if (progress && !progress("relax", double(round) / o.maxRounds)) throw Cancelled{};
-    for (int row = rowBegin; row < rowEnd; ++row) start[row - rowBegin] = rp.displacement(row);
+  std::vector<char> query(size_t(nRows) * segsPerRow, 1);
+  int rounds = 0;
+  for (int round = 0; round < o.maxRounds; ++round) {
+    if (progress && !progress("relax", progressLo + (progressHi - progressLo) * round / o.maxRounds)) throw Cancelled{};
     const Polylines measure = rp.rows(mps);
-    // Pairs up to a quarter beyond the target: those that may become active in this solve.
-    std::vector<SegmentPair> pairs = closeSegmentPairs(measure, o.searchFactor * target, adjacencyWindow(r));
+    std::vector<SegmentPair> pairs;
+    forEachCloseSegmentPair(measure, o.searchFactor * target, adjacencyWindow(r),
+                            [&](const SegmentPair& p) { pairs.push_back(p); }, &query);
     double closest = std::numeric_limits<double>::infinity();
     for (const auto& p : pairs) closest = std::min(closest, p.distance);
-    if (closest >= (o.contactDistance + 0.5 * o.margin) * r) break;
+    if (closest >= o.acceptDistance * r) break;
+    rounds = round + 1;
+
     // One contact per segment and piece of other yarn (a quarter stitch of it): the closest
     // pair of each (curveA, segA, curveB, segB / bin), seen from both sides.
     const int bin = std::max(1, mps / 4);
@@ -264,9 +252,7 @@ RelaxedPatch relaxPatch(const Pattern& pattern, const LoopShape& shape, const Re
     std::sort(chosen.begin(), chosen.end());
     chosen.erase(std::unique(chosen.begin(), chosen.end()), chosen.end());
 
-    // Only the control points within `activeStitches` of a contact closer than the target
-    // move in this round; Ceres drops every residual whose blocks are all held constant, so
-    // late rounds, with a few contacts left, cost little.
+    // Hot: control points within activeStitches of a contact closer than acceptDistance.
     std::vector<std::vector<char>> hot(nRows, std::vector<char>(n, 0));
     const int reach = o.activeStitches * cps;
     auto markHot = [&](int curve, double t) {
@@ -275,31 +261,41 @@ RelaxedPatch relaxPatch(const Pattern& pattern, const LoopShape& shape, const Re
     };
     for (size_t i : chosen) {
       const SegmentPair& p = pairs[i];
-      if (p.distance >= target) continue;
+      if (p.distance >= o.acceptDistance * r) continue;
       markHot(p.curveA, (p.segA + p.u) / mps);
       markHot(p.curveB, (p.segB + p.v) / mps);
     }
-    for (int c = 0; c < nRows; ++c) {
-      std::vector<double>& d = rp.displacement(rowBegin + c);
+
+    ceres::Problem problem;
+    std::vector<std::vector<double>> start(nRows);
+    for (int c = 0; c < nRows; ++c) start[c] = rp.displacement(rowBegin + c);
+    auto block = [&](int c, int k) { return &rp.displacement(rowBegin + c)[3 * size_t(k)]; };
+    for (int c = 0; c < nRows; ++c)
       for (int k = 0; k < n; ++k) {
-        if (hot[c][k])
-          problem.SetParameterBlockVariable(&d[3 * k]);
-        else
-          problem.SetParameterBlockConstant(&d[3 * k]);
+        if (hot[c][k]) {
+          problem.AddResidualBlock(new AnchorCost(o.anchorWeight), nullptr, block(c, k));
+          problem.AddResidualBlock(new StepCost(&start[c][3 * size_t(k)], o.stepWeight), nullptr, block(c, k));
+        }
+        // The template's control polygon: its segments' lengths and its bends are kept.
+        if (k + 1 < n && (hot[c][k] || hot[c][k + 1])) {
+          const Vec3 e = templ[c][k + 1] - templ[c][k];
+          problem.AddResidualBlock(new LengthCost(e, e.norm(), o.lengthWeight), nullptr, block(c, k), block(c, k + 1));
+        }
+        if (k > 0 && k + 1 < n && (hot[c][k - 1] || hot[c][k] || hot[c][k + 1]))
+          problem.AddResidualBlock(new BendCost(o.bendWeight), nullptr, block(c, k - 1), block(c, k), block(c, k + 1));
       }
-    }
-    for (auto id : contactBlocks) problem.RemoveResidualBlock(id);
-    contactBlocks.clear();
+    size_t contacts = 0;
     for (size_t i : chosen) {
       const SegmentPair& p = pairs[i];
-      if (!hot[p.curveA][std::clamp(int(std::lround((p.segA + p.u) / mps * cps)), 0, n - 1)] &&
-          !hot[p.curveB][std::clamp(int(std::lround((p.segB + p.v) / mps * cps)), 0, n - 1)])
-        continue;
       const int rowA = rowBegin + p.curveA, rowB = rowBegin + p.curveB;
       const double ta = (p.segA + p.u) / mps, tb = (p.segB + p.v) / mps;
       int ia[4], ib[4];
       double wa[4], wb[4];
       const int na = controlWeights(ta, cps, n, ia, wa), nb = controlWeights(tb, cps, n, ib, wb);
+      bool anyHot = false;
+      for (int m = 0; m < na; ++m) anyHot |= hot[p.curveA][ia[m]] != 0;
+      for (int m = 0; m < nb; ++m) anyHot |= hot[p.curveB][ib[m]] != 0;
+      if (!anyHot) continue;
       std::vector<double*> blocks;
       std::vector<double> coeff;
       auto add = [&](double* blk, double w) {
@@ -311,27 +307,112 @@ RelaxedPatch relaxPatch(const Pattern& pattern, const LoopShape& shape, const Re
         blocks.push_back(blk);
         coeff.push_back(w);
       };
-      for (int m = 0; m < na; ++m) add(&rp.displacement(rowA)[3 * ia[m]], wa[m]);
-      for (int m = 0; m < nb; ++m) add(&rp.displacement(rowB)[3 * ib[m]], -wb[m]);
+      for (int m = 0; m < na; ++m) add(block(p.curveA, ia[m]), wa[m]);
+      for (int m = 0; m < nb; ++m) add(block(p.curveB, ib[m]), -wb[m]);
       const Vec3 delta0 = loopPoint(pattern, shape, rowA, ta) - loopPoint(pattern, shape, rowB, tb);
-      contactBlocks.push_back(
-          problem.AddResidualBlock(new ContactCost(delta0, std::move(coeff), target, o.contactWeight), nullptr, blocks));
+      problem.AddResidualBlock(new ContactCost(delta0, std::move(coeff), target, o.contactWeight), nullptr, blocks);
+      ++contacts;
     }
+    for (int c = 0; c < nRows; ++c)
+      for (int k = 0; k < n; ++k)
+        if (!hot[c][k] && problem.HasParameterBlock(block(c, k))) problem.SetParameterBlockConstant(block(c, k));
     ceres::Solver::Summary summary;
     ceres::Solve(so, &problem, &summary);
-    rp.stats.rounds = round + 1;
-    rp.stats.contacts = contactBlocks.size();
+    rp.stats.contacts = contacts;
+
+    // Next round, pairs are searched from the segments that moved: those on hot points.
+    std::fill(query.begin(), query.end(), 0);
+    for (int c = 0; c < nRows; ++c)
+      for (int sgm = 0; sgm < segsPerRow; ++sgm) {
+        const int k = sgm * cps / mps;
+        for (int m = std::max(0, k - 1); m <= std::min(n - 1, k + 3); ++m)
+          if (hot[c][m]) {
+            query[size_t(c) * segsPerRow + sgm] = 1;
+            break;
+          }
+      }
   }
+  return rounds;
+}
+
+// Warm start from a periodic tile (after Leaf et al. 2018, who relax one periodic tile of a
+// pattern and repeat it): the pattern's repeat tiled to at least tileStitches each way is
+// relaxed, and the displacements of its middle repeat, less the linear drift that the tile's
+// free borders cause, are copied to every repeat of the patch. True when it applied.
+bool warmStartFromTile(RelaxedPatch& rp, const RelaxOptions& o) {
+  const Pattern& p = rp.pattern();
+  const int R = p.repeatHeight(), C = p.repeatWidth(), nRows = rp.rowEnd() - rp.rowBegin();
+  const int tileMin = o.tileStitches;
+  if (tileMin <= 0 || R > tileMin || C > tileMin) return false;
+  const int Tr = R * ((tileMin + R - 1) / R), Tc = C * ((tileMin + C - 1) / C);
+  if (Tr + 2 * R > nRows && Tc + 2 * C > p.cols) return false;  // the patch is hardly larger than a tile
+  const int tr = std::min(Tr, p.rows), tc = std::min(Tc, p.cols);
+  const Pattern tilePattern = p.tiled(tr, tc);
+  RelaxOptions to = o;
+  to.tileStitches = 0;
+  const RelaxedPatch tile = relaxPatch(tilePattern, rp.shape(), to);
+  const int cps = o.controlPerStitch, nt = tile.controlPoints(), n = rp.controlPoints();
+  // The middle repeat of the tile, rows [r0, r0 + R) and stitches [c0, c0 + C).
+  const int r0 = R * ((tr / R - 1) / 2), c0 = C * ((tc / C - 1) / 2);
+  const bool rowsPeriodic = tr >= r0 + 2 * R, colsPeriodic = tc >= c0 + 2 * C;
+  auto disp = [&](int row, int k) {
+    const auto& d = tile.displacement(row);
+    return Vec3(d[3 * k], d[3 * k + 1], d[3 * k + 2]);
+  };
+  // Drift per repeat: across a repeat of columns, and up a repeat of rows (averaged over it).
+  Vec3 driftCol = Vec3::Zero(), driftRow = Vec3::Zero();
+  int cnt = 0;
+  for (int row = r0; row < r0 + R; ++row)
+    for (int k = c0 * cps; k < (c0 + C) * cps; ++k, ++cnt) {
+      if (colsPeriodic) driftCol += disp(row, k + C * cps) - disp(row, k);
+      if (rowsPeriodic) driftRow += disp(row + R, k) - disp(row, k);
+    }
+  driftCol /= std::max(1, cnt);
+  driftRow /= std::max(1, cnt);
+  for (int row = rp.rowBegin(); row < rp.rowEnd(); ++row) {
+    const int jr = ((row - r0) % R + R) % R, jt = r0 + jr;
+    std::vector<double>& d = rp.displacement(row);
+    for (int k = 0; k < n; ++k) {
+      const int i = std::min(k / cps, p.cols - 1), sub = k - i * cps;
+      const int ir = ((i - c0) % C + C) % C, kt = std::min((c0 + ir) * cps + sub, nt - 1);
+      // Position within the repeat, so the drift is taken off linearly across it.
+      const double fc = double(ir * cps + sub) / (C * cps), fr = double(jr) / R;
+      const Vec3 v = disp(jt, kt) - (fc - 0.5) * driftCol - (fr - 0.5) * driftRow;
+      for (int a = 0; a < 3; ++a) d[3 * k + a] = v[a];
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+RelaxedPatch relaxPatch(const Pattern& pattern, const LoopShape& shape, const RelaxOptions& o, int rowBegin, int rowEnd,
+                        const ProgressFn& progress) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (rowEnd < 0) rowEnd = pattern.rows;
+  rowBegin = std::clamp(rowBegin, 0, pattern.rows);
+  rowEnd = std::clamp(rowEnd, rowBegin, pattern.rows);
+  RelaxedPatch rp(pattern, shape, rowBegin, rowEnd, o.controlPerStitch);
+  const double r = o.yarnRadius;
+  const Polylines before = rp.rows();
+  rp.stats.before = contactReport(before, r);
+  const double lengthBefore = totalLength(before);
+
+  if (progress && !progress("relax", 0.0)) throw Cancelled{};
+  rp.stats.tiled = warmStartFromTile(rp, o);
+  rp.stats.rounds = runRounds(rp, o, progress, rp.stats.tiled ? 0.3 : 0.0, 1.0);
 
   const Polylines after = rp.rows();
   rp.stats.after = contactReport(after, r);
   rp.stats.lengthChange = lengthBefore > 0 ? totalLength(after) / lengthBefore - 1 : 0;
+  const int n = rp.controlPoints();
   for (int row = rowBegin; row < rowEnd; ++row) {
     const auto& d = rp.displacement(row);
     for (int k = 0; k < n; ++k)
       rp.stats.maxDisplacement = std::max(rp.stats.maxDisplacement, Vec3(d[3 * k], d[3 * k + 1], d[3 * k + 2]).norm());
   }
   rp.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (progress) progress("relax", 1.0);
   return rp;
 }
 

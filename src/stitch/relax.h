@@ -19,6 +19,7 @@ struct RelaxOptions {
   double yarnRadius = 0.5;        ///< r (mm)
   double contactDistance = 2.0;   ///< yarns touch at this distance, in yarn radii
   double margin = 0.06;           ///< solved for contactDistance + margin (radii), so the penalty's balance lands above it
+  double acceptDistance = 1.95;   ///< contacts closer than this (radii) are worked on; none left ends the relaxation
   int controlPerStitch = 12;      ///< control points per stitch and row
   int measurePerStitch = 24;      ///< samples per stitch of the polyline on which contacts are found
   int maxRounds = 30;              ///< contact searches; each followed by one Ceres solve
@@ -29,13 +30,15 @@ struct RelaxOptions {
   double anchorWeight = 0.1;      ///< weight of each control point's displacement (mm)
   double stepWeight = 10;         ///< weight of each control point's move within one round (mm)
   double searchFactor = 1.5;      ///< contacts are searched up to this many times the target distance
+  int tileStitches = 10;          ///< a pattern whose repeat fits this many stitches starts from a relaxed tile (0: never)
   int activeStitches = 2;         ///< in each round, control points this many stitches from a violated contact move
   int threads = 0;                ///< Ceres threads; 0: all cores
 };
 
 struct RelaxStats {
   ContactReport before, after;  ///< on the rows' centerlines as rendered (loops.h sampling)
-  int rounds = 0;
+  int rounds = 0;                ///< rounds of contact search and solve on the patch
+  bool tiled = false;            ///< started from a relaxed tile of the repeat
   size_t contacts = 0;          ///< contact residuals in the last solve
   double lengthChange = 0;      ///< relative change of the total yarn length
   double maxDisplacement = 0;   ///< largest control point displacement (mm)
