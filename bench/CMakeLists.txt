@@ -9,6 +9,9 @@ target_link_libraries(bench_yarn PRIVATE knit_yarn benchmark::benchmark)
 add_executable(bench_layout bench_layout.cpp)
 target_link_libraries(bench_layout PRIVATE knit_stitch benchmark::benchmark)
 
+add_executable(bench_relax bench_relax.cpp)
+target_link_libraries(bench_relax PRIVATE knit_stitch benchmark::benchmark)
+
 add_executable(bench_lod bench_lod.cpp)
 target_link_libraries(bench_lod PRIVATE knit_render benchmark::benchmark)
 target_compile_definitions(bench_lod PRIVATE KNIT_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")

@@ -123,6 +123,17 @@ int main(int argc, char** argv) {
                    scenePath.c_str(), ps.cols, ps.rows, scene.object.patternName.c_str(), ps.fibers, ps.flyaways, ps.voxelSizeMm,
                    volume.activeVoxelCount(), volume.memoryBytes() / 1048576.0, buildSeconds, rs.seconds,
                    rs.paths / rs.seconds * 1e-6, outPath.c_str(), pngPath.c_str());
+      if (ps.relaxed) {
+        const double r = scene.object.yarn.yarnRadius();
+        auto closest = [&](const ContactReport& c) {
+          return c.overlappingPairs ? std::to_string(c.minDistance / r).substr(0, 4) + " yarn radii" : std::string("none within 2 radii");
+        };
+        std::fprintf(stderr,
+                     "relaxed yarn contacts in %.2f s (%d rounds): closest non-adjacent yarn %s -> %s "
+                     "(worst overlap %.3f mm), yarn length %+.1f%%\n",
+                     ps.relax.seconds, ps.relax.rounds, closest(ps.relax.before).c_str(), closest(ps.relax.after).c_str(),
+                     ps.relax.after.worstOverlap, 100 * ps.relax.lengthChange);
+      }
     }
     return 0;
   }, [&] { bar.finish(); });

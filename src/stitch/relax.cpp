@@ -6,12 +6,15 @@
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <string>
 #include <thread>
 
 namespace knit {
 namespace {
 
 using Vec3 = Eigen::Vector3d;
+
+constexpr double kTileShare = 0.3;  // of the progress bar, for the tile of a patch that starts from one
 
 // Residual w * D_k: stay near the template.
 class AnchorCost final : public ceres::SizedCostFunction<3, 3> {
@@ -339,7 +342,7 @@ int runRounds(RelaxedPatch& rp, const RelaxOptions& o, const ProgressFn& progres
 // pattern and repeat it): the pattern's repeat tiled to at least tileStitches each way is
 // relaxed, and the displacements of its middle repeat, less the linear drift that the tile's
 // free borders cause, are copied to every repeat of the patch. True when it applied.
-bool warmStartFromTile(RelaxedPatch& rp, const RelaxOptions& o) {
+bool warmStartFromTile(RelaxedPatch& rp, const RelaxOptions& o, const ProgressFn& progress) {
   const Pattern& p = rp.pattern();
   const int R = p.repeatHeight(), C = p.repeatWidth(), nRows = rp.rowEnd() - rp.rowBegin();
   const int tileMin = o.tileStitches;
@@ -350,7 +353,9 @@ bool warmStartFromTile(RelaxedPatch& rp, const RelaxOptions& o) {
   const Pattern tilePattern = p.tiled(tr, tc);
   RelaxOptions to = o;
   to.tileStitches = 0;
-  const RelaxedPatch tile = relaxPatch(tilePattern, rp.shape(), to);
+  const RelaxedPatch tile = relaxPatch(tilePattern, rp.shape(), to, 0, -1, [&](const std::string& stage, double f) {
+    return !progress || progress(stage, kTileShare * f);
+  });
   const int cps = o.controlPerStitch, nt = tile.controlPoints(), n = rp.controlPoints();
   // The middle repeat of the tile, rows [r0, r0 + R) and stitches [c0, c0 + C).
   const int r0 = R * ((tr / R - 1) / 2), c0 = C * ((tc / C - 1) / 2);
@@ -399,8 +404,8 @@ RelaxedPatch relaxPatch(const Pattern& pattern, const LoopShape& shape, const Re
   const double lengthBefore = totalLength(before);
 
   if (progress && !progress("relax", 0.0)) throw Cancelled{};
-  rp.stats.tiled = warmStartFromTile(rp, o);
-  rp.stats.rounds = runRounds(rp, o, progress, rp.stats.tiled ? 0.3 : 0.0, 1.0);
+  rp.stats.tiled = warmStartFromTile(rp, o, progress);
+  rp.stats.rounds = runRounds(rp, o, progress, rp.stats.tiled ? kTileShare : 0.0, 1.0);
 
   const Polylines after = rp.rows();
   rp.stats.after = contactReport(after, r);
