@@ -19,6 +19,9 @@ target_link_libraries(volume_test PRIVATE knit_volume)
 knit_test(render_test render_test.cpp)
 target_link_libraries(render_test PRIVATE knit_render)
 
+knit_test(curves_test curves_test.cpp)
+target_link_libraries(curves_test PRIVATE knit_render)
+
 knit_test(end_to_end_test end_to_end_test.cpp)
 target_link_libraries(end_to_end_test PRIVATE knit_render knit_analysis)
 

@@ -1,4 +1,4 @@
-// knitrender SCENE.json [-o OUT.exr] [--spp N] [--threads N] [--seed S] [--quiet]
+// knitrender SCENE.json [-o OUT.exr] [--spp N] [--threads N] [--seed S] [--curves] [--quiet]
 // Renders a knitted patch end to end: pattern -> loops -> fibers -> voxels -> path tracing,
 // writing a float EXR (with spp, seed, time and scene hash) and a tone-mapped PNG beside it.
 #include <CLI/CLI.hpp>
@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 
 #include "core/atomic_file.h"
 #include "cli_main.h"
@@ -43,6 +44,8 @@ int main(int argc, char** argv) {
   std::string varPath, mitsubaDir;
   app.add_option("--export-mitsuba", mitsubaDir, "also write the medium as Mitsuba 3 volumes and scene.json into DIR (bench/mitsuba_compare.py)");
   app.add_option("--variance", varPath, "also write each pixel's variance of the mean as EXR (for regression references)");
+  bool curvesFlag = false;
+  app.add_flag("--curves", curvesFlag, "render the fibers as explicit Embree curves (the reference representation) instead of voxels");
   app.add_flag("-q,--quiet", quiet, "no progress output");
   if (auto rc = parseCommandLine(app, argc, argv)) return *rc;
 
@@ -59,18 +62,25 @@ int main(int argc, char** argv) {
     requireWritableDir(outPath, "output");
     requireWritableDir(pngPath, "png");
     if (!vdbPath.empty()) requireWritableDir(vdbPath, "save-vdb");
+    if (curvesFlag && (!vdbPath.empty() || !mitsubaDir.empty()))
+      throw InputError(scenePath, "--curves", "explicit curves have no voxel grids to save or export; drop --save-vdb and --export-mitsuba");
     if (!varPath.empty()) requireWritableDir(varPath, "variance");
 
     auto progress = [&](const std::string& stage, double f) { return bar.update(stage, f); };
     auto t0 = std::chrono::steady_clock::now();
     BuildStats ps;
-    FiberVolume volume = buildFiberVolume(scene, progress, &ps);
+    std::optional<FiberVolume> volume;
+    std::optional<FiberCurves> curves;
+    if (curvesFlag)
+      curves.emplace(buildFiberCurves(scene, progress, &ps));
+    else
+      volume.emplace(buildFiberVolume(scene, progress, &ps));
     double buildSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     bar.finish();
 
     if (!mitsubaDir.empty()) {
       try {
-        exportMitsuba(scene, volume, mitsubaDir);
+        exportMitsuba(scene, *volume, mitsubaDir);
       } catch (const std::invalid_argument& e) {
         throw InputError(scenePath, "--export-mitsuba", e.what());
       }
@@ -82,7 +92,7 @@ int main(int argc, char** argv) {
     RenderStats rs;
     Film varianceFilm;
     if (!varPath.empty()) ro.variance = &varianceFilm;
-    Film film = renderScene(scene, volume, ro, &rs);
+    Film film = curves ? renderCurves(scene, *curves, ro, &rs) : renderScene(scene, *volume, ro, &rs);
     bar.finish();
 
     char hash[17];
@@ -93,7 +103,7 @@ int main(int argc, char** argv) {
         {"knit:spp", std::to_string(scene.integrator.spp)},
         {"knit:seed", std::to_string(scene.integrator.seed)},
         {"knit:render_time_s", std::to_string(rs.seconds)},
-        {"knit:voxel_size_mm", std::to_string(ps.voxelSizeMm)},
+        {"knit:voxel_size_mm", curves ? std::string("curves") : std::to_string(ps.voxelSizeMm)},
         {"Software", "knitrender"},
     };
     // Write everything to temporaries first, then rename, so no half file is ever visible.
@@ -103,7 +113,7 @@ int main(int argc, char** argv) {
     std::unique_ptr<AtomicFile> vdb;
     if (!vdbPath.empty()) {
       vdb = std::make_unique<AtomicFile>(vdbPath);
-      volume.save(vdb->tempPath(), {{"scene", fs::path(scenePath).filename().string()}, {"scene_hash", hash}});
+      volume->save(vdb->tempPath(), {{"scene", fs::path(scenePath).filename().string()}, {"scene_hash", hash}});
     }
     std::unique_ptr<AtomicFile> var;
     if (!varPath.empty()) {
@@ -116,14 +126,23 @@ int main(int argc, char** argv) {
     png.commit();
     if (vdb) vdb->commit();
 
-    if (!quiet) {
+    if (!quiet && curves) {
+      std::fprintf(stderr,
+                   "%s: %dx%d stitches (%s), %zu fibers (%zu flyaways) as %zu curve segments (%.1f MiB), build %.2f s, "
+                   "render %.2f s (%.2f Msamples/s)\nwrote %s and %s\n",
+                   scenePath.c_str(), ps.cols, ps.rows, scene.object.patternName.c_str(), ps.fibers, ps.flyaways, curves->segments(),
+                   curves->memoryBytes() / 1048576.0, buildSeconds, rs.seconds, rs.paths / rs.seconds * 1e-6, outPath.c_str(),
+                   pngPath.c_str());
+    } else if (!quiet) {
       std::fprintf(stderr,
                    "%s: %dx%d stitches (%s), %zu fibers (%zu flyaways), voxel %.3f mm, %zu voxels (%.1f MiB), build %.2f s, "
                    "render %.2f s (%.2f Msamples/s)\nwrote %s and %s\n",
                    scenePath.c_str(), ps.cols, ps.rows, scene.object.patternName.c_str(), ps.fibers, ps.flyaways, ps.voxelSizeMm,
-                   volume.activeVoxelCount(), volume.memoryBytes() / 1048576.0, buildSeconds, rs.seconds,
+                   volume->activeVoxelCount(), volume->memoryBytes() / 1048576.0, buildSeconds, rs.seconds,
                    rs.paths / rs.seconds * 1e-6, outPath.c_str(), pngPath.c_str());
-      if (ps.relaxed) {
+    }
+    if (!quiet && ps.relaxed) {
+      {
         const double r = scene.object.yarn.yarnRadius();
         auto closest = [&](const ContactReport& c) {
           return c.overlappingPairs ? std::to_string(c.minDistance / r).substr(0, 4) + " yarn radii" : std::string("none within 2 radii");

@@ -34,11 +34,14 @@ double objectVoxelSize(const Scene& sc) {
   return std::clamp(footprint, 0.005, 1.0);
 }
 
-FiberVolume buildFiberVolume(const Scene& sc, const ProgressFn& progress, BuildStats* stats) {
+namespace {
+
+// The patch pipeline up to the fibers: hands each batch of fibers (a straight yarn, or one
+// row of a patch) to sink(fibers, lo, hi) with the box outside which they are not needed
+// (unbounded for a straight yarn), and fills st; the sink's time counts as secondsVoxelize.
+template <class Sink>
+void forEachFiberBatch(const Scene& sc, const ProgressFn& progress, BuildStats& st, Sink&& sink) {
   const FiberObject& obj = sc.object;
-  BuildStats st;
-  st.voxelSizeMm = objectVoxelSize(sc);
-  FiberVolume volume(st.voxelSizeMm, obj.phaseFunction == FiberObject::PhaseFunction::Sggx);
   FlyawayStats fly;
 
   if (obj.kind == FiberObject::Kind::StraightYarn) {
@@ -52,7 +55,7 @@ FiberVolume buildFiberVolume(const Scene& sc, const ProgressFn& progress, BuildS
       for (auto& p : f.points) p = Eigen::Vector3f(p.z() - half, p.y(), -p.x());
     st.secondsYarn += since(t0);
     t0 = std::chrono::steady_clock::now();
-    volume.addFibers(fibers);
+    sink(fibers, Eigen::Vector3f::Constant(-1e30f), Eigen::Vector3f::Constant(1e30f));
     st.secondsVoxelize += since(t0);
     st.yarnLengthMm = obj.lengthMm;
     count(fibers, fly, st);
@@ -113,18 +116,46 @@ FiberVolume buildFiberVolume(const Scene& sc, const ProgressFn& progress, BuildS
       FiberSet fibers = deformAlong(straight, centerline);
       st.secondsDeform += since(t0);
       t0 = std::chrono::steady_clock::now();
-      volume.addFibers(fibers, clipLo.cast<float>(), clipHi.cast<float>());
+      sink(fibers, clipLo.cast<float>(), clipHi.cast<float>());
       st.secondsVoxelize += since(t0);
       st.yarnLengthMm += centerline.length();
       count(fibers, fly, st);
     }
   }
+}
+
+}  // namespace
+
+FiberVolume buildFiberVolume(const Scene& sc, const ProgressFn& progress, BuildStats* stats) {
+  BuildStats st;
+  st.voxelSizeMm = objectVoxelSize(sc);
+  FiberVolume volume(st.voxelSizeMm, sc.object.phaseFunction == FiberObject::PhaseFunction::Sggx);
+  forEachFiberBatch(sc, progress, st, [&](const FiberSet& fibers, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
+    if (sc.object.kind == FiberObject::Kind::StraightYarn)
+      volume.addFibers(fibers);
+    else
+      volume.addFibers(fibers, lo, hi);
+  });
   auto t0 = std::chrono::steady_clock::now();
   volume.finalize();
   st.secondsVoxelize += since(t0);
   if (progress) progress("build", 1.0);
   if (stats) *stats = st;
   return volume;
+}
+
+FiberCurves buildFiberCurves(const Scene& sc, const ProgressFn& progress, BuildStats* stats) {
+  BuildStats st;
+  FiberCurves curves;
+  forEachFiberBatch(sc, progress, st, [&](const FiberSet& fibers, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
+    curves.addFibers(fibers, lo, hi);
+  });
+  auto t0 = std::chrono::steady_clock::now();
+  curves.commit();
+  st.secondsVoxelize += since(t0);
+  if (progress) progress("build", 1.0);
+  if (stats) *stats = st;
+  return curves;
 }
 
 }  // namespace knit

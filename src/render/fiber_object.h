@@ -4,6 +4,7 @@
 #pragma once
 
 #include "core/progress.h"
+#include "render/fiber_curves.h"
 #include "render/scene.h"
 #include "stitch/relax.h"
 #include "volume/fiber_volume.h"
@@ -32,5 +33,9 @@ double objectVoxelSize(const Scene& scene);
 /// camera's view are not generated, and fibers outside the box around the visible stitches
 /// (widened likewise, and 2 mm more for flyaways) are not voxelized.
 FiberVolume buildFiberVolume(const Scene& scene, const ProgressFn& progress = {}, BuildStats* stats = nullptr);
+
+/// The same fibers (same seeds, rows and clipping) as explicit curves, the reference
+/// representation (render/fiber_curves.h); stats' voxel fields stay 0.
+FiberCurves buildFiberCurves(const Scene& scene, const ProgressFn& progress = {}, BuildStats* stats = nullptr);
 
 }  // namespace knit

@@ -8,6 +8,8 @@
 #include <thread>
 
 #include "core/random.h"
+#include "render/fiber_bsdf.h"
+#include "render/fiber_curves.h"
 #include "render/microflake.h"
 #include "render/sggx.h"
 
@@ -263,7 +265,11 @@ struct Context {
   float groundZ;
   Rgb groundAlbedo;
   int maxDepth, rrDepth;
+  const FiberCurves* curves = nullptr;  // set: fibers are explicit curves, not the medium
+  RoughSpecular fiberBrdf{0.25f};
 };
+
+constexpr float kFiberOffset = 1e-4f;  // mm off a fiber surface for the next ray (fibers are ~0.01 mm)
 
 float intersectGround(const Context& C, const Ray& r) {
   if (!C.ground || r.d.z() == 0) return kInf;
@@ -276,10 +282,15 @@ float intersectGround(const Context& C, const Ray& r) {
 struct Vertex {
   Vec3 x, wi;
   bool surface;
+  bool fiberSurface = false;  // a hit on an explicit fiber curve
   Vec3 n;     // surface normal, facing wi
   Vec3 fdir;  // fiber direction
   std::optional<Sggx> sggx;  // the vertex's SGGX, built once (fiber-like or from the voxel's tensor)
   float f(const Context& C, const Vec3& wo, float& pdf) const {
+    if (fiberSurface) {
+      pdf = C.fiberBrdf.pdf(n, wi, wo);
+      return C.fiberBrdf.eval(n, wi, wo);
+    }
     if (surface) {
       float c = std::max(0.f, n.dot(wo));
       pdf = float(c / M_PI);
@@ -290,13 +301,14 @@ struct Vertex {
   }
 };
 
-Rgb nextEvent(const Context& C, FiberVolume::Sampler& vol, const Vertex& v, Rng& rng) {
+Rgb nextEvent(const Context& C, FiberVolume::Sampler* vol, const Vertex& v, Rng& rng) {
   Rgb L = Rgb::Zero();
-  const Vec3 offset = v.surface ? Vec3(v.n * 1e-3f) : Vec3::Zero();
+  const Vec3 offset = v.surface ? Vec3(v.n * 1e-3f) : v.fiberSurface ? Vec3(v.n * kFiberOffset) : Vec3::Zero();
   auto shadow = [&](const Vec3& wl, float dist) -> float {
     Ray r{v.x + offset, wl};
     if (intersectGround(C, r) < dist) return 0.f;
-    return C.medium.transmittance(vol, r, dist, rng);
+    if (C.curves) return C.curves->occluded(r.o, r.d, 0.f, dist) ? 0.f : 1.f;
+    return C.medium.transmittance(*vol, r, dist, rng);
   };
   for (const LightSpec& l : C.scene.lights) {
     if (l.type == LightSpec::Type::Sun) {
@@ -318,7 +330,7 @@ Rgb nextEvent(const Context& C, FiberVolume::Sampler& vol, const Vertex& v, Rng&
   return L;
 }
 
-Rgb tracePath(const Context& C, FiberVolume::Sampler& vol, Ray ray, Rng& rng, uint64_t& events) {
+Rgb tracePath(const Context& C, FiberVolume::Sampler* vol, Ray ray, Rng& rng, uint64_t& events) {
   Rgb L = Rgb::Zero(), beta = Rgb::Ones();
   bool fromCamera = true;
   float prevPdf = 0;
@@ -333,12 +345,20 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler& vol, Ray ray, Rng& rng, ui
     float tLimit = std::min(tGround, tLight), tHit;
     Vertex v;
     v.wi = -ray.d;
-    if (C.medium.sampleCollision(vol, ray, tLimit, rng, tHit, v.fdir)) {
+    FiberCurves::Hit fiber;
+    if (C.curves && C.curves->intersect(ray.o, ray.d, 0.f, tLimit, fiber)) {
+      v.x = ray.at(fiber.t);
+      v.surface = false;
+      v.fiberSurface = true;
+      v.n = fiber.normal;
+      v.fdir = fiber.tangent;
+      beta *= C.medium.albedo;
+    } else if (!C.curves && C.medium.sampleCollision(*vol, ray, tLimit, rng, tHit, v.fdir)) {
       v.x = ray.at(tHit);
       v.surface = false;
       Eigen::Matrix3f T;
       if (C.medium.phase.sggx)
-        v.sggx = vol.directionTensor(v.x, T) ? C.medium.phase.sggxMixed(T) : Sggx::fiber(v.fdir, C.medium.phase.g);
+        v.sggx = vol->directionTensor(v.x, T) ? C.medium.phase.sggxMixed(T) : Sggx::fiber(v.fdir, C.medium.phase.g);
       beta *= C.medium.albedo;
     } else if (tLight < tGround) {
       float w = fromCamera ? 1.f : powerHeuristic(prevPdf, hitLight->pdf(ray.o));
@@ -364,7 +384,12 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler& vol, Ray ray, Rng& rng, ui
     // Continue the path by sampling the phase function or the BRDF (weight f / pdf = 1;
     // the albedo was applied above).
     Vec3 wo;
-    if (v.surface) {
+    if (v.fiberSurface) {
+      const float w = C.fiberBrdf.sample(v.n, v.wi, rng, wo, prevPdf);
+      if (w <= 0) break;
+      beta *= w;
+      ray = {v.x + v.n * kFiberOffset, wo};
+    } else if (v.surface) {
       float r = std::sqrt(rng.uniformF()), phi = float(2 * M_PI) * rng.uniformF();
       Vec3 t, b;
       orthonormalBasis(v.n, t, b);
@@ -395,9 +420,9 @@ float fiberExtinctionScale(const YarnParams& yarn, double densityScale) {
   return float(densityScale * 2.0 / std::sqrt(yarn.fiberRadiusX * yarn.fiberRadiusY));
 }
 
-Film renderScene(const Scene& scene, const FiberVolume& volume, const RenderOptions& opt, RenderStats* stats) {
-  auto start = std::chrono::steady_clock::now();
-  MajorantGrid grid = volume.majorants(opt.blockVoxels);
+namespace {
+
+Context makeContext(const Scene& scene, const MajorantGrid& grid) {
   Context C{scene,
             Camera(scene.camera),
             Medium(grid, fiberExtinctionScale(scene.object.yarn, scene.object.densityScale), scene.object),
@@ -409,6 +434,11 @@ Film renderScene(const Scene& scene, const FiberVolume& volume, const RenderOpti
             scene.integrator.rrDepth};
   for (const LightSpec& l : scene.lights)
     if (l.type == LightSpec::Type::Sphere) C.spheres.push_back({l.position.cast<float>(), float(l.radius), l.color});
+  return C;
+}
+
+Film renderWith(const Scene& scene, const Context& C, const FiberVolume* volume, const RenderOptions& opt, RenderStats* stats) {
+  auto start = std::chrono::steady_clock::now();
 
   const int W = scene.camera.width, H = scene.camera.height;
   const int spp = opt.spp > 0 ? opt.spp : scene.integrator.spp;
@@ -431,7 +461,8 @@ Film renderScene(const Scene& scene, const FiberVolume& volume, const RenderOpti
   std::atomic<bool> stop{false};
   std::atomic<uint64_t> events{0};
   auto worker = [&] {
-    FiberVolume::Sampler vol(volume);
+    std::optional<FiberVolume::Sampler> vol;
+    if (volume) vol.emplace(*volume);
     uint64_t localEvents = 0;
     for (int tile; !stop && (tile = nextTile++) < tiles;) {
       int x0 = (tile % tilesX) * kTile, y0 = (tile / tilesX) * kTile;
@@ -442,7 +473,7 @@ Film renderScene(const Scene& scene, const FiberVolume& volume, const RenderOpti
           for (int s = 0; s < spp; ++s) {
             if ((s & 63) == 63 && stop) break;  // cancelled: the image is discarded
             Ray r = C.camera.generate(x + rng.uniformF(), y + rng.uniformF());
-            Rgb L = tracePath(C, vol, r, rng, localEvents);
+            Rgb L = tracePath(C, vol ? &*vol : nullptr, r, rng, localEvents);
             if (!L.allFinite()) continue;
             sum += L.cast<double>();
             sum2 += L.cast<double>().square();
@@ -474,6 +505,22 @@ Film renderScene(const Scene& scene, const FiberVolume& volume, const RenderOpti
     stats->scatterEvents = events;
   }
   return film;
+}
+
+}  // namespace
+
+Film renderScene(const Scene& scene, const FiberVolume& volume, const RenderOptions& opt, RenderStats* stats) {
+  const MajorantGrid grid = volume.majorants(opt.blockVoxels);
+  return renderWith(scene, makeContext(scene, grid), &volume, opt, stats);
+}
+
+Film renderCurves(const Scene& scene, const FiberCurves& curves, const RenderOptions& opt, RenderStats* stats) {
+  MajorantGrid none;
+  none.origin.setZero();
+  Context C = makeContext(scene, none);
+  C.curves = &curves;
+  C.fiberBrdf = RoughSpecular(float(scene.object.roughness));
+  return renderWith(scene, C, nullptr, opt, stats);
 }
 
 }  // namespace knit

@@ -44,9 +44,18 @@ float fiberExtinctionScale(const YarnParams& yarn, double densityScale);
 /// function (what `extinction: isotropic` multiplies k rho by).
 float meanProjectedArea(const FiberObject& object);
 
+class FiberCurves;
+
 /// Renders the scene's medium. The image depends only on the scene, the seed and spp, never
 /// on the thread count. Throws knit::Cancelled if the progress callback returns false.
 Film renderScene(const Scene& scene, const FiberVolume& volume, const RenderOptions& options,
                  RenderStats* stats = nullptr);
+
+/// Renders the scene with its fibers as explicit curves (fiber_curves.h) instead of the voxel
+/// medium: the reference representation. Fiber hits scatter by the rough specular reflector
+/// of fiber_bsdf.h with the object's roughness as the flakes' gamma and its albedo; shadow
+/// rays are blocked by any fiber. Lights, ground, camera and sampling are the medium's.
+Film renderCurves(const Scene& scene, const FiberCurves& curves, const RenderOptions& options,
+                  RenderStats* stats = nullptr);
 
 }  // namespace knit
