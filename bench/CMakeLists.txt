@@ -15,3 +15,8 @@ target_link_libraries(bench_relax PRIVATE knit_stitch benchmark::benchmark)
 add_executable(bench_lod bench_lod.cpp)
 target_link_libraries(bench_lod PRIVATE knit_render benchmark::benchmark)
 target_compile_definitions(bench_lod PRIVATE KNIT_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
+
+# Voxel size against error and time, against the explicit-curve reference (bench/curve-reference.sh).
+add_executable(curve_reference curve_reference.cpp)
+target_link_libraries(curve_reference PRIVATE knit_render knit_evaluation CLI11::CLI11)
+target_compile_definitions(curve_reference PRIVATE KNIT_BENCH_DIR="${CMAKE_SOURCE_DIR}/bench")
