@@ -208,6 +208,18 @@ TEST_F(Cli, SavedGridsOpenInOpenVdbsOwnTools) {
   EXPECT_NE(p.output.find("voxel_size_mm: 0.25"), std::string::npos) << p.output;
 }
 
+TEST_F(Cli, RendersTheCurveReferenceAndRefusesGridsForIt) {
+  fs::path s = write("tiny.json", tiny());
+  Result r = run(s.string() + " --spp 1 -o " + (dir / "c.exr").string() + " --curves");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("curve segments"), std::string::npos) << r.output;
+  EXPECT_TRUE(fs::exists(dir / "c.exr"));
+  Result bad = run(s.string() + " -q --spp 1 -o " + (dir / "d.exr").string() + " --curves --save-vdb " + (dir / "d.vdb").string());
+  EXPECT_EQ(bad.code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("--curves"), std::string::npos) << bad.output;
+  EXPECT_FALSE(fs::exists(dir / "d.exr"));
+}
+
 TEST_F(Cli, EveryExampleSceneIsValid) {
   // Each scene in scenes/ parses and validates (rendering them is the README's job).
   int n = 0;

@@ -3,6 +3,7 @@
 
 #include "analysis/periodicity.h"
 #include "render/integrator.h"
+#include "render/fiber_curves.h"
 #include "render/fiber_object.h"
 #include "render/scene.h"
 
@@ -143,4 +144,24 @@ TEST(EndToEnd, RelaxedPatchKeepsItsYarnApart) {
   EXPECT_GE(st.relax.after.minDistance, 1.9 * r);
   EXPECT_GT(st.yarnLengthMm, 0);
   EXPECT_NEAR(v.totalVolume(), st.fiberVolumeMm3, 0.05 * st.fiberVolumeMm3);
+}
+
+TEST(EndToEnd, CurveReferenceAgreesWithTheMedium) {
+  // The same fibers as explicit curves: bit-identical with 1 and 2 threads, and the patch
+  // as bright as the voxel medium's within 10% (the models differ by a few percent, see
+  // docs/PERFORMANCE.md), both brighter than the background below.
+  const Rendered& vox = tiny();
+  Scene sc = loadScene("data/tiny.json");
+  BuildStats st;
+  FiberCurves curves = buildFiberCurves(sc, {}, &st);
+  EXPECT_EQ(st.fibers, vox.stats.fibers);
+  RenderOptions o;
+  o.threads = 1;
+  const Film a = renderCurves(sc, curves, o);
+  o.threads = 2;
+  const Film b = renderCurves(sc, curves, o);
+  for (size_t i = 0; i < a.pixels.size(); ++i) ASSERT_TRUE((a.pixels[i] == b.pixels[i]).all()) << "pixel " << i;
+  const double patchCurves = meanLuminance(a, 16, 16, 48, 48), patchVoxels = meanLuminance(vox.film1, 16, 16, 48, 48);
+  EXPECT_NEAR(patchCurves, patchVoxels, 0.1 * patchVoxels);
+  EXPECT_GT(patchCurves, 1.5 * meanLuminance(a, 0, 60, 64, 64));
 }
