@@ -4,7 +4,7 @@
 // closest non-adjacent yarn before and after (in yarn radii), the segment pairs still closer
 // than two radii, the change of yarn length, the rounds on the patch and whether it started
 // from a relaxed tile of its repeat. Run: build/bench/bench_relax (see docs/PERFORMANCE.md);
-// --benchmark_filter=seed for the quick ones.
+// --benchmark_filter=seed for the quick ones; rounds_diamond for the round limit's trade.
 #include <benchmark/benchmark.h>
 
 #include <string>
@@ -15,12 +15,13 @@
 using namespace knit;
 
 static void BM_PatchRelax(benchmark::State& state, const std::string& name) {
-  const int n = int(state.range(0));
+  const int n = int(state.range(0)), maxRounds = state.range(1) > 0 ? int(state.range(1)) : RelaxOptions().maxRounds;
   const double r = 0.68;
   const Pattern p = namedPattern(name).tiled(n, n);
   const LoopShape s = loopShapeFor(3.6, 2.9, r);
   RelaxOptions o;
   o.yarnRadius = r;
+  o.maxRounds = maxRounds;
   RelaxStats st;
   for (auto _ : state) {
     StitchMesh mesh = buildStitchMesh(p, 3.6, 2.9);
@@ -38,8 +39,11 @@ static void BM_PatchRelax(benchmark::State& state, const std::string& name) {
   state.counters["rounds"] = st.rounds;
   state.counters["tiled"] = st.tiled;
 }
-BENCHMARK_CAPTURE(BM_PatchRelax, seed, std::string("seed"))->Arg(25)->Arg(50)->Arg(100)->Iterations(1)->Unit(benchmark::kSecond);
-BENCHMARK_CAPTURE(BM_PatchRelax, diamond, std::string("diamond"))->Arg(25)->Arg(50)->Arg(100)->Iterations(1)->Unit(benchmark::kSecond);
-BENCHMARK_CAPTURE(BM_PatchRelax, stockinette, std::string("stockinette"))->Arg(25)->Arg(50)->Arg(100)->Iterations(1)->Unit(benchmark::kSecond);
+// Args: stitches each way, and the round limit (0: the default).
+BENCHMARK_CAPTURE(BM_PatchRelax, seed, std::string("seed"))->Args({25, 0})->Args({50, 0})->Args({100, 0})->Iterations(1)->Unit(benchmark::kSecond);
+BENCHMARK_CAPTURE(BM_PatchRelax, diamond, std::string("diamond"))->Args({25, 0})->Args({50, 0})->Args({100, 0})->Iterations(1)->Unit(benchmark::kSecond);
+BENCHMARK_CAPTURE(BM_PatchRelax, stockinette, std::string("stockinette"))->Args({25, 0})->Args({50, 0})->Args({100, 0})->Iterations(1)->Unit(benchmark::kSecond);
+// The round limit's trade: a 12x12 diamond with 30 (the default) and 50 rounds.
+BENCHMARK_CAPTURE(BM_PatchRelax, rounds_diamond, std::string("diamond"))->Args({12, 30})->Args({12, 50})->Iterations(1)->Unit(benchmark::kSecond);
 
 BENCHMARK_MAIN();
