@@ -165,3 +165,28 @@ TEST(EndToEnd, CurveReferenceAgreesWithTheMedium) {
   EXPECT_NEAR(patchCurves, patchVoxels, 0.1 * patchVoxels);
   EXPECT_GT(patchCurves, 1.5 * meanLuminance(a, 0, 60, 64, 64));
 }
+
+TEST(EndToEnd, StripesColourTheirRowsInBothRepresentations) {
+  // The tiny patch's bottom two rows red, the top two blue: the medium's albedo grid and the
+  // curves' per-fiber albedo both put red below and blue above (rows run up the image's -y).
+  Scene sc = loadScene("data/tiny.json");
+  sc.object.stripes = {{2, Rgb(0.9f, 0.15f, 0.1f)}, {2, Rgb(0.1f, 0.2f, 0.9f)}};
+  RenderOptions o;
+  o.threads = 2;
+  FiberVolume v = buildFiberVolume(sc);
+  ASSERT_TRUE(v.hasAlbedo());
+  FiberCurves c = buildFiberCurves(sc);
+  for (const Film& f : {renderScene(sc, v, o), renderCurves(sc, c, o)}) {
+    auto redOverBlue = [&](int y0, int y1) {
+      double r = 0, b = 0;
+      for (int y = y0; y < y1; ++y)
+        for (int x = 8; x < 56; ++x) {
+          r += f.at(x, y).x();
+          b += f.at(x, y).z();
+        }
+      return r / b;
+    };
+    EXPECT_GT(redOverBlue(38, 46), 2.0);  // the bottom rows
+    EXPECT_LT(redOverBlue(18, 26), 0.5);  // the top rows
+  }
+}

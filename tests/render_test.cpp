@@ -198,4 +198,14 @@ TEST(Scene, ErrorsNameTheJsonPointer) {
   EXPECT_EQ(err(R"({)" + lights + R"(, "objects": [{"type": "knit_patch", "relax": true}]})"), "no error");
   EXPECT_NE(err(R"({)" + lights + R"(, "objects": [{"type": "knit_patch", "relax": 1}]})").find("/objects/0/relax"),
             std::string::npos);
+  EXPECT_EQ(err(R"({)" + lights + R"(, "objects": [{"type": "knit_patch", "stripes": [{"rows": 0, "albedo": [1, 0, 0]}]}]})"),
+            "s.json: /objects/0/stripes/0/rows: expected an integer in [1, 400], got 0");
+  EXPECT_NE(err(R"({)" + lights + R"(, "objects": [{"type": "knit_patch", "stripes": [{"rows": 2}]}]})").find("/objects/0/stripes/0/albedo"),
+            std::string::npos);
+  EXPECT_NE(err(R"({)" + lights + R"(, "objects": [{"type": "knit_patch", "stripes": []}]})").find("/objects/0/stripes"),
+            std::string::npos);
+  // Stripes repeat from the bottom row: 2 red, 1 blue.
+  Scene sc = parseScene(R"({)" + lights + R"(, "objects": [{"type": "knit_patch", "stripes": [{"rows": 2, "albedo": [1, 0, 0]}, {"rows": 1, "albedo": [0, 0, 1]}]}]})", "s.json");
+  for (int row : {0, 1, 3, 4}) EXPECT_EQ(sc.object.rowAlbedo(row).x(), 1.f) << row;
+  for (int row : {2, 5}) EXPECT_EQ(sc.object.rowAlbedo(row).z(), 1.f) << row;
 }

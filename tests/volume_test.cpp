@@ -123,3 +123,46 @@ TEST(Volume, DirectionTensorWhereFibersOfTwoDirectionsMeet) {
   w.finalize();
   EXPECT_EQ(w.mixedVoxelCount(), 0u);
 }
+
+TEST(Volume, AlbedoGridIsTheVolumeWeightedMeanOfItsFibers) {
+  // Two bundles along x: red at y = 0, blue at y = 2 (apart), and where a thick red fiber and a
+  // thin blue one share voxels at y = 4 the voxel's albedo is their volume-weighted mean.
+  auto line = [](float y, float radius) {
+    Fiber f;
+    f.radiusX = f.radiusY = radius;
+    for (int k = 0; k <= 40; ++k) f.points.emplace_back(0.1f * k, y, 0.f);
+    return f;
+  };
+  const Eigen::Vector3f red(0.9f, 0.1f, 0.1f), blue(0.1f, 0.2f, 0.9f);
+  const Eigen::Vector3f lo = Eigen::Vector3f::Constant(-1e9f), hi = Eigen::Vector3f::Constant(1e9f);
+  FiberVolume v(0.1);
+  v.addFibers({line(0, 0.02f), line(4, 0.02f)}, lo, hi, red);
+  v.addFibers({line(2, 0.02f), line(4, 0.01f)}, lo, hi, blue);
+  v.finalize();
+  ASSERT_TRUE(v.hasAlbedo());
+  FiberVolume::Sampler s(v);
+  Eigen::Vector3f a;
+  ASSERT_TRUE(s.albedo(Eigen::Vector3f(2.05f, 0, 0), a));
+  EXPECT_LT((a - red).norm(), 1e-5f);
+  ASSERT_TRUE(s.albedo(Eigen::Vector3f(2.05f, 2, 0), a));
+  EXPECT_LT((a - blue).norm(), 1e-5f);
+  ASSERT_TRUE(s.albedo(Eigen::Vector3f(2.05f, 4, 0), a));
+  const Eigen::Vector3f mixed = (4 * red + 1 * blue) / 5;  // cross-sections 4:1
+  EXPECT_LT((a - mixed).norm(), 1e-4f);
+  EXPECT_FALSE(s.albedo(Eigen::Vector3f(2.05f, 1, 0), a));  // no fiber there
+  // Saved and read back, the grid is there under its name.
+  const auto file = std::filesystem::temp_directory_path() / "knit_albedo_test.vdb";
+  v.save(file, {});
+  FiberVolume w = FiberVolume::load(file);
+  std::filesystem::remove(file);
+  ASSERT_TRUE(w.hasAlbedo());
+  FiberVolume::Sampler sw(w);
+  ASSERT_TRUE(sw.albedo(Eigen::Vector3f(2.05f, 4, 0), a));
+  EXPECT_LT((a - mixed).norm(), 1e-4f);
+  // A volume without albedos has no grid, and the two kinds of call do not mix.
+  FiberVolume plain(0.1);
+  plain.addFibers({line(0, 0.02f)});
+  EXPECT_THROW(plain.addFibers({line(1, 0.02f)}, lo, hi, red), std::logic_error);
+  plain.finalize();
+  EXPECT_FALSE(plain.hasAlbedo());
+}

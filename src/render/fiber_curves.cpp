@@ -3,6 +3,7 @@
 #include <embree3/rtcore.h>
 
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <stdexcept>
 #include <string>
@@ -15,6 +16,9 @@ struct FiberCurves::Impl {
   RTCScene scene = nullptr;
   std::vector<float> vertices;      // x, y, z, radius
   std::vector<unsigned> indices;    // first vertex of each segment
+  std::vector<Eigen::Vector3f> palette;     // albedos, when fibers came with one
+  std::vector<uint16_t> segmentColor;       // index into palette, per segment
+  bool colored = false;
   size_t segments = 0, bytes = 0;
   bool committed = false;
 
@@ -33,7 +37,27 @@ FiberCurves::~FiberCurves() = default;
 FiberCurves::FiberCurves(FiberCurves&&) noexcept = default;
 FiberCurves& FiberCurves::operator=(FiberCurves&&) noexcept = default;
 
+void FiberCurves::addFibers(const FiberSet& fibers, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi,
+                            const Eigen::Vector3f& albedo) {
+  Impl& m = *impl_;
+  if (!m.colored && !m.indices.empty()) throw std::logic_error("FiberCurves: fibers with an albedo after fibers without one");
+  m.colored = true;
+  size_t c = 0;
+  while (c < m.palette.size() && m.palette[c] != albedo) ++c;
+  if (c == m.palette.size()) {
+    if (c >= 0xffff) throw std::length_error("FiberCurves: more than 65535 albedos");
+    m.palette.push_back(albedo);
+  }
+  addSegments(fibers, lo, hi);
+  m.segmentColor.resize(m.indices.size(), uint16_t(c));
+}
+
 void FiberCurves::addFibers(const FiberSet& fibers, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
+  if (impl_->colored) throw std::logic_error("FiberCurves: fibers without an albedo after fibers with one");
+  addSegments(fibers, lo, hi);
+}
+
+void FiberCurves::addSegments(const FiberSet& fibers, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
   if (impl_->committed) throw std::logic_error("FiberCurves::addFibers after commit");
   auto& V = impl_->vertices;
   auto& I = impl_->indices;
@@ -123,6 +147,8 @@ bool FiberCurves::intersect(const Eigen::Vector3f& o, const Eigen::Vector3f& d, 
   if (n.squaredNorm() < 1e-30f) n = d.unitOrthogonal();
   n.normalize();
   hit.normal = n.dot(d) > 0 ? Eigen::Vector3f(-n) : n;
+  hit.hasAlbedo = m.colored;
+  if (m.colored) hit.albedo = m.palette[m.segmentColor[rh.hit.primID]];
   return true;
 }
 

@@ -21,6 +21,9 @@ class FiberCurves {
   /// Adds the fibers' segments whose midpoint lies in [lo, hi] (mm).
   void addFibers(const FiberSet& fibers, const Eigen::Vector3f& lo = Eigen::Vector3f::Constant(-1e30f),
                  const Eigen::Vector3f& hi = Eigen::Vector3f::Constant(1e30f));
+  /// As above, for fibers of the given albedo, which hits on them report. All fibers come
+  /// with an albedo or none does.
+  void addFibers(const FiberSet& fibers, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, const Eigen::Vector3f& albedo);
   /// Builds the BVH; call once, after the last addFibers and before any query.
   void commit();
 
@@ -31,6 +34,8 @@ class FiberCurves {
     float t = 0;
     Eigen::Vector3f normal;   ///< unit surface normal, facing the ray's origin
     Eigen::Vector3f tangent;  ///< unit fiber direction at the hit
+    bool hasAlbedo = false;   ///< the fiber was added with an albedo
+    Eigen::Vector3f albedo{0, 0, 0};
   };
   /// Nearest fiber surface along o + t d with t in (tMin, tMax); d of unit length.
   bool intersect(const Eigen::Vector3f& o, const Eigen::Vector3f& d, float tMin, float tMax, Hit& hit) const;
@@ -38,6 +43,7 @@ class FiberCurves {
   bool occluded(const Eigen::Vector3f& o, const Eigen::Vector3f& d, float tMin, float tMax) const;
 
  private:
+  void addSegments(const FiberSet& fibers, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi);
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -38,7 +38,8 @@ namespace {
 
 // The patch pipeline up to the fibers: hands each batch of fibers (a straight yarn, or one
 // row of a patch) to sink(fibers, lo, hi) with the box outside which they are not needed
-// (unbounded for a straight yarn), and fills st; the sink's time counts as secondsVoxelize.
+// (unbounded for a straight yarn) and its row (-1 for a straight yarn), and fills st; the
+// sink's time counts as secondsVoxelize.
 template <class Sink>
 void forEachFiberBatch(const Scene& sc, const ProgressFn& progress, BuildStats& st, Sink&& sink) {
   const FiberObject& obj = sc.object;
@@ -55,7 +56,7 @@ void forEachFiberBatch(const Scene& sc, const ProgressFn& progress, BuildStats& 
       for (auto& p : f.points) p = Eigen::Vector3f(p.z() - half, p.y(), -p.x());
     st.secondsYarn += since(t0);
     t0 = std::chrono::steady_clock::now();
-    sink(fibers, Eigen::Vector3f::Constant(-1e30f), Eigen::Vector3f::Constant(1e30f));
+    sink(fibers, Eigen::Vector3f::Constant(-1e30f), Eigen::Vector3f::Constant(1e30f), -1);
     st.secondsVoxelize += since(t0);
     st.yarnLengthMm = obj.lengthMm;
     count(fibers, fly, st);
@@ -116,7 +117,7 @@ void forEachFiberBatch(const Scene& sc, const ProgressFn& progress, BuildStats& 
       FiberSet fibers = deformAlong(straight, centerline);
       st.secondsDeform += since(t0);
       t0 = std::chrono::steady_clock::now();
-      sink(fibers, clipLo.cast<float>(), clipHi.cast<float>());
+      sink(fibers, clipLo.cast<float>(), clipHi.cast<float>(), row);
       st.secondsVoxelize += since(t0);
       st.yarnLengthMm += centerline.length();
       count(fibers, fly, st);
@@ -130,9 +131,12 @@ FiberVolume buildFiberVolume(const Scene& sc, const ProgressFn& progress, BuildS
   BuildStats st;
   st.voxelSizeMm = objectVoxelSize(sc);
   FiberVolume volume(st.voxelSizeMm, sc.object.phaseFunction == FiberObject::PhaseFunction::Sggx);
-  forEachFiberBatch(sc, progress, st, [&](const FiberSet& fibers, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
+  const bool striped = sc.object.kind == FiberObject::Kind::KnitPatch && !sc.object.stripes.empty();
+  forEachFiberBatch(sc, progress, st, [&](const FiberSet& fibers, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, int row) {
     if (sc.object.kind == FiberObject::Kind::StraightYarn)
       volume.addFibers(fibers);
+    else if (striped)
+      volume.addFibers(fibers, lo, hi, sc.object.rowAlbedo(row).matrix());
     else
       volume.addFibers(fibers, lo, hi);
   });
@@ -147,8 +151,12 @@ FiberVolume buildFiberVolume(const Scene& sc, const ProgressFn& progress, BuildS
 FiberCurves buildFiberCurves(const Scene& sc, const ProgressFn& progress, BuildStats* stats) {
   BuildStats st;
   FiberCurves curves;
-  forEachFiberBatch(sc, progress, st, [&](const FiberSet& fibers, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
-    curves.addFibers(fibers, lo, hi);
+  const bool striped = sc.object.kind == FiberObject::Kind::KnitPatch && !sc.object.stripes.empty();
+  forEachFiberBatch(sc, progress, st, [&](const FiberSet& fibers, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, int row) {
+    if (striped)
+      curves.addFibers(fibers, lo, hi, sc.object.rowAlbedo(row).matrix());
+    else
+      curves.addFibers(fibers, lo, hi);
   });
   auto t0 = std::chrono::steady_clock::now();
   curves.commit();

@@ -352,14 +352,15 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler* vol, Ray ray, Rng& rng, ui
       v.fiberSurface = true;
       v.n = fiber.normal;
       v.fdir = fiber.tangent;
-      beta *= C.medium.albedo;
+      beta *= fiber.hasAlbedo ? Rgb(fiber.albedo.array()) : C.medium.albedo;
     } else if (!C.curves && C.medium.sampleCollision(*vol, ray, tLimit, rng, tHit, v.fdir)) {
       v.x = ray.at(tHit);
       v.surface = false;
       Eigen::Matrix3f T;
       if (C.medium.phase.sggx)
         v.sggx = vol->directionTensor(v.x, T) ? C.medium.phase.sggxMixed(T) : Sggx::fiber(v.fdir, C.medium.phase.g);
-      beta *= C.medium.albedo;
+      Vec3 voxelAlbedo;
+      beta *= vol->albedo(v.x, voxelAlbedo) ? Rgb(voxelAlbedo.array()) : C.medium.albedo;
     } else if (tLight < tGround) {
       float w = fromCamera ? 1.f : powerHeuristic(prevPdf, hitLight->pdf(ray.o));
       L += beta * w * hitLight->L;

@@ -37,6 +37,8 @@ nlohmann::json rgb(const Rgb& c) { return {c.x(), c.y(), c.z()}; }
 }  // namespace
 
 void exportMitsuba(const Scene& sc, const FiberVolume& volume, const std::filesystem::path& dir) {
+  if (volume.hasAlbedo())
+    throw std::invalid_argument("the export writes one albedo for the whole medium; this scene's stripes give it an albedo grid");
   std::filesystem::create_directories(dir);
   const double h = volume.voxelSize();
   Eigen::Vector3f lo, hi;

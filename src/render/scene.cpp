@@ -115,6 +115,18 @@ void readPatch(Obj o, Scene& sc) {
     p.irregularity.seed = io.u64("seed", 1);
   }
   p.relax = o.boolean("relax", false);
+  if (o.has("stripes")) {
+    const json& st = o.raw("stripes");
+    if (!st.is_array() || st.empty()) o.fail(o.path("stripes"), "expected a non-empty array of {\"rows\": N, \"albedo\": [r, g, b]}");
+    for (size_t i = 0; i < st.size(); ++i) {
+      Obj so(st[i], o.path("stripes") + "/" + std::to_string(i), sc.file.string());
+      FiberObject::Stripe stripe;
+      stripe.rows = so.integer("rows", 1, 1, 400);
+      if (!so.has("albedo")) so.fail(so.path("albedo"), "expected the stripe's albedo [r, g, b]");
+      stripe.albedo = so.rgb("albedo", stripe.albedo, 1.0);
+      p.stripes.push_back(stripe);
+    }
+  }
   readFiberCommon(o, sc);
 }
 
@@ -154,6 +166,18 @@ uint64_t fnv1a(const std::string& s) {
 }
 
 }  // namespace
+
+Rgb FiberObject::rowAlbedo(int row) const {
+  if (stripes.empty()) return albedo;
+  int period = 0;
+  for (const Stripe& s : stripes) period += s.rows;
+  int k = row % period;
+  for (const Stripe& s : stripes) {
+    if (k < s.rows) return s.albedo;
+    k -= s.rows;
+  }
+  return albedo;
+}
 
 Eigen::Vector3d FiberObject::centre() const {
   if (kind == Kind::StraightYarn) return Eigen::Vector3d::Zero();

@@ -54,6 +54,15 @@ struct FiberObject {
   double stitchWidthMm = 4.0, stitchHeightMm = 3.2;
   Irregularity irregularity;  ///< hand-knit unevenness (none by default)
   bool relax = false;         ///< relax yarn contacts (stitch/relax.h) before the fibers are laid
+  /// Colour stripes, from the bottom row up and repeated: rows of each colour (its albedo).
+  /// Empty: every row has `albedo`.
+  struct Stripe {
+    int rows = 1;
+    Rgb albedo = Rgb::Constant(0.8f);
+  };
+  std::vector<Stripe> stripes;
+  /// The albedo of row `row`'s yarn.
+  Rgb rowAlbedo(int row) const;
   // straight_yarn: along x, centred on the origin
   double lengthMm = 24;
   // both

@@ -26,6 +26,10 @@ struct Accum {
 struct Block {
   Accum v[kBlock * kBlock * kBlock];
 };
+/// Volume-weighted albedo sums, kept only once fibers with their own albedo were added.
+struct ColorBlock {
+  float c[kBlock * kBlock * kBlock][3] = {};
+};
 
 int64_t floorDiv(int64_t a, int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
 
@@ -44,6 +48,11 @@ struct FiberVolume::Impl {
   openvdb::FloatGrid::Ptr density;
   openvdb::Vec3SGrid::Ptr orientation;
   openvdb::Vec3SGrid::Ptr tensorDiag, tensorOff;  // only where fibers of several directions meet
+  std::unordered_map<uint64_t, std::unique_ptr<ColorBlock>> colors;  // same keys as blocks
+  openvdb::Vec3SGrid::Ptr albedo;  // only when fibers carried an albedo
+  bool colored = false;
+  uint64_t lastColorKey = ~0ull;
+  ColorBlock* lastColor = nullptr;
 
   Accum& voxel(int64_t i, int64_t j, int64_t k) {
     int64_t bx = floorDiv(i, kBlock), by = floorDiv(j, kBlock), bz = floorDiv(k, kBlock);
@@ -76,7 +85,21 @@ void FiberVolume::addFibers(const FiberSet& fibers) {
             Eigen::Vector3f::Constant(std::numeric_limits<float>::infinity()));
 }
 
+void FiberVolume::addFibers(const FiberSet& fibers, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi,
+                            const Eigen::Vector3f& albedo) {
+  if (!impl_->colored && !impl_->blocks.empty())
+    throw std::logic_error("FiberVolume: fibers with an albedo after fibers without one");
+  impl_->colored = true;
+  addFibersImpl(fibers, lo, hi, &albedo);
+}
+
 void FiberVolume::addFibers(const FiberSet& fibers, const Eigen::Vector3f& clipLo, const Eigen::Vector3f& clipHi) {
+  if (impl_->colored) throw std::logic_error("FiberVolume: fibers without an albedo after fibers with one");
+  addFibersImpl(fibers, clipLo, clipHi, nullptr);
+}
+
+void FiberVolume::addFibersImpl(const FiberSet& fibers, const Eigen::Vector3f& clipLo, const Eigen::Vector3f& clipHi,
+                                const Eigen::Vector3f* albedo) {
   const double inv = 1.0 / voxelSize_;
   const Eigen::Vector3d lo = clipLo.cast<double>() * inv, hi = clipHi.cast<double>() * inv;
   for (const Fiber& f : fibers) {
@@ -104,6 +127,16 @@ void FiberVolume::addFibers(const FiberSet& fibers, const Eigen::Vector3f& clipL
           Accum& acc = impl_->voxel(i0 + (c & 1), j0 + ((c >> 1) & 1), k0 + ((c >> 2) & 1));
           acc.volume += float(wc);
           for (int q = 0; q < 6; ++q) acc.t[q] += float(wc) * tw[q];
+          if (albedo) {
+            if (impl_->lastColorKey != impl_->lastKey) {
+              auto& cb = impl_->colors[impl_->lastKey];
+              if (!cb) cb = std::make_unique<ColorBlock>();
+              impl_->lastColor = cb.get();
+              impl_->lastColorKey = impl_->lastKey;
+            }
+            float* col = impl_->lastColor->c[&acc - impl_->last->v];
+            for (int q = 0; q < 3; ++q) col[q] += float(wc) * (*albedo)[q];
+          }
         }
       }
     }
@@ -128,6 +161,10 @@ void FiberVolume::finalize() {
   };
   impl_->tensorDiag = makeTensorGrid("direction_tensor_diag");
   impl_->tensorOff = makeTensorGrid("direction_tensor_offdiag");
+  if (impl_->colored) {
+    impl_->albedo = makeTensorGrid("albedo");
+    impl_->albedo->setVectorType(openvdb::VEC_INVARIANT);
+  }
   auto dAcc = impl_->density->getAccessor();
   auto oAcc = impl_->orientation->getAccessor();
   auto tdAcc = impl_->tensorDiag->getAccessor();
@@ -135,6 +172,8 @@ void FiberVolume::finalize() {
   const float invVoxelVolume = float(1.0 / (voxelSize_ * voxelSize_ * voxelSize_));
   for (const auto& [key, origin] : impl_->blockOrder) {
     const Block& blk = *impl_->blocks.at(key);
+    const auto colorIt = impl_->colors.find(key);
+    const ColorBlock* cblk = colorIt == impl_->colors.end() ? nullptr : colorIt->second.get();
     for (int z = 0; z < kBlock; ++z)
       for (int y = 0; y < kBlock; ++y)
         for (int x = 0; x < kBlock; ++x) {
@@ -150,6 +189,11 @@ void FiberVolume::finalize() {
           es.computeDirect(T);
           Eigen::Vector3f e = es.eigenvectors().col(2).normalized();
           oAcc.setValue(ijk, openvdb::Vec3s(e.x(), e.y(), e.z()));
+          if (cblk) {
+            // The volume-weighted mean albedo of the voxel's fibers.
+            const float* col = cblk->c[(z * kBlock + y) * kBlock + x];
+            impl_->albedo->tree().setValue(ijk, openvdb::Vec3s(col[0] / a.volume, col[1] / a.volume, col[2] / a.volume));
+          }
           if (keepTensors_ && es.eigenvalues()(1) > 0.1f * es.eigenvalues()(2)) {
             tdAcc.setValue(ijk, openvdb::Vec3s(T(0, 0), T(1, 1), T(2, 2)));
             toAcc.setValue(ijk, openvdb::Vec3s(T(0, 1), T(0, 2), T(1, 2)));
@@ -157,6 +201,9 @@ void FiberVolume::finalize() {
         }
   }
   impl_->blocks.clear();
+  impl_->colors.clear();
+  impl_->lastColor = nullptr;
+  impl_->lastColorKey = ~0ull;
   impl_->blockOrder.clear();
   impl_->last = nullptr;
   impl_->lastKey = ~0ull;
@@ -184,10 +231,12 @@ size_t FiberVolume::mixedVoxelCount() const {
 
 size_t FiberVolume::memoryBytes() const {
   if (!impl_->density) return 0;
-  size_t b = impl_->density->memUsage() + impl_->orientation->memUsage();
+  size_t b = impl_->density->memUsage() + impl_->orientation->memUsage() + (impl_->albedo ? impl_->albedo->memUsage() : 0);
   if (impl_->tensorDiag) b += impl_->tensorDiag->memUsage() + impl_->tensorOff->memUsage();
   return b;
 }
+
+bool FiberVolume::hasAlbedo() const { return impl_->colored; }
 
 double FiberVolume::totalVolume() const {
   if (!impl_->density) return 0;
@@ -234,6 +283,7 @@ MajorantGrid FiberVolume::majorants(int block) const {
 void FiberVolume::save(const std::filesystem::path& file, const std::map<std::string, std::string>& meta) const {
   if (!impl_->density) throw std::logic_error("FiberVolume::save before finalize");
   openvdb::GridPtrVec grids{impl_->density, impl_->orientation};
+  if (impl_->albedo) grids.push_back(impl_->albedo);
   if (impl_->tensorDiag && impl_->tensorDiag->activeVoxelCount() > 0) {
     grids.push_back(impl_->tensorDiag);
     grids.push_back(impl_->tensorOff);
@@ -252,7 +302,8 @@ FiberVolume FiberVolume::load(const std::filesystem::path& file) {
   in.open();
   auto d = openvdb::gridPtrCast<openvdb::FloatGrid>(in.readGrid("density"));
   auto o = openvdb::gridPtrCast<openvdb::Vec3SGrid>(in.readGrid("orientation"));
-  openvdb::Vec3SGrid::Ptr td, to;
+  openvdb::Vec3SGrid::Ptr td, to, al;
+  if (in.hasGrid("albedo")) al = openvdb::gridPtrCast<openvdb::Vec3SGrid>(in.readGrid("albedo"));
   if (in.hasGrid("direction_tensor_diag") && in.hasGrid("direction_tensor_offdiag")) {
     td = openvdb::gridPtrCast<openvdb::Vec3SGrid>(in.readGrid("direction_tensor_diag"));
     to = openvdb::gridPtrCast<openvdb::Vec3SGrid>(in.readGrid("direction_tensor_offdiag"));
@@ -264,16 +315,19 @@ FiberVolume FiberVolume::load(const std::filesystem::path& file) {
   v.impl_->orientation = o;
   v.impl_->tensorDiag = td;
   v.impl_->tensorOff = to;
+  v.impl_->albedo = al;
+  v.impl_->colored = bool(al);
   return v;
 }
 
 struct FiberVolume::Sampler::Impl {
   openvdb::FloatGrid::ConstAccessor density;
   openvdb::Vec3SGrid::ConstAccessor orientation;
-  std::unique_ptr<openvdb::Vec3SGrid::ConstAccessor> tensorDiag, tensorOff;
+  std::unique_ptr<openvdb::Vec3SGrid::ConstAccessor> tensorDiag, tensorOff, albedo;
   float inv;
   Impl(const FiberVolume::Impl& v, double h)
       : density(v.density->getConstAccessor()), orientation(v.orientation->getConstAccessor()), inv(float(1.0 / h)) {
+    if (v.albedo) albedo = std::make_unique<openvdb::Vec3SGrid::ConstAccessor>(v.albedo->getConstAccessor());
     if (v.tensorDiag && v.tensorDiag->activeVoxelCount() > 0) {
       tensorDiag = std::make_unique<openvdb::Vec3SGrid::ConstAccessor>(v.tensorDiag->getConstAccessor());
       tensorOff = std::make_unique<openvdb::Vec3SGrid::ConstAccessor>(v.tensorOff->getConstAccessor());
@@ -297,6 +351,14 @@ bool FiberVolume::Sampler::directionTensor(const Eigen::Vector3f& p, Eigen::Matr
   if (!impl_->tensorDiag->probeValue(ijk, d)) return false;
   const openvdb::Vec3s& o = impl_->tensorOff->getValue(ijk);
   T << d.x(), o.x(), o.y(), o.x(), d.y(), o.z(), o.y(), o.z(), d.z();
+  return true;
+}
+
+bool FiberVolume::Sampler::albedo(const Eigen::Vector3f& p, Eigen::Vector3f& out) {
+  if (!impl_->albedo) return false;
+  openvdb::Vec3s a;
+  if (!impl_->albedo->probeValue(impl_->coord(p), a)) return false;
+  out = Eigen::Vector3f(a.x(), a.y(), a.z());
   return true;
 }
 

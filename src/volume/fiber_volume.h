@@ -44,6 +44,12 @@ class FiberVolume {
   /// As addFibers, keeping only the fiber steps whose midpoint lies in the box [lo, hi] (mm):
   /// what lies outside the view is not voxelized.
   void addFibers(const FiberSet& fibers, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi);
+  /// As above, for fibers of the given single-scattering albedo: the volume then also gets an
+  /// "albedo" grid, each voxel the volume-weighted mean albedo of its fibers. All fibers of a
+  /// volume come with an albedo or none does.
+  void addFibers(const FiberSet& fibers, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, const Eigen::Vector3f& albedo);
+  /// Whether the volume has an albedo grid.
+  bool hasAlbedo() const;
 
   /// Builds the OpenVDB grids: density = accumulated volume / voxel volume; orientation =
   /// the principal eigenvector of the voxel's direction tensor T = sum(w t t^T) / sum(w);
@@ -69,7 +75,8 @@ class FiberVolume {
   static FiberVolume uniformBox(double voxelSizeMm, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, float density,
                                 const Eigen::Vector3f& direction);
 
-  /// Writes grids "density" (fog volume) and "orientation" with the given metadata.
+  /// Writes grids "density" (fog volume), "orientation" and, if any, "albedo" and the direction
+  /// tensors, with the given metadata.
   void save(const std::filesystem::path& file, const std::map<std::string, std::string>& meta) const;
   /// Reads a file written by save().
   static FiberVolume load(const std::filesystem::path& file);
@@ -83,6 +90,8 @@ class FiberVolume {
     float lookup(const Eigen::Vector3f& p, Eigen::Vector3f& direction);
     /// The direction tensor at p, if the voxel holds fibers of several directions.
     bool directionTensor(const Eigen::Vector3f& p, Eigen::Matrix3f& T);
+    /// The voxel's albedo at p, if the volume has an albedo grid and the voxel a value.
+    bool albedo(const Eigen::Vector3f& p, Eigen::Vector3f& out);
 
    private:
     struct Impl;
@@ -92,6 +101,7 @@ class FiberVolume {
   struct Impl;
 
  private:
+  void addFibersImpl(const FiberSet& fibers, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, const Eigen::Vector3f* albedo);
   double voxelSize_;
   bool keepTensors_;
   std::unique_ptr<Impl> impl_;
