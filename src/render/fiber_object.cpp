@@ -125,25 +125,30 @@ void forEachFiberBatch(const Scene& sc, const ProgressFn& progress, BuildStats& 
   }
 }
 
+// Lays the scene's fibers into a representation (the voxel medium or the curves): each row
+// with its stripe's albedo where the patch is striped, then finish(target).
+template <class Target, class Finish>
+void layFibers(const Scene& sc, const ProgressFn& progress, BuildStats& st, Target& target, Finish&& finish) {
+  const bool striped = sc.object.kind == FiberObject::Kind::KnitPatch && !sc.object.stripes.empty();
+  forEachFiberBatch(sc, progress, st, [&](const FiberSet& fibers, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, int row) {
+    if (striped)
+      target.addFibers(fibers, lo, hi, sc.object.rowAlbedo(row).matrix());
+    else
+      target.addFibers(fibers, lo, hi);
+  });
+  auto t0 = std::chrono::steady_clock::now();
+  finish(target);
+  st.secondsVoxelize += since(t0);
+  if (progress) progress("build", 1.0);
+}
+
 }  // namespace
 
 FiberVolume buildFiberVolume(const Scene& sc, const ProgressFn& progress, BuildStats* stats) {
   BuildStats st;
   st.voxelSizeMm = objectVoxelSize(sc);
   FiberVolume volume(st.voxelSizeMm, sc.object.phaseFunction == FiberObject::PhaseFunction::Sggx);
-  const bool striped = sc.object.kind == FiberObject::Kind::KnitPatch && !sc.object.stripes.empty();
-  forEachFiberBatch(sc, progress, st, [&](const FiberSet& fibers, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, int row) {
-    if (sc.object.kind == FiberObject::Kind::StraightYarn)
-      volume.addFibers(fibers);
-    else if (striped)
-      volume.addFibers(fibers, lo, hi, sc.object.rowAlbedo(row).matrix());
-    else
-      volume.addFibers(fibers, lo, hi);
-  });
-  auto t0 = std::chrono::steady_clock::now();
-  volume.finalize();
-  st.secondsVoxelize += since(t0);
-  if (progress) progress("build", 1.0);
+  layFibers(sc, progress, st, volume, [](FiberVolume& v) { v.finalize(); });
   if (stats) *stats = st;
   return volume;
 }
@@ -151,17 +156,7 @@ FiberVolume buildFiberVolume(const Scene& sc, const ProgressFn& progress, BuildS
 FiberCurves buildFiberCurves(const Scene& sc, const ProgressFn& progress, BuildStats* stats) {
   BuildStats st;
   FiberCurves curves;
-  const bool striped = sc.object.kind == FiberObject::Kind::KnitPatch && !sc.object.stripes.empty();
-  forEachFiberBatch(sc, progress, st, [&](const FiberSet& fibers, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, int row) {
-    if (striped)
-      curves.addFibers(fibers, lo, hi, sc.object.rowAlbedo(row).matrix());
-    else
-      curves.addFibers(fibers, lo, hi);
-  });
-  auto t0 = std::chrono::steady_clock::now();
-  curves.commit();
-  st.secondsVoxelize += since(t0);
-  if (progress) progress("build", 1.0);
+  layFibers(sc, progress, st, curves, [](FiberCurves& c) { c.commit(); });
   if (stats) *stats = st;
   return curves;
 }
