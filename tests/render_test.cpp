@@ -145,6 +145,41 @@ TEST(Sggx, SpecularPhaseIntegratesToOneSamplesItsPdfAndIsReciprocal) {
   }
 }
 
+TEST(Sggx, DiffusePhaseIntegratesToOneSamplesItsEvaluationAndIsReciprocal) {
+  // Diffuse flakes (Heitz et al. 2015, Eq. 17): evaluated by the midpoint rule over the
+  // visible-normal sampler's unit square; the sampler (visible normal, then its cosine lobe)
+  // must follow that evaluation, and the jittered estimate must average to it.
+  Sggx sg = Sggx::fiber(Eigen::Vector3f(0.3f, -0.5f, 0.8f).normalized(), 0.3f);
+  const Eigen::Vector3f wi = Eigen::Vector3f(0.1f, 0.7f, 0.7f).normalized();
+  double integral = 0;
+  const int nt = 100, np = 200;
+  for (int i = 0; i < nt; ++i)
+    for (int j = 0; j < np; ++j) {
+      const double th = (i + 0.5) * M_PI / nt, ph = (j + 0.5) * 2 * M_PI / np;
+      integral += sg.evalDiffuse(wi, sphericalDir(th, ph), 24) * std::sin(th) * (M_PI / nt) * (2 * M_PI / np);
+    }
+  EXPECT_NEAR(integral, 1.0, 0.01);
+  Rng rng(9);
+  double p = chiSquarePValue([&] { Eigen::Vector3f wo; sg.sampleDiffuse(wi, rng, wo); return wo; },
+                             [&](const Eigen::Vector3f& wo) { return sg.evalDiffuse(wi, wo, 16); }, 400000);
+  EXPECT_GT(p, 0.01);
+  for (int k = 0; k < 20; ++k) {
+    Eigen::Vector3f a = sphericalDir(std::acos(1 - 2 * rng.uniform()), 2 * M_PI * rng.uniform());
+    Eigen::Vector3f c = sphericalDir(std::acos(1 - 2 * rng.uniform()), 2 * M_PI * rng.uniform());
+    const float ac = sg.sigma(a) * sg.evalDiffuse(a, c, 64), ca = sg.sigma(c) * sg.evalDiffuse(c, a, 64);
+    EXPECT_NEAR(ac, ca, 0.01f * std::max(ac, ca) + 1e-4f);
+    double sum = 0, sum2 = 0;
+    const int draws = 4000;
+    for (int m = 0; m < draws; ++m) {
+      const double e = sg.estimateDiffuse(a, c, rng);
+      sum += e;
+      sum2 += e * e;
+    }
+    const double mean = sum / draws, se = std::sqrt(std::max(0.0, sum2 / draws - mean * mean) / draws);
+    EXPECT_NEAR(mean, sg.evalDiffuse(a, c, 64), 4 * se + 1e-3 * sg.evalDiffuse(a, c, 64) + 1e-6);
+  }
+}
+
 TEST(Sggx, MixedDirectionsAverageTheFibersMatrices) {
   // Where fibers along x and y meet, S = I - (1 - g^2) T with T = (x x^T + y y^T) / 2: rays
   // along z see both layers whole (sigma 1), rays along x see the y fibers and the x fibers

@@ -47,7 +47,7 @@ Stats imageStats(const Film& f) {
 class Transport : public ::testing::TestWithParam<FiberObject::PhaseFunction> {};
 INSTANTIATE_TEST_SUITE_P(PhaseFunctions, Transport,
                          ::testing::Values(FiberObject::PhaseFunction::FiberMicroflake, FiberObject::PhaseFunction::Sggx,
-                                           FiberObject::PhaseFunction::Isotropic));
+                                           FiberObject::PhaseFunction::SggxDiffuse, FiberObject::PhaseFunction::Isotropic));
 
 TEST_P(Transport, TransmittanceThroughASlabIsBeerLambert) {
   // Albedo 0: a camera ray reaches the environment only if it is not absorbed, so the image
@@ -61,7 +61,8 @@ TEST_P(Transport, TransmittanceThroughASlabIsBeerLambert) {
     const double L = 21 * h;  // voxel centres at z = -0.5 .. 0.5: 21 voxels
     // The projected area across the view direction z, from the phase function's own model.
     const double c = std::abs(f.z()), g = sc.object.roughness;
-    const double sigma = GetParam() == FiberObject::PhaseFunction::Sggx        ? std::sqrt(g * g * c * c + 1 - c * c) / M_PI
+    const bool sggx = GetParam() == FiberObject::PhaseFunction::Sggx || GetParam() == FiberObject::PhaseFunction::SggxDiffuse;
+    const double sigma = sggx                                                  ? std::sqrt(g * g * c * c + 1 - c * c) / M_PI
                          : GetParam() == FiberObject::PhaseFunction::Isotropic ? 0.25
                                                                                : FiberMicroflake(g).sigma(float(c));
     const double sigmaT = fiberExtinctionScale(sc.object.yarn, 1.0) * rho * sigma;

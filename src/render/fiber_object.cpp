@@ -147,7 +147,8 @@ void layFibers(const Scene& sc, const ProgressFn& progress, BuildStats& st, Targ
 FiberVolume buildFiberVolume(const Scene& sc, const ProgressFn& progress, BuildStats* stats) {
   BuildStats st;
   st.voxelSizeMm = objectVoxelSize(sc);
-  FiberVolume volume(st.voxelSizeMm, sc.object.phaseFunction == FiberObject::PhaseFunction::Sggx);
+  FiberVolume volume(st.voxelSizeMm, sc.object.phaseFunction == FiberObject::PhaseFunction::Sggx ||
+                                         sc.object.phaseFunction == FiberObject::PhaseFunction::SggxDiffuse);
   layFibers(sc, progress, st, volume, [](FiberVolume& v) { v.finalize(); });
   if (stats) *stats = st;
   return volume;

@@ -93,12 +93,13 @@ struct SphereLight {
 /// whose projected area is divided by pi to match the fiber microflake's normalization (both
 /// give a thin fiber the cross-section of a cylinder).
 struct Phase {
-  bool sggx, isotropic;
+  bool sggx, diffuse, isotropic;  // diffuse: SGGX with diffuse flakes
   float g;
   FiberMicroflake jakob;
   float mean;  // projected area averaged over all directions
   Phase(FiberObject::PhaseFunction kind, double roughness)
-      : sggx(kind == FiberObject::PhaseFunction::Sggx), isotropic(kind == FiberObject::PhaseFunction::Isotropic),
+      : sggx(kind == FiberObject::PhaseFunction::Sggx || kind == FiberObject::PhaseFunction::SggxDiffuse),
+        diffuse(kind == FiberObject::PhaseFunction::SggxDiffuse), isotropic(kind == FiberObject::PhaseFunction::Isotropic),
         g(float(roughness)), jakob(roughness) {
     // Mean over the sphere of sigma(|w . f|) = integral over u = |cos| in [0, 1].
     double sum = 0;
@@ -286,7 +287,13 @@ struct Vertex {
   Vec3 n;     // surface normal, facing wi
   Vec3 fdir;  // fiber direction
   std::optional<Sggx> sggx;  // the vertex's SGGX, built once (fiber-like or from the voxel's tensor)
-  float f(const Context& C, const Vec3& wo, float& pdf) const {
+  float f(const Context& C, const Vec3& wo, float& pdf, Rng& rng) const {
+    if (sggx && C.medium.phase.diffuse) {
+      // Diffuse flakes have no closed form: an unbiased estimate, and no MIS (pdf 0), so
+      // lights reached by phase sampling are counted by next-event estimation alone.
+      pdf = 0;
+      return sggx->estimateDiffuse(wi, wo, rng);
+    }
     if (fiberSurface) {
       pdf = C.fiberBrdf.pdf(n, wi, wo);
       return C.fiberBrdf.eval(n, wi, wo);
@@ -313,18 +320,18 @@ Rgb nextEvent(const Context& C, FiberVolume::Sampler* vol, const Vertex& v, Rng&
   for (const LightSpec& l : C.scene.lights) {
     if (l.type == LightSpec::Type::Sun) {
       Vec3 wl = l.direction.cast<float>();
-      float pdf, f = v.f(C, wl, pdf);
+      float pdf, f = v.f(C, wl, pdf, rng);
       if (f > 0) L += f * shadow(wl, kInf) * l.color;
     } else if (l.type == LightSpec::Type::Environment) {
       Vec3 wl = uniformSphere(rng);
-      float pdf, f = v.f(C, wl, pdf);
+      float pdf, f = v.f(C, wl, pdf, rng);
       if (f > 0) L += f * shadow(wl, kInf) * powerHeuristic(kInv4Pi, pdf) / kInv4Pi * l.color;
     }
   }
   for (const SphereLight& s : C.spheres) {
     Vec3 wl;
     float dist, pl = s.sample(v.x, rng, wl, dist);
-    float pdf, f = v.f(C, wl, pdf);
+    float pdf, f = v.f(C, wl, pdf, rng);
     if (f > 0) L += f * shadow(wl, dist) * powerHeuristic(pl, pdf) / pl * s.L;
   }
   return L;
@@ -398,7 +405,12 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler* vol, Ray ray, Rng& rng, ui
       prevPdf = float(v.n.dot(wo) / M_PI);
       ray = {v.x + v.n * 1e-3f, wo};
     } else {
-      prevPdf = v.sggx ? v.sggx->sample(v.wi, rng, wo) : C.medium.phase.sample(v.wi, v.fdir, rng, wo);
+      if (v.sggx && C.medium.phase.diffuse) {
+        v.sggx->sampleDiffuse(v.wi, rng, wo);
+        prevPdf = 0;  // see Vertex::f: no MIS for diffuse flakes
+      } else {
+        prevPdf = v.sggx ? v.sggx->sample(v.wi, rng, wo) : C.medium.phase.sample(v.wi, v.fdir, rng, wo);
+      }
       ray = {v.x, wo};
     }
     fromCamera = false;

@@ -46,6 +46,8 @@ void exportMitsuba(const Scene& sc, const FiberVolume& volume, const std::filesy
   const int nx = int(std::lround((hi.x() - lo.x()) / h)), ny = int(std::lround((hi.y() - lo.y()) / h)),
             nz = int(std::lround((hi.z() - lo.z()) / h));
   const FiberObject& obj = sc.object;
+  if (obj.phaseFunction == FiberObject::PhaseFunction::SggxDiffuse)
+    throw std::invalid_argument("Mitsuba 3's sggx phase function has no diffuse flakes: export with phase_function sggx or isotropic");
   const bool sggx = obj.phaseFunction == FiberObject::PhaseFunction::Sggx;
   if (obj.phaseFunction == FiberObject::PhaseFunction::FiberMicroflake)
     throw std::invalid_argument("Mitsuba 3 has no fiber microflake phase function: export with phase_function sggx or isotropic");

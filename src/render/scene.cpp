@@ -69,10 +69,11 @@ void readFiberCommon(Obj& o, Scene& sc) {
   }
   p.albedo = o.rgb("albedo", p.albedo, 1.0);
   p.roughness = o.num("roughness", p.roughness, 0.02, 1.0);
-  const std::string phase = o.str("phase_function", "fiber_microflake", {"fiber_microflake", "sggx", "isotropic"});
-  p.phaseFunction = phase == "sggx"        ? FiberObject::PhaseFunction::Sggx
-                    : phase == "isotropic" ? FiberObject::PhaseFunction::Isotropic
-                                           : FiberObject::PhaseFunction::FiberMicroflake;
+  const std::string phase = o.str("phase_function", "fiber_microflake", {"fiber_microflake", "sggx", "sggx_diffuse", "isotropic"});
+  p.phaseFunction = phase == "sggx"           ? FiberObject::PhaseFunction::Sggx
+                    : phase == "sggx_diffuse" ? FiberObject::PhaseFunction::SggxDiffuse
+                    : phase == "isotropic"    ? FiberObject::PhaseFunction::Isotropic
+                                              : FiberObject::PhaseFunction::FiberMicroflake;
   p.densityScale = o.num("density_scale", p.densityScale, 0, 1000, true);
   p.isotropicExtinction = o.str("extinction", "fiber", {"fiber", "isotropic"}) == "isotropic";
   if (o.has("voxel_size_mm")) {

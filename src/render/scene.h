@@ -69,7 +69,7 @@ struct FiberObject {
   YarnParams yarn;
   Rgb albedo{0.8f, 0.8f, 0.8f};   ///< single-scattering albedo of the fibers
   double roughness = 0.25;        ///< width of the fiber flakes' lobe (Jakob et al. 2010; SGGX's g)
-  enum class PhaseFunction { FiberMicroflake, Sggx, Isotropic } phaseFunction = PhaseFunction::FiberMicroflake;
+  enum class PhaseFunction { FiberMicroflake, Sggx, SggxDiffuse, Isotropic } phaseFunction = PhaseFunction::FiberMicroflake;
   /// Extinction independent of direction (k rho times the mean projected area), as media
   /// without microflake extinction model it.
   bool isotropicExtinction = false;

@@ -1,6 +1,7 @@
 #include "render/sggx.h"
 
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 
 #include "render/microflake.h"
@@ -52,6 +53,29 @@ float Sggx::sample(const Eigen::Vector3f& wi, Rng& rng, Eigen::Vector3f& wo) con
   Eigen::Vector3f m = sampleVisibleNormal(wi, rng.uniformF(), rng.uniformF());
   wo = (2 * wi.dot(m) * m - wi).normalized();
   return eval(wi, wo);
+}
+
+float Sggx::evalDiffuse(const Eigen::Vector3f& wi, const Eigen::Vector3f& wo, int n) const {
+  double sum = 0;
+  for (int a = 0; a < n; ++a)
+    for (int b = 0; b < n; ++b) sum += std::max(0.f, wo.dot(sampleVisibleNormal(wi, (a + 0.5f) / n, (b + 0.5f) / n)));
+  return float(sum / (double(n) * n * M_PI));
+}
+
+float Sggx::estimateDiffuse(const Eigen::Vector3f& wi, const Eigen::Vector3f& wo, Rng& rng, int n) const {
+  float sum = 0;
+  for (int a = 0; a < n; ++a)
+    for (int b = 0; b < n; ++b)
+      sum += std::max(0.f, wo.dot(sampleVisibleNormal(wi, (a + rng.uniformF()) / n, (b + rng.uniformF()) / n)));
+  return sum / (float(n * n) * float(M_PI));
+}
+
+void Sggx::sampleDiffuse(const Eigen::Vector3f& wi, Rng& rng, Eigen::Vector3f& wo) const {
+  const Eigen::Vector3f m = sampleVisibleNormal(wi, rng.uniformF(), rng.uniformF());
+  const float r = std::sqrt(rng.uniformF()), phi = float(2 * M_PI) * rng.uniformF();
+  Eigen::Vector3f t, b;
+  orthonormalBasis(m, t, b);
+  wo = (r * std::cos(phi) * t + r * std::sin(phi) * b + std::sqrt(std::max(0.f, 1 - r * r)) * m).normalized();
 }
 
 }  // namespace knit

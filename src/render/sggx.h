@@ -3,6 +3,9 @@
 //   D(m) = 1 / (pi sqrt(|S|) (m^T S^-1 m)^2),   sigma(w) = sqrt(w^T S w),
 //   f(wi -> wo) = D(h) / (4 sigma(wi)),  sampled exactly through visible normals (Sec. 5).
 // A fiber of direction t with lobe width g is S = g^2 t t^T + (I - t t^T) (Sec. 4.2).
+// Diffuse flakes (Sec. 4.2, Eq. 17): f(wi -> wo) = (1/pi) int <wo . m> D_wi(m) dm over the
+// visible normals D_wi(m) = <wi . m> D(m) / sigma(wi); as an integral over the unit square of
+// the visible-normal sampler's inputs, f = int int <wo . m(u1, u2)> / pi du1 du2.
 #pragma once
 
 #include <Eigen/Core>
@@ -25,6 +28,14 @@ class Sggx {
   float eval(const Eigen::Vector3f& wi, const Eigen::Vector3f& wo) const;
   /// Samples wo with pdf eval(); returns the pdf.
   float sample(const Eigen::Vector3f& wi, Rng& rng, Eigen::Vector3f& wo) const;
+  /// Diffuse flakes: f(wi -> wo) by the midpoint rule on an n x n grid over the visible-normal
+  /// sampler's unit square (n = 48 is within 0.1% for g >= 0.1; a reference for tests).
+  float evalDiffuse(const Eigen::Vector3f& wi, const Eigen::Vector3f& wo, int n = 48) const;
+  /// An unbiased estimate of evalDiffuse: the same integral with n x n jittered strata.
+  float estimateDiffuse(const Eigen::Vector3f& wi, const Eigen::Vector3f& wo, Rng& rng, int n = 2) const;
+  /// Samples wo for diffuse flakes (a visible normal, then the cosine lobe about it): exactly
+  /// distributed as evalDiffuse, so the sample's weight is 1.
+  void sampleDiffuse(const Eigen::Vector3f& wi, Rng& rng, Eigen::Vector3f& wo) const;
   /// A visible normal for wi (Heitz et al. 2015, Sec. 5.2).
   Eigen::Vector3f sampleVisibleNormal(const Eigen::Vector3f& wi, float u1, float u2) const;
 
