@@ -20,3 +20,7 @@ target_compile_definitions(bench_lod PRIVATE KNIT_SCENES_DIR="${CMAKE_SOURCE_DIR
 add_executable(curve_reference curve_reference.cpp)
 target_link_libraries(curve_reference PRIVATE knit_render knit_evaluation CLI11::CLI11)
 target_compile_definitions(curve_reference PRIVATE KNIT_BENCH_DIR="${CMAKE_SOURCE_DIR}/bench")
+
+# Figures of docs/PERFORMANCE.md drawn from the CSVs of its tables.
+add_executable(chart_csv chart_csv.cpp)
+target_link_libraries(chart_csv PRIVATE knit_evaluation CLI11::CLI11)
