@@ -238,6 +238,15 @@ TEST(Relax, CatmullRomWeightsArePartitionOfUnityAndC1) {
 }
 
 namespace {
+// The relaxed row stays smooth: its tangent turns by less than 25 degrees between samples.
+void expectTurnsBelow25Degrees(const RelaxedPatch& rp, int row) {
+  const auto pts = rp.rowCenterline(row);
+  for (size_t i = 2; i < pts.size(); ++i) {
+    Eigen::Vector3d a = (pts[i - 1] - pts[i - 2]).normalized(), b = (pts[i] - pts[i - 1]).normalized();
+    ASSERT_GT(a.dot(b), std::cos(25 * M_PI / 180)) << "row " << row << " sample " << i;
+  }
+}
+
 // After relaxation: non-adjacent yarn at least 1.9 radii apart on the rendered polylines, the
 // curve still C1-smooth, every knit loop still in front of the head of the loop below it
 // (purl behind), and the yarn length within the given change.
@@ -254,11 +263,7 @@ void expectRelaxed(const Pattern& p, double maxLengthChange) {
   EXPECT_DOUBLE_EQ(after.minDistance, rp.stats.after.minDistance);
   EXPECT_LT(std::abs(rp.stats.lengthChange), maxLengthChange);
   for (int row = 0; row < p.rows; ++row) {
-    const auto pts = rp.rowCenterline(row);
-    for (size_t i = 2; i < pts.size(); ++i) {
-      Eigen::Vector3d a = (pts[i - 1] - pts[i - 2]).normalized(), b = (pts[i] - pts[i - 1]).normalized();
-      ASSERT_GT(a.dot(b), std::cos(25 * M_PI / 180)) << "row " << row << " sample " << i;
-    }
+    expectTurnsBelow25Degrees(rp, row);
     if (row == 0) continue;
     for (int col = 0; col < p.cols; ++col) {
       const double leg = rp.point(row, col + 0.25).z(), head = rp.point(row - 1, col + 0.5).z();
@@ -289,13 +294,7 @@ TEST(Relax, LargePatchStartsFromARelaxedTileOfItsRepeat) {
   EXPECT_TRUE(rp.stats.tiled);
   EXPECT_GE(rp.stats.after.minDistance, 1.9 * r);
   EXPECT_LT(std::abs(rp.stats.lengthChange), 0.02);
-  for (int row : {0, 13, 29}) {
-    const auto pts = rp.rowCenterline(row);
-    for (size_t i = 2; i < pts.size(); ++i) {
-      Eigen::Vector3d a = (pts[i - 1] - pts[i - 2]).normalized(), b = (pts[i] - pts[i - 1]).normalized();
-      ASSERT_GT(a.dot(b), std::cos(25 * M_PI / 180)) << "row " << row << " sample " << i;
-    }
-  }
+  for (int row : {0, 13, 29}) expectTurnsBelow25Degrees(rp, row);
   // Without a repeat smaller than the patch there is nothing to tile.
   RelaxOptions none = o;
   none.tileStitches = 0;

@@ -19,7 +19,7 @@ struct FiberCurves::Impl {
   std::vector<Eigen::Vector3f> palette;     // albedos, when fibers came with one
   std::vector<uint16_t> segmentColor;       // index into palette, per segment
   bool colored = false;
-  size_t segments = 0, bytes = 0;
+  size_t bytes = 0;
   bool committed = false;
 
   Impl() {
@@ -86,12 +86,11 @@ void FiberCurves::commit() {
   if (m.committed) return;
   m.scene = rtcNewScene(m.device);
   rtcSetSceneBuildQuality(m.scene, RTC_BUILD_QUALITY_MEDIUM);
-  m.segments = m.indices.size();
-  if (m.segments > 0) {
+  if (!m.indices.empty()) {
     RTCGeometry g = rtcNewGeometry(m.device, RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE);
     const size_t nv = m.vertices.size() / 4;
     auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, 4 * sizeof(float), nv));
-    auto* ix = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT, sizeof(unsigned), m.segments));
+    auto* ix = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT, sizeof(unsigned), m.indices.size()));
     if (!v || !ix) throw std::runtime_error("Embree: cannot allocate the curve buffers");
     std::memcpy(v, m.vertices.data(), m.vertices.size() * sizeof(float));
     std::memcpy(ix, m.indices.data(), m.indices.size() * sizeof(unsigned));
@@ -106,7 +105,7 @@ void FiberCurves::commit() {
   m.committed = true;
 }
 
-size_t FiberCurves::segments() const { return impl_->segments; }
+size_t FiberCurves::segments() const { return impl_->indices.size(); }
 size_t FiberCurves::memoryBytes() const { return impl_->bytes; }
 
 namespace {

@@ -16,12 +16,14 @@ using Vec3 = Eigen::Vector3d;
 
 constexpr double kTileShare = 0.3;  // of the progress bar, for the tile of a patch that starts from one
 
-// Residual w * D_k: stay near the template.
-class AnchorCost final : public ceres::SizedCostFunction<3, 3> {
+// Residual w (D_k - c): with c = 0 (origin null) the anchor that keeps a control point near
+// the template; with c the displacement at the start of the round, the proximal term that
+// keeps one round's step within the distance its contact search covered.
+class PullCost final : public ceres::SizedCostFunction<3, 3> {
  public:
-  explicit AnchorCost(double w) : w_(w) {}
+  PullCost(const double* origin, double w) : origin_(origin), w_(w) {}
   bool Evaluate(double const* const* x, double* r, double** J) const override {
-    for (int i = 0; i < 3; ++i) r[i] = w_ * x[0][i];
+    for (int i = 0; i < 3; ++i) r[i] = w_ * (x[0][i] - (origin_ ? origin_[i] : 0.0));
     if (J && J[0]) {
       std::fill(J[0], J[0] + 9, 0.0);
       for (int i = 0; i < 3; ++i) J[0][4 * i] = w_;
@@ -30,25 +32,7 @@ class AnchorCost final : public ceres::SizedCostFunction<3, 3> {
   }
 
  private:
-  double w_;
-};
-
-// Residual w (D_k - D_k'), D_k' the displacement at the start of the round: a proximal term
-// that keeps one round's step within the distance its contact search covered.
-class StepCost final : public ceres::SizedCostFunction<3, 3> {
- public:
-  StepCost(const double* start, double w) : start_(start), w_(w) {}
-  bool Evaluate(double const* const* x, double* r, double** J) const override {
-    for (int i = 0; i < 3; ++i) r[i] = w_ * (x[0][i] - start_[i]);
-    if (J && J[0]) {
-      std::fill(J[0], J[0] + 9, 0.0);
-      for (int i = 0; i < 3; ++i) J[0][4 * i] = w_;
-    }
-    return true;
-  }
-
- private:
-  const double* start_;
+  const double* origin_;
   double w_;
 };
 
@@ -276,8 +260,8 @@ int runRounds(RelaxedPatch& rp, const RelaxOptions& o, const ProgressFn& progres
     for (int c = 0; c < nRows; ++c)
       for (int k = 0; k < n; ++k) {
         if (hot[c][k]) {
-          problem.AddResidualBlock(new AnchorCost(o.anchorWeight), nullptr, block(c, k));
-          problem.AddResidualBlock(new StepCost(&start[c][3 * size_t(k)], o.stepWeight), nullptr, block(c, k));
+          problem.AddResidualBlock(new PullCost(nullptr, o.anchorWeight), nullptr, block(c, k));
+          problem.AddResidualBlock(new PullCost(&start[c][3 * size_t(k)], o.stepWeight), nullptr, block(c, k));
         }
         // The template's control polygon: its segments' lengths and its bends are kept.
         if (k + 1 < n && (hot[c][k] || hot[c][k + 1])) {
