@@ -156,6 +156,71 @@ TEST(StitchGrid, CandidateReductionKeepsTheOptimumOfTheIlpOverEveryPixel) {
   EXPECT_NEAR(a.objective, b.objective, 2e-3 * b.objective);
 }
 
+TEST(StitchGrid, RowsImpliedByOthersAreLeftOutWithoutChangingTheSolution) {
+  std::vector<cv::Point2d> c;
+  const int rows = 4, cols = 5;
+  const cv::Mat m = plantedMap(rows, cols, 20, 16, {14, 12}, c, 5);
+  StitchExtent e{20, 16, 0.4, 0.4};
+  std::vector<cv::Rect> cells;
+  for (int r = 0; r < rows; ++r)
+    for (int k = 0; k < cols; ++k) cells.emplace_back(int(14 + k * 20 - 6), int(12 + r * 16 - 5), 13, 11);
+  GridOptions dropped, kept;
+  kept.dropImpliedRows = false;
+  IlpStats a, b;
+  auto pa = selectPoints(m, cv::Rect(0, 0, m.cols, m.rows), e, cells, rows * cols, dropped, &a);
+  auto pb = selectPoints(m, cv::Rect(0, 0, m.cols, m.rows), e, cells, rows * cols, kept, &b);
+  ASSERT_EQ(a.status, "optimal");
+  ASSERT_EQ(b.status, "optimal");
+  EXPECT_EQ(a.variables, b.variables);
+  EXPECT_LT(2 * a.constraints, b.constraints);
+  EXPECT_NEAR(a.objective, b.objective, 1e-9 * b.objective);
+  auto less = [](const cv::Point& p, const cv::Point& q) { return p.y != q.y ? p.y < q.y : p.x < q.x; };
+  std::sort(pa.begin(), pa.end(), less);
+  std::sort(pb.begin(), pb.end(), less);
+  EXPECT_EQ(pa, pb);
+}
+
+TEST(StitchGrid, CountsAreRankedByEveryStripNotTheSingleBest) {
+  // Benchmark photo 5's two column strips (normalized objectives): the second strip prefers
+  // 18 columns by 0.2 %, the first 19 by 1 %; the photo has 19.
+  auto strip = [](std::vector<std::pair<int, double>> v) {
+    StripCount s;
+    for (auto [n, obj] : v) s.solutions.push_back(StripSolution{n, obj, {}});
+    return s;
+  };
+  const std::vector<StripCount> strips{strip({{18, 0.5555}, {19, 0.5609}, {20, 0.5521}}),
+                                       strip({{18, 0.5711}, {19, 0.5700}, {20, 0.5496}})};
+  const StripCount* winner = nullptr;
+  EXPECT_EQ(rankStripCounts(strips, false, winner), (std::vector<int>{19, 18, 20}));
+  EXPECT_EQ(winner, &strips[1]);  // the strip scoring 19 best
+  EXPECT_EQ(rankStripCounts(strips, true, winner), (std::vector<int>{18, 19, 20}));
+  EXPECT_EQ(winner, &strips[1]);
+  // A count that only some strips reached ranks after those that all did.
+  const std::vector<StripCount> partial{strip({{7, 0.4}, {8, 0.9}}), strip({{7, 0.5}})};
+  EXPECT_EQ(rankStripCounts(partial, false, winner), (std::vector<int>{7}));
+  EXPECT_TRUE(rankStripCounts({}, false, winner).empty());
+  EXPECT_EQ(winner, nullptr);
+}
+
+TEST(StitchGrid, StitchTypesAreReadOverAWindowNotOnePixel) {
+  // Purl's map is higher around the centre, knit's only at the centre pixel.
+  cv::Mat knit(60, 60, CV_32F, cv::Scalar(0.3f)), purl(60, 60, CV_32F, cv::Scalar(0.2f));
+  purl(cv::Rect(22, 22, 17, 17)).setTo(cv::Scalar(0.6f));
+  knit.at<float>(30, 30) = 0.9f;
+  StitchGrid g;
+  g.rows = 1, g.cols = 2;
+  g.centers = {{30.f, 30.f}, {5.f, 5.f}};
+  g.extent = StitchExtent{20, 20, 0.4, 0.4};
+  readStitchTypes(g, {knit, purl}, 0.0);
+  EXPECT_EQ(g.labels, (std::vector<int>{0, 0}));
+  EXPECT_FLOAT_EQ(g.scores[0], 0.9f);
+  readStitchTypes(g, {knit, purl}, 0.2);
+  EXPECT_EQ(g.labels, (std::vector<int>{1, 0}));
+  // 9 x 9 window: one pixel at 0.9, 80 at 0.3 for knit; all 81 at 0.6 for purl.
+  EXPECT_NEAR(g.scores[0], 0.6f, 1e-6);
+  EXPECT_NEAR(g.scores[1], 0.3f, 1e-6);  // clipped at the image corner: knit everywhere
+}
+
 TEST(StitchGrid, InfeasibleCountIsReportedNotGuessed) {
   std::vector<cv::Point2d> c;
   const cv::Mat m = plantedMap(2, 4, 20, 16, {14, 12}, c, 3);

@@ -54,6 +54,8 @@ const std::vector<Config>& configs() {
       {"sad", "sum of absolute differences, ILP grid", [](ScanOptions& o) { o.match.method = MatchMethod::SAD; }},
       {"bbsg-no-anchor", "BBSg without the second grid solve through the templates", [](ScanOptions& o) { o.anchorTemplates = false; }},
       {"bbsg-no-regularize", "BBSg, the ILP's centres as they are (Sec. 4.4.1), not moved onto the lattice", [](ScanOptions& o) { o.regularizeGrid = false; }},
+      {"bbsg-pixel-read", "BBSg, each stitch type read at its centre's pixel of the label map (Sec. 4.5), not over a window", [](ScanOptions& o) { o.readWindow = 0; }},
+      {"bbsg-best-strip", "BBSg, the stitch counts of the single best template strip, not of the mean over the strips", [](ScanOptions& o) { o.bestStripCount = true; }},
       {"bbsg-greedy", "BBSg likelihoods, greedy grid (Sec. 5 baseline)", [](ScanOptions& o) { o.greedyGrid = true; }},
       {"bbsg-k5", "BBSg with 5x5 patches", [](ScanOptions& o) { o.match.patchSize = 5; }},
       {"bbsg-full-map", "BBSg, ILP on the full-size map (no 0.5 downsizing)", [](ScanOptions& o) { o.grid.downsize = 1.0; }},

@@ -20,23 +20,6 @@ std::string rectText(const cv::Rect& r) {
   return std::to_string(r.x) + "," + std::to_string(r.y) + "," + std::to_string(r.width) + "," + std::to_string(r.height);
 }
 
-/// The strip counts of all templates combined (Sec. 4.4.2): the count of the single best
-/// normalized objective over every strip, the strip that attained it (for the report), and the
-/// strips' solutions at that count (for Sec. 4.4.3). Returns 0 when no strip had a solution.
-int chooseCount(const std::vector<StripCount>& strips, const StripCount*& winner,
-                std::vector<const StripSolution*>& atCount) {
-  const StripSolution* best = nullptr;
-  winner = nullptr;
-  for (const auto& s : strips)
-    if (const StripSolution* b = s.best(); b && (!best || b->normalizedObjective > best->normalizedObjective))
-      best = b, winner = &s;
-  atCount.clear();
-  if (!best) return 0;
-  for (const auto& s : strips)
-    if (const StripSolution* a = s.find(best->count)) atCount.push_back(a);
-  return best->count;
-}
-
 /// Mean spacing of the strips' selected centres and the uncertainty u = max |d - mean| / mean
 /// (Sec. 4.4.3), clamped to [lo, hi]; also the span (first and last centre, averaged).
 void spacing(const std::vector<const StripSolution*>& strips, double lo, double hi, double& mean, double& u, double& first,
@@ -172,29 +155,25 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
   }
   std::vector<const StripSolution*> hAgree, vAgree;
   const StripCount *hWin, *vWin;
-  int cols = chooseCount(hStrips, hWin, hAgree), rows = chooseCount(vStrips, vWin, vAgree);
+  const std::vector<int> colCounts = rankStripCounts(hStrips, o.bestStripCount, hWin), rowCounts = rankStripCounts(vStrips, o.bestStripCount, vWin);
   endStage("grid size");
-  if (cols < 1 || rows < 1) {
+  if (colCounts.empty() || rowCounts.empty()) {
     res.failure = "no feasible number of stitch columns or rows along the template strips (Sec. 4.4.2)";
     return res;
   }
   res.columnsStrip = *hWin;
   res.rowsStrip = *vWin;
+  int cols = colCounts[0], rows = rowCounts[0];
 
-  // The counts to try: the winning strip's best, then its runner-up. A column of stitches
-  // whose centres lie just inside the photo's usable area can score nearly as well either way
-  // along a strip, and only the count that matches the whole area keeps Eq. 7 feasible.
-  auto rankedCounts = [](const StripCount& s) {
-    std::vector<const StripSolution*> v;
-    for (const auto& sol : s.solutions) v.push_back(&sol);
-    std::sort(v.begin(), v.end(), [](auto* a, auto* b) { return a->normalizedObjective > b->normalizedObjective; });
-    std::vector<int> out;
-    for (size_t i = 0; i < v.size() && i < 2; ++i) out.push_back(v[i]->count);
-    return out;
+  // The counts to try: the best, then the runner-up. A column of stitches whose centres lie
+  // just inside the photo's usable area can score nearly as well either way along a strip, and
+  // only the count that matches the whole area keeps Eq. 7 feasible.
+  auto rankedCounts = [](const std::vector<int>& ranked) {
+    return std::vector<int>(ranked.begin(), ranked.begin() + long(std::min<size_t>(2, ranked.size())));
   };
   std::vector<std::pair<int, int>> attempts;  // (cols, rows)
-  for (int c : rankedCounts(*hWin))
-    for (int r : rankedCounts(*vWin)) attempts.emplace_back(c, r);
+  for (int c : rankedCounts(colCounts))
+    for (int r : rankedCounts(rowCounts)) attempts.emplace_back(c, r);
   std::stable_sort(attempts.begin(), attempts.end(), [&](auto a, auto b) {
     return (a.first != cols) + (a.second != rows) < (b.first != cols) + (b.second != rows);
   });
@@ -348,6 +327,7 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
   res.grid.extent = full;
   res.grid.ilp = ilp;
   if (o.regularizeGrid && !o.greedyGrid) res.gridMoved = regularizeGrid(res.grid, res.merged.label, res.merged.score);
+  if (o.readWindow > 0) readStitchTypes(res.grid, res.maps, o.readWindow);
   progress("grid", 1);
   endStage("grid");
 

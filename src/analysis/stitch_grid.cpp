@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <map>
 #include <numeric>
 #include <unordered_set>
 
@@ -51,6 +52,49 @@ struct VecHash {
     return h;
   }
 };
+
+/// Removes the rows another row implies, as sorted candidate sets without duplicates: with
+/// `dropSubsets` a set inside another (at most one point in a set holds in each of its subsets,
+/// Eq. 7's P_min), else a set around another (at least one point in a set holds in each of its
+/// supersets, P_max and Eq. 8). The LP relaxation is the same, with fewer rows.
+void dropImplied(std::vector<std::vector<int>>& sets, bool dropSubsets, int variables) {
+  std::vector<std::vector<int>> having(static_cast<size_t>(variables));
+  for (int k = 0; k < int(sets.size()); ++k)
+    for (int v : sets[k]) having[size_t(v)].push_back(k);
+  std::vector<char> drop(sets.size(), 0);
+  for (int k = 0; k < int(sets.size()); ++k) {
+    const auto& a = sets[size_t(k)];
+    if (a.empty()) continue;
+    if (dropSubsets) {
+      // A superset of a holds a's rarest element.
+      int rare = a[0];
+      for (int v : a)
+        if (having[size_t(v)].size() < having[size_t(rare)].size()) rare = v;
+      for (int j : having[size_t(rare)])
+        if (j != k && sets[size_t(j)].size() > a.size() &&
+            std::includes(sets[size_t(j)].begin(), sets[size_t(j)].end(), a.begin(), a.end())) {
+          drop[size_t(k)] = 1;
+          break;
+        }
+    } else {
+      // A subset of a begins with one of a's elements.
+      for (size_t i = 0; i < a.size() && !drop[size_t(k)]; ++i)
+        for (int j : having[size_t(a[i])])
+          if (j != k && sets[size_t(j)][0] == a[i] && sets[size_t(j)].size() < a.size() &&
+              std::includes(a.begin() + long(i), a.end(), sets[size_t(j)].begin(), sets[size_t(j)].end())) {
+            drop[size_t(k)] = 1;
+            break;
+          }
+    }
+  }
+  size_t w = 0;
+  for (size_t k = 0; k < sets.size(); ++k)
+    if (!drop[k]) {
+      if (w != k) sets[w] = std::move(sets[k]);
+      ++w;
+    }
+  sets.resize(w);
+}
 
 /// Candidate variables: local maxima of the score within a (2r+1)^2 neighbourhood (or every
 /// pixel), inside `valid`.
@@ -150,6 +194,11 @@ std::vector<cv::Point> selectPoints(const cv::Mat& score, const cv::Rect& valid,
     if (seen.insert(set).second) atLeastOne.push_back(set);
   }
 
+  if (o.dropImpliedRows) {
+    dropImplied(atMostOne, true, int(c.pts.size()));
+    dropImplied(atLeastOne, false, int(c.pts.size()));
+  }
+
   // The ILP (Eq. 5-9) in GLPK: binary o_i, maximize sum score(i) o_i (Eq. 6).
   glp_term_out(GLP_OFF);
   glp_prob* lp = glp_create_prob();
@@ -198,6 +247,8 @@ std::vector<cv::Point> selectPoints(const cv::Mat& score, const cv::Rect& valid,
   glp_delete_prob(lp);
   if (status == GLP_OPT && ret == 0)
     finish("optimal");
+  else if ((status == GLP_FEAS || status == GLP_OPT) && ret == GLP_EMIPGAP)
+    finish("feasible (within the MIP gap)");
   else if (status == GLP_FEAS || status == GLP_OPT)
     finish("feasible (time limit)");
   else if (ret == GLP_ETMLIM)
@@ -249,6 +300,31 @@ const StripSolution* StripCount::find(int n) const {
   for (const auto& s : solutions)
     if (s.count == n) return &s;
   return nullptr;
+}
+
+std::vector<int> rankStripCounts(const std::vector<StripCount>& strips, bool singleBest, const StripCount*& winner) {
+  std::map<int, std::pair<double, size_t>> byCount;  // count -> (objective, strips)
+  for (const auto& s : strips)
+    for (const auto& sol : s.solutions) {
+      auto& [v, n] = byCount[sol.count];
+      v = singleBest ? std::max(n ? v : -1e300, sol.normalizedObjective) : v + sol.normalizedObjective;
+      ++n;
+    }
+  size_t most = 0;
+  for (const auto& [c, vn] : byCount) most = std::max(most, vn.second);
+  std::vector<std::pair<double, int>> ranked;
+  for (const auto& [c, vn] : byCount)
+    if (singleBest || vn.second == most) ranked.emplace_back(singleBest ? vn.first : vn.first / double(vn.second), c);
+  std::stable_sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  std::vector<int> out;
+  for (const auto& r : ranked) out.push_back(r.second);
+  winner = nullptr;
+  const StripSolution* best = nullptr;
+  if (!out.empty())
+    for (const auto& s : strips)
+      if (const StripSolution* a = s.find(out[0]); a && (!best || a->normalizedObjective > best->normalizedObjective))
+        best = a, winner = &s;
+  return out;
 }
 
 StitchGrid sortIntoGrid(const std::vector<cv::Point2f>& points, int rows, int cols, const cv::Mat& label,
@@ -314,6 +390,24 @@ int regularizeGrid(StitchGrid& g, const cv::Mat& label, const cv::Mat& score, do
     ++moved;
   }
   return moved;
+}
+
+void readStitchTypes(StitchGrid& g, const std::vector<cv::Mat>& maps, double window) {
+  CV_Assert(!maps.empty());
+  const cv::Rect image(0, 0, maps[0].cols, maps[0].rows);
+  const int rx = std::max(0, int(std::lround(window * g.extent.w))), ry = std::max(0, int(std::lround(window * g.extent.h)));
+  const size_t types = maps.size();
+  g.labels.resize(g.centers.size());
+  g.scores.resize(g.centers.size());
+  for (size_t k = 0; k < g.centers.size(); ++k) {
+    const int x = std::clamp(int(std::lround(g.centers[k].x)), 0, image.width - 1);
+    const int y = std::clamp(int(std::lround(g.centers[k].y)), 0, image.height - 1);
+    const cv::Rect win = cv::Rect(x - rx, y - ry, 2 * rx + 1, 2 * ry + 1) & image;
+    for (size_t t = 0; t < types; ++t) {
+      const float v = float(cv::mean(maps[t](win))[0]);
+      if (t == 0 || v > g.scores[k]) g.scores[k] = v, g.labels[k] = int(t);
+    }
+  }
 }
 
 std::vector<cv::Point2f> greedyCenters(const cv::Mat& score, const StitchExtent& e, double threshold) {

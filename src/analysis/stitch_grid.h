@@ -33,6 +33,7 @@ struct GridOptions {
   double mipGap = 1e-3;        ///< GLPK relative MIP gap
   double timeLimitS = 30;      ///< GLPK time limit per ILP
   bool reduceCandidates = true;///< variables only at local maxima of the score (else every pixel)
+  bool dropImpliedRows = true; ///< leave out the Eq. 7-8 rows that other rows imply
   int candidateRadius = 0;     ///< local-maximum neighbourhood radius in map pixels (0: min(w_min, h_min) / 6)
 };
 
@@ -40,7 +41,8 @@ struct GridOptions {
 struct IlpStats {
   int variables = 0, constraints = 0, nonzeros = 0;
   double seconds = 0, objective = 0;
-  std::string status;  ///< "optimal", "feasible (time limit)", "infeasible", "no solution (time limit)"
+  std::string status;  ///< "optimal", "feasible (within the MIP gap)", "feasible (time limit)",
+                       ///< "infeasible", "no solution (time limit)"
   bool solved() const { return status == "optimal" || status.rfind("feasible", 0) == 0; }
 };
 
@@ -72,6 +74,15 @@ struct StripCount {
 StripCount countAlongStrip(const cv::Mat& score, const cv::Rect& valid, int axis, int from, int to, double extent,
                            int nMin, int nMax, const GridOptions& o);
 
+/// The strip counts of all templates combined (Sec. 4.4.2), best first. The paper takes the
+/// count of one template's strip; with a strip through each template, a count is ranked by its
+/// normalized objective averaged over the strips that have it (of the counts that the most
+/// strips have), or, with `singleBest`, by the single best strip's objective at it. A column
+/// whose centres lie near the edge of the usable area can lift one strip's objective at the
+/// wrong count by a fraction of a percent; the mean asks every strip. `winner` is the strip
+/// that scored the first count best (for the report). Empty when no strip had a solution.
+std::vector<int> rankStripCounts(const std::vector<StripCount>& strips, bool singleBest, const StripCount*& winner);
+
 /// The recovered grid: rows x cols stitch centres in full-image pixels, row 0 the bottom row,
 /// each row left to right; the label and score at each.
 struct StitchGrid {
@@ -97,6 +108,14 @@ StitchGrid sortIntoGrid(const std::vector<cv::Point2f>& points, int rows, int co
 /// stitches from it moves onto it, and its label and score are read there. Returns the number
 /// of centres moved.
 int regularizeGrid(StitchGrid& grid, const cv::Mat& label, const cv::Mat& score, double tolerance = 0.3);
+
+/// Reads each centre's stitch type from the per-type likelihood maps, each averaged over a
+/// window of +-`window` stitch extents around the centre: the type with the largest mean wins,
+/// and `scores` holds its mean. The paper reads the label map at the centre
+/// pixel (Sec. 4.5); a centre is only known to within the stitch jitter, and one pixel of a
+/// BBSg map is noisy at a few dozen features, so a purl read one pixel beside its peak can lose
+/// to a knit. Needs the grid's extent.
+void readStitchTypes(StitchGrid& grid, const std::vector<cv::Mat>& maps, double window = 0.2);
 
 /// The greedy baseline of Sec. 5: repeatedly the highest remaining likelihood becomes a stitch
 /// centre and a w_min x h_min region around it is discarded, until no likelihood above
