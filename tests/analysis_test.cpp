@@ -180,6 +180,31 @@ TEST(StitchGrid, RowsImpliedByOthersAreLeftOutWithoutChangingTheSolution) {
   EXPECT_EQ(pa, pb);
 }
 
+TEST(StitchGrid, ElasticRowsLeaveOnlyTheRowsNoGridCanMeetEmpty) {
+  std::vector<cv::Point2d> c;
+  const int rows = 2, cols = 3;
+  const cv::Mat m = plantedMap(rows, cols, 20, 16, {14, 12}, c, 6);
+  StitchExtent e{20, 16, 0.2, 0.2};
+  // Two Eq. 8 cells 7 px apart, closer than w_min = 16: no grid has a point in both.
+  const cv::Point p0(int(std::lround(c[0].x)), int(std::lround(c[0].y)));
+  const std::vector<cv::Rect> cells{cv::Rect(p0.x - 1, p0.y - 1, 3, 3), cv::Rect(p0.x + 6, p0.y - 1, 3, 3)};
+  GridOptions hard, elastic;
+  elastic.elasticPenalty = 2;
+  IlpStats a, b;
+  EXPECT_TRUE(selectPoints(m, cv::Rect(0, 0, m.cols, m.rows), e, cells, rows * cols, hard, &a).empty());
+  EXPECT_FALSE(a.solved());
+  const auto pts = selectPoints(m, cv::Rect(0, 0, m.cols, m.rows), e, cells, rows * cols, elastic, &b);
+  ASSERT_TRUE(b.solved()) << b.status;
+  EXPECT_EQ(b.unmetRows, 1);
+  ASSERT_EQ(int(pts.size()), rows * cols);
+  // Every planted centre is found, the one in the first cell included.
+  for (const auto& p : c) {
+    double best = 1e9;
+    for (const auto& q : pts) best = std::min(best, std::hypot(q.x - p.x, q.y - p.y));
+    EXPECT_LE(best, 2.5) << "planted centre " << p;
+  }
+}
+
 TEST(StitchGrid, CountsAreRankedByEveryStripNotTheSingleBest) {
   // Benchmark photo 5's two column strips (normalized objectives): the second strip prefers
   // 18 columns by 0.2 %, the first 19 by 1 %; the photo has 19.

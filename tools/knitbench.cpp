@@ -56,6 +56,7 @@ const std::vector<Config>& configs() {
       {"bbsg-no-regularize", "BBSg, the ILP's centres as they are (Sec. 4.4.1), not moved onto the lattice", [](ScanOptions& o) { o.regularizeGrid = false; }},
       {"bbsg-pixel-read", "BBSg, each stitch type read at its centre's pixel of the label map (Sec. 4.5), not over a window", [](ScanOptions& o) { o.readWindow = 0; }},
       {"bbsg-best-strip", "BBSg, the stitch counts of the single best template strip, not of the mean over the strips", [](ScanOptions& o) { o.bestStripCount = true; }},
+      {"bbsg-hard-rows", "BBSg, no elastic last solve: a grid must meet every row of Eq. 7-8", [](ScanOptions& o) { o.elasticGrid = false; }},
       {"bbsg-greedy", "BBSg likelihoods, greedy grid (Sec. 5 baseline)", [](ScanOptions& o) { o.greedyGrid = true; }},
       {"bbsg-k5", "BBSg with 5x5 patches", [](ScanOptions& o) { o.match.patchSize = 5; }},
       {"bbsg-full-map", "BBSg, ILP on the full-size map (no 0.5 downsizing)", [](ScanOptions& o) { o.grid.downsize = 1.0; }},
@@ -542,6 +543,13 @@ int sweep(const std::string& outDir, int bases, uint64_t seed, const std::string
           AtomicFile f(fs::path(outDir) / name);
           if (!cv::imwrite(f.tempPath().string(), photo)) throw std::runtime_error((fs::path(outDir) / name).string() + ": cannot write");
           f.commit();
+          // Its templates, in the form knitscan --templates-file reads, to scan it again.
+          auto rect = [](const cv::Rect& r) {
+            return "[" + std::to_string(r.x) + ", " + std::to_string(r.y) + ", " + std::to_string(r.width) + ", " + std::to_string(r.height) + "]";
+          };
+          std::snprintf(name, sizeof name, "%s_%g_templates.json", p->name.c_str(), level);
+          writeFileAtomically(fs::path(outDir) / name, "{\"templates\": [{\"type\": \"knit\", \"rect\": " + rect(truth.knitTemplate) +
+                                                           "}, {\"type\": \"purl\", \"rect\": " + rect(truth.purlTemplate) + "}]}\n");
         }
         for (auto* m : methods) {
           if (!bar.update("sweep", renderWeight * rendered / renders + (1 - renderWeight) * double(scanned) / scans))

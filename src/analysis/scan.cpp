@@ -220,15 +220,22 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
     std::string warning;
   } first;
   std::string widened;
-  for (int pass = 0; pass < 2; ++pass) {
-    const bool anchor = pass == 1;
+  // Where no grid meets every "at least one" row (an occluded stitch has no likelihood peak),
+  // a last pass solves the best counts once more with those rows elastic, through the
+  // templates, at the widest floor.
+  for (int pass = 0; pass < 3; ++pass) {
+    if (pass == 1 && !o.anchorTemplates) continue;
+    if (pass == 2 && (!o.elasticGrid || o.greedyGrid)) break;
+    const bool anchor = pass >= 1 && o.anchorTemplates, elastic = pass == 2;
     solved = false;
     centers.clear();
     widened.clear();
-    for (size_t fi = 0; fi < floors.size() && !solved; ++fi) {
-      const GridOptions& g = floors[fi];
+    for (size_t fi = elastic ? floors.size() - 1 : 0; fi < floors.size() && !solved; ++fi) {
+      GridOptions g = floors[fi];
+      if (elastic) g.elasticPenalty = 2.0;
       for (const auto& [tryCols, tryRows] : attempts) {
         if (tryCols < 1 || tryRows < 1) continue;
+        if (elastic && (tryCols != attempts[0].first || tryRows != attempts[0].second)) break;
         // Sec. 4.4.3: stitch extent and its uncertainty from the strips' solutions at this count.
         for (const auto* strips : {&hStrips, &vStrips}) {
           auto& agree = strips == &hStrips ? hAgree : vAgree;
@@ -302,16 +309,22 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
       if (solved && fi > 0) widened = "the grid needed the size uncertainty widened to " + std::to_string(g.minUncertainty).substr(0, 4);
     }
     if (pass == 0) {
-      if (o.greedyGrid || !o.anchorTemplates || (solved && !offTemplates(centers, full))) break;
+      if (o.greedyGrid || (solved && (!o.anchorTemplates || !offTemplates(centers, full)))) break;
       if (solved) first = FirstGrid{centers, rows, cols, full, ilp, widened};
-    } else if (!solved && !first.centers.empty()) {
-      centers = first.centers, rows = first.rows, cols = first.cols, full = first.full, ilp = first.ilp, widened = first.warning;
-      solved = true;
-      res.warnings.push_back("the grid lies half a stitch off the templates, and no grid through them was found");
+    } else if (pass == 1) {
+      if (!solved && !first.centers.empty()) {
+        centers = first.centers, rows = first.rows, cols = first.cols, full = first.full, ilp = first.ilp, widened = first.warning;
+        solved = true;
+        res.warnings.push_back("the grid lies half a stitch off the templates, and no grid through them was found");
+      } else if (solved) {
+        res.warnings.push_back(first.centers.empty()
+                                   ? "no grid was found where the strips put the cells; one with its cells through the templates was"
+                                   : "the grid was half a stitch off the templates; it was solved again with its cells through them");
+      }
+      if (solved) break;
     } else if (solved) {
-      res.warnings.push_back(first.centers.empty()
-                                 ? "no grid was found where the strips put the cells; one with its cells through the templates was"
-                                 : "the grid was half a stitch off the templates; it was solved again with its cells through them");
+      res.warnings.push_back("no grid has a centre in every stitch-sized region (Eq. 7-8), as where stitches are occluded; this one leaves " +
+                             std::to_string(ilp.unmetRows) + " such regions empty");
     }
   }
   if (!widened.empty()) res.warnings.push_back(widened);

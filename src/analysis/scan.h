@@ -30,6 +30,7 @@ struct ScanOptions {
   bool widenUncertainty = true;   ///< below a floor of 0.4, retry an infeasible grid with the uncertainty floored at 0.4
   bool anchorTemplates = true;    ///< a centre must lie near each template's centre (an Eq. 8 cell there)
   bool regularizeGrid = true;     ///< move centres off the lattice of the others onto it (regularizeGrid)
+  bool elasticGrid = true;        ///< where no grid meets every Eq. 7-8 "at least one" row, solve once with them elastic
   bool bestStripCount = false;    ///< rank counts by the single best strip, not the mean over the strips
   double readWindow = 0.2;        ///< stitch types from the maps' means over +-this many stitches
                                   ///< around each centre (readStitchTypes); 0: the label-map pixel

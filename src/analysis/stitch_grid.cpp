@@ -178,6 +178,10 @@ std::vector<cv::Point> selectPoints(const cv::Mat& score, const cv::Rect& valid,
   for (int y = valid.y; y + hMax <= valid.br().y; ++y)
     for (int x = valid.x; x + wMax <= valid.br().x; ++x) {
       c.query(x, y, x + wMax - 1, y + hMax - 1, set);
+      if (set.empty() && o.elasticPenalty > 0) {
+        ++st.unmetRows;
+        continue;
+      }
       if (set.empty()) {
         finish("infeasible (a w_max x h_max region without candidates)");
         return {};
@@ -187,6 +191,10 @@ std::vector<cv::Point> selectPoints(const cv::Mat& score, const cv::Rect& valid,
   // Eq. 8: at least one point in each grid cell.
   for (const cv::Rect& g : cells) {
     c.query(g.x, g.y, g.br().x - 1, g.br().y - 1, set);
+    if (set.empty() && o.elasticPenalty > 0) {
+      ++st.unmetRows;
+      continue;
+    }
     if (set.empty()) {
       finish("infeasible (a grid cell without candidates)");
       return {};
@@ -204,10 +212,17 @@ std::vector<cv::Point> selectPoints(const cv::Mat& score, const cv::Rect& valid,
   glp_prob* lp = glp_create_prob();
   glp_set_obj_dir(lp, GLP_MAX);
   const int n = int(c.pts.size());
-  glp_add_cols(lp, n);
+  // Elastic rows: each "at least one" row of Eq. 7-8 gets a slack in [0, 1] that costs
+  // elasticPenalty, more than any point scores, so rows go unmet only where no grid meets them.
+  const int slacks = o.elasticPenalty > 0 ? int(atLeastOne.size()) : 0;
+  glp_add_cols(lp, n + slacks);
   for (int j = 0; j < n; ++j) {
     glp_set_col_kind(lp, j + 1, GLP_BV);
     glp_set_obj_coef(lp, j + 1, c.score[j]);
+  }
+  for (int k = 0; k < slacks; ++k) {
+    glp_set_col_bnds(lp, n + k + 1, GLP_DB, 0.0, 1.0);
+    glp_set_obj_coef(lp, n + k + 1, -o.elasticPenalty);
   }
   const int m = int(atMostOne.size() + atLeastOne.size()) + 1;
   glp_add_rows(lp, m);
@@ -220,7 +235,10 @@ std::vector<cv::Point> selectPoints(const cv::Mat& score, const cv::Rect& valid,
     for (int v : vars) ia.push_back(row), ja.push_back(v + 1), ar.push_back(1.0);
   };
   for (const auto& s : atMostOne) addRow(s, GLP_UP, 0, 1);
-  for (const auto& s : atLeastOne) addRow(s, GLP_LO, 1, 0);
+  for (size_t k = 0; k < atLeastOne.size(); ++k) {
+    addRow(atLeastOne[k], GLP_LO, 1, 0);
+    if (slacks) ia.push_back(row), ja.push_back(n + int(k) + 1), ar.push_back(1.0);
+  }
   std::vector<int> all(n);
   std::iota(all.begin(), all.end(), 0);
   addRow(all, GLP_FX, count, count);  // Eq. 9
@@ -243,6 +261,11 @@ std::vector<cv::Point> selectPoints(const cv::Mat& score, const cv::Rect& valid,
     for (int j = 0; j < n; ++j)
       if (glp_mip_col_val(lp, j + 1) > 0.5) selected.push_back(c.pts[j]);
     st.objective = glp_mip_obj_val(lp);
+    for (int k = 0; k < slacks; ++k) {
+      const double v = glp_mip_col_val(lp, n + k + 1);
+      st.unmetRows += v > 0.5;
+      st.objective += o.elasticPenalty * v;  // the points' likelihood alone
+    }
   }
   glp_delete_prob(lp);
   if (status == GLP_OPT && ret == 0)

@@ -34,13 +34,16 @@ struct GridOptions {
   double timeLimitS = 30;      ///< GLPK time limit per ILP
   bool reduceCandidates = true;///< variables only at local maxima of the score (else every pixel)
   bool dropImpliedRows = true; ///< leave out the Eq. 7-8 rows that other rows imply
+  double elasticPenalty = 0;   ///< > 0: an "at least one" row of Eq. 7-8 may go unmet at this
+                               ///< cost (a likelihood is at most 1); 0: every row is hard
   int candidateRadius = 0;     ///< local-maximum neighbourhood radius in map pixels (0: min(w_min, h_min) / 6)
 };
 
 /// One ILP's outcome.
 struct IlpStats {
   int variables = 0, constraints = 0, nonzeros = 0;
-  double seconds = 0, objective = 0;
+  double seconds = 0, objective = 0;  ///< objective: the selected points' summed likelihood
+  int unmetRows = 0;  ///< with elastic rows, the "at least one" rows left without a point
   std::string status;  ///< "optimal", "feasible (within the MIP gap)", "feasible (time limit)",
                        ///< "infeasible", "no solution (time limit)"
   bool solved() const { return status == "optimal" || status.rfind("feasible", 0) == 0; }
