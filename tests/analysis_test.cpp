@@ -205,7 +205,7 @@ TEST(StitchGrid, ElasticRowsLeaveOnlyTheRowsNoGridCanMeetEmpty) {
   }
 }
 
-TEST(StitchGrid, CountsAreRankedByEveryStripNotTheSingleBest) {
+TEST(StitchGrid, CountsAreRankedByTheBestStripOrTheMeanOverTheStrips) {
   // Benchmark photo 5's two column strips (normalized objectives): the second strip prefers
   // 18 columns by 0.2 %, the first 19 by 1 %; the photo has 19.
   auto strip = [](std::vector<std::pair<int, double>> v) {
@@ -213,16 +213,26 @@ TEST(StitchGrid, CountsAreRankedByEveryStripNotTheSingleBest) {
     for (auto [n, obj] : v) s.solutions.push_back(StripSolution{n, obj, {}});
     return s;
   };
+  auto counts = [](const std::vector<std::pair<int, double>>& v) {
+    std::vector<int> c;
+    for (const auto& [n, score] : v) c.push_back(n);
+    return c;
+  };
   const std::vector<StripCount> strips{strip({{18, 0.5555}, {19, 0.5609}, {20, 0.5521}}),
                                        strip({{18, 0.5711}, {19, 0.5700}, {20, 0.5496}})};
   const StripCount* winner = nullptr;
-  EXPECT_EQ(rankStripCounts(strips, false, winner), (std::vector<int>{19, 18, 20}));
-  EXPECT_EQ(winner, &strips[1]);  // the strip scoring 19 best
-  EXPECT_EQ(rankStripCounts(strips, true, winner), (std::vector<int>{18, 19, 20}));
+  const auto best = rankStripCounts(strips, false, winner);
+  EXPECT_EQ(counts(best), (std::vector<int>{18, 19, 20}));
+  EXPECT_DOUBLE_EQ(best[1].second, 0.5700);  // a near tie (0.2 %): both grids are solved
   EXPECT_EQ(winner, &strips[1]);
-  // A count that only some strips reached ranks after those that all did.
+  const auto mean = rankStripCounts(strips, true, winner);
+  EXPECT_EQ(counts(mean), (std::vector<int>{19, 18, 20}));
+  EXPECT_NEAR(mean[0].second, (0.5609 + 0.5700) / 2, 1e-12);
+  EXPECT_EQ(winner, &strips[1]);  // the strip scoring 19 best
+  // With the mean, a count that only some strips reached is left out.
   const std::vector<StripCount> partial{strip({{7, 0.4}, {8, 0.9}}), strip({{7, 0.5}})};
-  EXPECT_EQ(rankStripCounts(partial, false, winner), (std::vector<int>{7}));
+  EXPECT_EQ(counts(rankStripCounts(partial, true, winner)), (std::vector<int>{7}));
+  EXPECT_EQ(counts(rankStripCounts(partial, false, winner)), (std::vector<int>{8, 7}));
   EXPECT_TRUE(rankStripCounts({}, false, winner).empty());
   EXPECT_EQ(winner, nullptr);
 }

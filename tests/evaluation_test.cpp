@@ -130,7 +130,9 @@ TEST(Truth, StitchCentresMaskAndTemplatesAgreeWithTheCamera) {
     }
     EXPECT_EQ(st.type, repeat.at(st.row % 2, st.col % 4));
     const int x = int(std::lround(st.centre.x)), y = int(std::lround(st.centre.y));
-    if (x >= 0 && y >= 0 && x < 320 && y < 240) EXPECT_EQ(t.mask.at<uint8_t>(y, x), st.type == Stitch::Purl ? 1 : 0);
+    if (x >= 0 && y >= 0 && x < 320 && y < 240) {
+      EXPECT_EQ(t.mask.at<uint8_t>(y, x), st.type == Stitch::Purl ? 1 : 0);
+    }
   }
   EXPECT_TRUE(sawTarget);
   // The band lies where the type changes: between columns 1 and 2 (x = 2 w) in row 5.

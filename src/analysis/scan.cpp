@@ -155,7 +155,7 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
   }
   std::vector<const StripSolution*> hAgree, vAgree;
   const StripCount *hWin, *vWin;
-  const std::vector<int> colCounts = rankStripCounts(hStrips, o.bestStripCount, hWin), rowCounts = rankStripCounts(vStrips, o.bestStripCount, vWin);
+  auto colCounts = rankStripCounts(hStrips, o.meanStripCount, hWin), rowCounts = rankStripCounts(vStrips, o.meanStripCount, vWin);
   endStage("grid size");
   if (colCounts.empty() || rowCounts.empty()) {
     res.failure = "no feasible number of stitch columns or rows along the template strips (Sec. 4.4.2)";
@@ -163,20 +163,42 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
   }
   res.columnsStrip = *hWin;
   res.rowsStrip = *vWin;
-  int cols = colCounts[0], rows = rowCounts[0];
-
-  // The counts to try: the best, then the runner-up. A column of stitches whose centres lie
-  // just inside the photo's usable area can score nearly as well either way along a strip, and
-  // only the count that matches the whole area keeps Eq. 7 feasible.
-  auto rankedCounts = [](const std::vector<int>& ranked) {
-    return std::vector<int>(ranked.begin(), ranked.begin() + long(std::min<size_t>(2, ranked.size())));
+  // A runner-up count within `nearTie` of the best is a near tie: a row or column of stitches
+  // whose centres lie at the edge of the usable area scores nearly the same either way along a
+  // strip (benchmark photo 5: 18 and 19 columns within 0.2%). The user drew each template over
+  // one stitch (Sec. 4.2), so of two near-tied counts the one whose strip pitch is nearer the
+  // templates' mean extent goes first.
+  auto pitchAt = [](const std::vector<StripCount>& strips, int n) {
+    double sum = 0;
+    int k = 0;
+    for (const auto& s : strips)
+      if (const StripSolution* a = s.find(n); a && a->positions.size() > 1)
+        sum += (a->positions.back() - a->positions.front()) / double(a->positions.size() - 1), ++k;
+    return k ? sum / k : 0.0;
   };
+  auto breakNearTie = [&](std::vector<std::pair<int, double>>& ranked, const std::vector<StripCount>& strips, double extent) {
+    if (ranked.size() < 2 || ranked[1].second < (1 - o.nearTie) * ranked[0].second) return;
+    const double p0 = pitchAt(strips, ranked[0].first), p1 = pitchAt(strips, ranked[1].first);
+    if (p1 > 0 && std::abs(p1 - extent) < std::abs(p0 - extent)) std::swap(ranked[0], ranked[1]);
+  };
+  breakNearTie(colCounts, hStrips, avgW * d);
+  breakNearTie(rowCounts, vStrips, avgH * d);
+  int cols = colCounts[0].first, rows = rowCounts[0].first;
+
+  // The counts to try: the best, then the runner-up, in order of the strips' scores given up
+  // (the sum over both axes of 1 - score / best, none for a near tie). Only the count that matches the whole area
+  // keeps Eq. 7 feasible.
+  auto top2 = [](const std::vector<std::pair<int, double>>& ranked) {
+    return std::vector<std::pair<int, double>>(ranked.begin(), ranked.begin() + long(std::min<size_t>(2, ranked.size())));
+  };
+  std::vector<std::pair<std::pair<int, int>, double>> tries;  // ((cols, rows), loss)
+  for (const auto& [c, cs] : top2(colCounts))
+    for (const auto& [r, rs] : top2(rowCounts))
+      tries.push_back({{c, r}, (c == cols ? 0.0 : std::max(0.0, 1 - cs / colCounts[0].second)) +
+                                   (r == rows ? 0.0 : std::max(0.0, 1 - rs / rowCounts[0].second))});
+  std::stable_sort(tries.begin(), tries.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
   std::vector<std::pair<int, int>> attempts;  // (cols, rows)
-  for (int c : rankedCounts(colCounts))
-    for (int r : rankedCounts(rowCounts)) attempts.emplace_back(c, r);
-  std::stable_sort(attempts.begin(), attempts.end(), [&](auto a, auto b) {
-    return (a.first != cols) + (a.second != rows) < (b.first != cols) + (b.second != rows);
-  });
+  for (const auto& t : tries) attempts.push_back(t.first);
   if (o.greedyGrid) attempts.resize(1);
 
   progress("grid", 0);
@@ -233,9 +255,10 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
     for (size_t fi = elastic ? floors.size() - 1 : 0; fi < floors.size() && !solved; ++fi) {
       GridOptions g = floors[fi];
       if (elastic) g.elasticPenalty = 2.0;
-      for (const auto& [tryCols, tryRows] : attempts) {
+      for (size_t ai = 0; ai < attempts.size(); ++ai) {
+        const auto [tryCols, tryRows] = attempts[ai];
         if (tryCols < 1 || tryRows < 1) continue;
-        if (elastic && (tryCols != attempts[0].first || tryRows != attempts[0].second)) break;
+        if (elastic && ai > 0) break;
         // Sec. 4.4.3: stitch extent and its uncertainty from the strips' solutions at this count.
         for (const auto* strips : {&hStrips, &vStrips}) {
           auto& agree = strips == &hStrips ? hAgree : vAgree;
@@ -340,7 +363,11 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
   res.grid.extent = full;
   res.grid.ilp = ilp;
   if (o.regularizeGrid && !o.greedyGrid) res.gridMoved = regularizeGrid(res.grid, res.merged.label, res.merged.score);
-  if (o.readWindow > 0) readStitchTypes(res.grid, res.maps, o.readWindow);
+  // BBSg's and BBS's maps count best buddies among a few dozen features and are noisy from one
+  // pixel to the next; NCC's and SAD's are smooth, and on the benchmark read best at the pixel.
+  const bool buddies = o.match.method == MatchMethod::BBSg || o.match.method == MatchMethod::BBS;
+  const double window = o.readWindow >= 0 ? o.readWindow : buddies ? 0.2 : 0.0;
+  if (window > 0) readStitchTypes(res.grid, res.maps, window);
   progress("grid", 1);
   endStage("grid");
 

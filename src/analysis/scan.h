@@ -31,9 +31,12 @@ struct ScanOptions {
   bool anchorTemplates = true;    ///< a centre must lie near each template's centre (an Eq. 8 cell there)
   bool regularizeGrid = true;     ///< move centres off the lattice of the others onto it (regularizeGrid)
   bool elasticGrid = true;        ///< where no grid meets every Eq. 7-8 "at least one" row, solve once with them elastic
-  bool bestStripCount = false;    ///< rank counts by the single best strip, not the mean over the strips
-  double readWindow = 0.2;        ///< stitch types from the maps' means over +-this many stitches
-                                  ///< around each centre (readStitchTypes); 0: the label-map pixel
+  bool meanStripCount = false;    ///< rank counts by their mean over the strips, not the best strip
+  double nearTie = 0.01;          ///< a runner-up count within this share of the best is a near tie,
+                                  ///< decided by the templates' size
+  double readWindow = -1;         ///< stitch types from the maps' means over +-this many stitches
+                                  ///< around each centre (readStitchTypes); 0: the label-map pixel;
+                                  ///< < 0: the method's own (0.2 for BBSg and BBS, 0 for NCC and SAD)
   double greedyThreshold = 0.2;   ///< t of Sec. 5
   double scale = 1.0;             ///< the photo is resized by this before anything else
   ProgressFn progress;

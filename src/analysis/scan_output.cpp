@@ -79,15 +79,6 @@ cv::Mat gridOverlay(const ScanResult& r) {
   return img;
 }
 
-std::string typeLetters(const ScanResult& r, const std::vector<int>& labels, int rows, int cols) {
-  std::string s;
-  for (int i = rows - 1; i >= 0; --i) {
-    for (int j = 0; j < cols; ++j) s += char(std::toupper(r.types[labels[size_t(i) * cols + j]][0]));
-    if (i) s += '\n';
-  }
-  return s;
-}
-
 json rowsJson(const ScanResult& r, const std::vector<int>& labels, int rows, int cols) {
   json a = json::array();  // bottom row first, as pattern JSON
   for (int i = 0; i < rows; ++i) {
@@ -134,6 +125,7 @@ json reportJson(const std::string& photo, const ScanResult& r, const ScanOptions
                  {"constraints", g.ilp.constraints},
                  {"nonzeros", g.ilp.nonzeros},
                  {"objective", g.ilp.objective},
+                 {"unmet_rows", g.ilp.unmetRows},
                  {"seconds", g.ilp.seconds}}}};
   json centers = json::array();
   for (const auto& c : g.centers) centers.push_back({c.x, c.y});

@@ -325,27 +325,25 @@ const StripSolution* StripCount::find(int n) const {
   return nullptr;
 }
 
-std::vector<int> rankStripCounts(const std::vector<StripCount>& strips, bool singleBest, const StripCount*& winner) {
+std::vector<std::pair<int, double>> rankStripCounts(const std::vector<StripCount>& strips, bool mean, const StripCount*& winner) {
   std::map<int, std::pair<double, size_t>> byCount;  // count -> (objective, strips)
   for (const auto& s : strips)
     for (const auto& sol : s.solutions) {
       auto& [v, n] = byCount[sol.count];
-      v = singleBest ? std::max(n ? v : -1e300, sol.normalizedObjective) : v + sol.normalizedObjective;
+      v = mean ? v + sol.normalizedObjective : std::max(n ? v : -1e300, sol.normalizedObjective);
       ++n;
     }
   size_t most = 0;
   for (const auto& [c, vn] : byCount) most = std::max(most, vn.second);
-  std::vector<std::pair<double, int>> ranked;
+  std::vector<std::pair<int, double>> out;
   for (const auto& [c, vn] : byCount)
-    if (singleBest || vn.second == most) ranked.emplace_back(singleBest ? vn.first : vn.first / double(vn.second), c);
-  std::stable_sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
-  std::vector<int> out;
-  for (const auto& r : ranked) out.push_back(r.second);
+    if (!mean || vn.second == most) out.emplace_back(c, mean ? vn.first / double(vn.second) : vn.first);
+  std::stable_sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
   winner = nullptr;
   const StripSolution* best = nullptr;
   if (!out.empty())
     for (const auto& s : strips)
-      if (const StripSolution* a = s.find(out[0]); a && (!best || a->normalizedObjective > best->normalizedObjective))
+      if (const StripSolution* a = s.find(out[0].first); a && (!best || a->normalizedObjective > best->normalizedObjective))
         best = a, winner = &s;
   return out;
 }

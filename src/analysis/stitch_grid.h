@@ -7,6 +7,7 @@
 #include <opencv2/core.hpp>
 
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace knit {
@@ -77,14 +78,12 @@ struct StripCount {
 StripCount countAlongStrip(const cv::Mat& score, const cv::Rect& valid, int axis, int from, int to, double extent,
                            int nMin, int nMax, const GridOptions& o);
 
-/// The strip counts of all templates combined (Sec. 4.4.2), best first. The paper takes the
-/// count of one template's strip; with a strip through each template, a count is ranked by its
-/// normalized objective averaged over the strips that have it (of the counts that the most
-/// strips have), or, with `singleBest`, by the single best strip's objective at it. A column
-/// whose centres lie near the edge of the usable area can lift one strip's objective at the
-/// wrong count by a fraction of a percent; the mean asks every strip. `winner` is the strip
-/// that scored the first count best (for the report). Empty when no strip had a solution.
-std::vector<int> rankStripCounts(const std::vector<StripCount>& strips, bool singleBest, const StripCount*& winner);
+/// The strip counts of all templates combined (Sec. 4.4.2), best first, with their scores: the
+/// paper takes the count of one template's strip; with a strip through each template, a count
+/// scores its best normalized objective over the strips, or with `mean` the mean over the
+/// strips that have it (of the counts that the most strips have). `winner` is the strip that
+/// scored the first count best (for the report). Empty when no strip had a solution.
+std::vector<std::pair<int, double>> rankStripCounts(const std::vector<StripCount>& strips, bool mean, const StripCount*& winner);
 
 /// The recovered grid: rows x cols stitch centres in full-image pixels, row 0 the bottom row,
 /// each row left to right; the label and score at each.
