@@ -390,3 +390,48 @@ TEST(Scan, PhotoRenderedFromAKnownChartGivesTheChartBack) {
     }
   EXPECT_TRUE(found);
 }
+
+TEST(Scan, OccludedStitchesKeepTheGridAndGetTheirTypesBackFromTheRepeat) {
+  // Grey discs 1.1 stitch heights across over 8 of the 121 stitches, as knitbench's occlusion
+  // sweep draws them: the 11 x 11 grid is still found, and error correction gives the covered
+  // stitches their types. (The elastic solve is tested on its own above: on this photo the
+  // hard rows still hold at 8 discs, and with more the column count is lost.)
+  const cv::Mat img = cv::imread(kPhoto);
+  ASSERT_FALSE(img.empty());
+  const ScanResult clean = scanPhoto(img, kPhoto, kTemplates, ScanOptions{});
+  ASSERT_TRUE(clean.ok()) << clean.failure;
+  ASSERT_EQ(clean.aligned.size(), img.size());  // upright: aligned pixels are photo pixels
+  ASSERT_EQ(clean.grid.rows * clean.grid.cols, 121);
+  cv::Mat occluded = img.clone();
+  int covered = 0;
+  // Scattered (row, column) picks: discs on a line would show the alignment a false direction.
+  const std::vector<std::pair<int, int>> picks{{1, 8}, {2, 2}, {3, 5}, {6, 1}, {7, 9}, {9, 4}, {10, 7}, {5, 10}, {8, 6}, {0, 4}};
+  for (const auto& [row, col] : picks) {
+    if (covered == 8) break;
+    const cv::Point2f c = clean.grid.centers[size_t(row * 11 + col)];
+    bool nearTemplate = false;
+    for (const auto& t : kTemplates)
+      nearTemplate = nearTemplate || (cv::Rect(t.rect.x - 40, t.rect.y - 32, t.rect.width + 80, t.rect.height + 64).contains(c));
+    if (nearTemplate) continue;
+    cv::circle(occluded, cv::Point(int(std::lround(c.x)), int(std::lround(c.y))), int(std::lround(0.55 * 32)), cv::Scalar(150, 150, 150), cv::FILLED);
+    ++covered;
+  }
+  ASSERT_EQ(covered, 8);
+  // The photo is upright; the alignment is left out, since the discs' edges pull its angle
+  // search off (14 degrees here).
+  ScanOptions o;
+  o.align = false;
+  const ScanResult r = scanPhoto(occluded, kPhoto, kTemplates, o);
+  ASSERT_TRUE(r.ok()) << r.failure;
+  ASSERT_EQ(r.grid.rows, 11);
+  ASSERT_EQ(r.grid.cols, 11);
+  const Pattern patch = patternFromChart(kChart).tiled(14, 14);
+  int wrongBefore = 0;
+  for (int i = 0; i < 11; ++i)
+    for (int j = 0; j < 11; ++j) {
+      const int want = patch.at(i + 1, j + 1) == Stitch::Purl;
+      wrongBefore += r.grid.labels[size_t(i) * 11 + j] != want;
+      EXPECT_EQ(r.repeat.corrected.at(i, j), want) << "row " << i << " col " << j;
+    }
+  EXPECT_GT(wrongBefore, 0);  // the discs were read wrong, and the repeat put them right
+}
