@@ -113,10 +113,10 @@ int regularizeGrid(StitchGrid& grid, const cv::Mat& label, const cv::Mat& score,
 
 /// Reads each centre's stitch type from the per-type likelihood maps, each averaged over a
 /// window of +-`window` stitch extents around the centre: the type with the largest mean wins,
-/// and `scores` holds its mean. The paper reads the label map at the centre
-/// pixel (Sec. 4.5); a centre is only known to within the stitch jitter, and one pixel of a
-/// BBSg map is noisy at a few dozen features, so a purl read one pixel beside its peak can lose
-/// to a knit. Needs the grid's extent.
+/// and `scores` holds its mean. The paper reads the label map at the centre pixel (Sec. 4.5);
+/// a centre is only known to a few pixels, and a BBSg map changes from pixel to pixel. On the
+/// 30 benchmark photos the window of 0.2 lowers BBSg's e_G from 0.013 to 0.011 (NCC's and SAD's
+/// smooth maps read better at the pixel; docs/EVALUATION.md). Needs the grid's extent.
 void readStitchTypes(StitchGrid& grid, const std::vector<cv::Mat>& maps, double window = 0.2);
 
 /// The greedy baseline of Sec. 5: repeatedly the highest remaining likelihood becomes a stitch
