@@ -435,3 +435,28 @@ TEST(Scan, OccludedStitchesKeepTheGridAndGetTheirTypesBackFromTheRepeat) {
     }
   EXPECT_GT(wrongBefore, 0);  // the discs were read wrong, and the repeat put them right
 }
+
+TEST(Scan, ATypeMayHaveSeveralTemplatesAndItsMapIsTheirMaximum) {
+  const cv::Mat img = cv::imread(kPhoto);
+  ASSERT_FALSE(img.empty());
+  std::vector<TemplateSpec> specs = kTemplates;
+  specs.push_back({"purl", cv::Rect(120, 97, 40, 32)});  // another purl stitch, a repeat (4 rows) up
+  const ScanResult one = scanPhoto(img, kPhoto, kTemplates, ScanOptions{});
+  const ScanResult two = scanPhoto(img, kPhoto, specs, ScanOptions{});
+  ASSERT_TRUE(two.ok()) << two.failure;
+  EXPECT_EQ(two.types, (std::vector<std::string>{"knit", "purl"}));
+  EXPECT_EQ(two.templateTypes, (std::vector<int>{0, 1, 1}));
+  ASSERT_EQ(two.maps.size(), 2u);
+  // The purl map is at least the single template's everywhere, and the knit map unchanged.
+  cv::Mat below;
+  cv::compare(two.maps[1], one.maps[1], below, cv::CMP_LT);
+  EXPECT_EQ(cv::countNonZero(below), 0);
+  EXPECT_EQ(cv::norm(two.maps[0], one.maps[0], cv::NORM_INF), 0.0);
+  // The grid is placed on the first template of each type, so it is the same grid.
+  ASSERT_EQ(two.grid.centers.size(), one.grid.centers.size());
+  for (size_t k = 0; k < one.grid.centers.size(); ++k) EXPECT_EQ(two.grid.centers[k], one.grid.centers[k]);
+  // And the chart is still read right.
+  const Pattern patch = patternFromChart(kChart).tiled(14, 14);
+  for (int i = 0; i < 11; ++i)
+    for (int j = 0; j < 11; ++j) EXPECT_EQ(two.repeat.corrected.at(i, j), patch.at(i + 1, j + 1) == Stitch::Purl);
+}

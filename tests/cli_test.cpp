@@ -285,9 +285,9 @@ TEST_F(Cli, KnitscanRejectsBadInputWithOneLine) {
       {corrupt.string() + " --templates knit:1,1,40,40 purl:50,1,40,40", "corrupt.png: a readable image"},
       {photo + " --templates knit:460,225,40,32 purl:120,225,40,32", "template knit: a rectangle x,y,w,h inside the 480x386 image"},
       {photo + " --templates knit:240,225,10,10 purl:120,225,40,32", "template knit: at least 12 px a side"},
-      {photo + " --templates knit:240,225,40,32", "one template per stitch type in the photo, at least two"},
+      {photo + " --templates knit:240,225,40,32", "templates of at least two stitch types in the photo (e.g. knit and purl), got 1"},
       {photo + " --templates knit:240,225,40", "TYPE:X,Y,W,H"},
-      {photo + " --templates knit:240,225,40,32 knit:120,225,40,32", "template knit: each stitch type once"},
+      {photo + " --templates knit:240,225,40,32 knit:120,225,40,32", "templates of at least two stitch types in the photo (e.g. knit and purl), got 1"},
       {photo + " --templates-file " + tjson.string(), "t.json: /templates/0/rect: [x, y, w, h]"},
   };
   for (const auto& [args, want] : cases) {

@@ -44,6 +44,7 @@ double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::
 struct Config {
   std::string name, description;
   std::function<void(ScanOptions&)> set;
+  bool contextTemplates = false;  ///< a second template per type (contextTemplate)
 };
 
 const std::vector<Config>& configs() {
@@ -61,6 +62,7 @@ const std::vector<Config>& configs() {
       {"ncc-window-read", "NCC, types read over +-0.2 stitch (as BBSg), not at the centre's pixel", [](ScanOptions& o) { o.match.method = MatchMethod::NCC; o.readWindow = 0.2; }},
       {"sad-window-read", "SAD, types read over +-0.2 stitch (as BBSg), not at the centre's pixel", [](ScanOptions& o) { o.match.method = MatchMethod::SAD; o.readWindow = 0.2; }},
       {"bbs-pixel-read", "BBS, types read at the centre's pixel", [](ScanOptions& o) { o.match.method = MatchMethod::BBS; o.readWindow = 0; }},
+      {"bbsg-context", "BBSg with a second template per type: a stitch of it among the other type", [](ScanOptions&) {}, true},
       {"bbsg-greedy", "BBSg likelihoods, greedy grid (Sec. 5 baseline)", [](ScanOptions& o) { o.greedyGrid = true; }},
       {"bbsg-k5", "BBSg with 5x5 patches", [](ScanOptions& o) { o.match.patchSize = 5; }},
       {"bbsg-full-map", "BBSg, ILP on the full-size map (no 0.5 downsizing)", [](ScanOptions& o) { o.grid.downsize = 1.0; }},
@@ -100,7 +102,10 @@ Run scanCase(const cv::Mat& photo, const std::string& name, const CaseTruth& tru
   ScanOptions o;
   o.grid.timeLimitS = ilpTimeLimit;
   cfg.set(o);
-  const std::vector<TemplateSpec> templates = {{"knit", truth.knitTemplate}, {"purl", truth.purlTemplate}};
+  std::vector<TemplateSpec> templates = {{"knit", truth.knitTemplate}, {"purl", truth.purlTemplate}};
+  if (cfg.contextTemplates)
+    for (Stitch type : {Stitch::Knit, Stitch::Purl})
+      templates.push_back({type == Stitch::Knit ? "knit" : "purl", contextTemplate(truth, type)});
   Run run;
   const auto t0 = Clock::now();
   ScanResult res;

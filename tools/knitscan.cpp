@@ -68,7 +68,7 @@ int main(int argc, char** argv) {
   float blur = 3.f, lambdaG = 100.f;
   bool noAlign = false, debug = false, quiet = false;
   app.add_option("photo", photo, "photo of the fabric (PNG, JPEG, TIFF, ...)")->required();
-  app.add_option("--templates", templates, "one rectangle per stitch type: TYPE:X,Y,W,H in photo pixels")->expected(1, 16);
+  app.add_option("--templates", templates, "one rectangle per stitch type (or more: a type's map is the maximum over its templates): TYPE:X,Y,W,H in photo pixels")->expected(1, 16);
   app.add_option("--templates-file", templatesFile, "templates as JSON: {\"templates\": [{\"type\": \"knit\", \"rect\": [x,y,w,h]}]}");
   app.add_option("--method", method, "likelihood maps: bbsg (default), bbs, ncc or sad")
       ->check(CLI::IsMember({"bbsg", "bbs", "ncc", "sad"}));

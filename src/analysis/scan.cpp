@@ -6,7 +6,6 @@
 #include <chrono>
 #include <cmath>
 #include <map>
-#include <set>
 
 #include "core/error.h"
 
@@ -53,15 +52,17 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
     if (o.progress && !o.progress(stage, f)) throw Cancelled{};
   };
 
-  // Sec. 4.2: one template per stitch type, inside the photo and large enough.
-  if (specs.size() < 2)
-    throw InputError(photoName, "--templates", "one template per stitch type in the photo, at least two (e.g. knit and purl), got " +
-                                                   std::to_string(specs.size()));
-  std::set<std::string> names;
+  // Sec. 4.2: a template per stitch type, inside the photo and large enough. A type may have
+  // more than one (a stitch of it among other types looks unlike one among its own); its map
+  // is the maximum over them.
   for (const auto& t : specs) {
-    if (!names.insert(t.type).second) throw InputError(photoName, "template " + t.type, "each stitch type once");
-    res.types.push_back(t.type);
+    const auto at = std::find(res.types.begin(), res.types.end(), t.type);
+    res.templateTypes.push_back(int(at - res.types.begin()));
+    if (at == res.types.end()) res.types.push_back(t.type);
   }
+  if (res.types.size() < 2)
+    throw InputError(photoName, "--templates", "templates of at least two stitch types in the photo (e.g. knit and purl), got " +
+                                                   std::to_string(res.types.size()));
   cv::Mat img;
   photo.convertTo(img, CV_32FC3, 1.0 / 255);
   if (o.scale != 1.0) cv::resize(img, img, cv::Size(), o.scale, o.scale, o.scale < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
@@ -111,25 +112,42 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
   }
   endStage("align");
 
-  // Sec. 4.3: likelihood maps per type, merged into the maximum-likelihood and label maps.
+  // Sec. 4.3: likelihood maps per type (the maximum over its templates), merged into the
+  // maximum-likelihood and label maps. The grid (Sec. 4.4) is placed on each type's first
+  // template alone (its strips, its map, its anchor): the further templates are for reading
+  // types, and a stitch seen among the other type matches between stitches as well.
+  res.maps.resize(res.types.size());
+  std::vector<cv::Mat> firstMaps(res.types.size());
+  std::vector<cv::Rect> gridTemplates;
   for (size_t i = 0; i < res.templates.size(); ++i) {
     progress("match", double(i) / res.templates.size());
-    res.maps.push_back(likelihoodMap(res.aligned, res.templates[i], o.match));
+    const cv::Mat m = likelihoodMap(res.aligned, res.templates[i], o.match);
+    cv::Mat& typeMap = res.maps[size_t(res.templateTypes[i])];
+    if (typeMap.empty()) {
+      typeMap = m;
+      firstMaps[size_t(res.templateTypes[i])] = m;
+      gridTemplates.push_back(res.templates[i]);
+    } else {
+      cv::Mat larger;  // a new matrix: the first template's map stays as it was
+      cv::max(typeMap, m, larger);
+      typeMap = larger;
+    }
   }
   res.merged = mergeLikelihoods(res.maps);
+  const MergedLikelihood gridMerged = gridTemplates.size() == res.templates.size() ? res.merged : mergeLikelihoods(firstMaps);
   progress("match", 1);
   endStage("match");
 
   // Sec. 4.4.2: columns and rows from strips through each template, on the downsized map.
   const double d = o.grid.downsize;
   cv::Mat small;
-  cv::resize(res.merged.score, small, cv::Size(), d, d, cv::INTER_AREA);
+  cv::resize(gridMerged.score, small, cv::Size(), d, d, cv::INTER_AREA);
   int maxW = 0, maxH = 0, minW = 1 << 30, minH = 1 << 30;
   double avgW = 0, avgH = 0;
-  for (const auto& t : res.templates) {
+  for (const auto& t : gridTemplates) {
     maxW = std::max(maxW, t.width), maxH = std::max(maxH, t.height);
     minW = std::min(minW, t.width), minH = std::min(minH, t.height);
-    avgW += double(t.width) / res.templates.size(), avgH += double(t.height) / res.templates.size();
+    avgW += double(t.width) / gridTemplates.size(), avgH += double(t.height) / gridTemplates.size();
   }
   // Where every template's window fits: the only place stitch centres can be found.
   const cv::Rect validFull(maxW / 2, maxH / 2, res.aligned.cols - maxW, res.aligned.rows - maxH);
@@ -143,9 +161,9 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
   // Counts from c_min = w / W_max to c_max = 2 w / W_min (Sec. 4.4.2). The lower bound matters:
   // objective / n rewards fewer, better points, so counts below the true one must be ruled out.
   const double u = o.grid.stripTolerance;
-  for (size_t i = 0; i < res.templates.size(); ++i) {
-    progress("grid size", double(i) / res.templates.size());
-    const cv::Rect& t = res.templates[i];
+  for (size_t i = 0; i < gridTemplates.size(); ++i) {
+    progress("grid size", double(i) / gridTemplates.size());
+    const cv::Rect& t = gridTemplates[i];
     const double cy = (t.y + 0.5 * t.height) * d, cx = (t.x + 0.5 * t.width) * d;
     const double hh = (0.5 + u) * t.height * d, hw = (0.5 + u) * t.width * d;
     hStrips.push_back(countAlongStrip(small, valid, 0, int(std::floor(cy - hh)), int(std::ceil(cy + hh)), avgW * d,
@@ -226,7 +244,7 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
   auto templateCentre = [](const cv::Rect& t) { return cv::Point2d(t.x + 0.5 * t.width - 0.5, t.y + 0.5 * t.height - 0.5); };
   auto offTemplates = [&](const std::vector<cv::Point2f>& pts, const StitchExtent& ex) {
     if (pts.empty()) return false;
-    for (const auto& t : res.templates) {
+    for (const auto& t : gridTemplates) {
       const cv::Point2d c = templateCentre(t);
       double best = 1e30;
       for (const auto& q : pts) best = std::min(best, std::max(std::abs(q.x - c.x) / ex.w, std::abs(q.y - c.y) / ex.h));
@@ -279,7 +297,7 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
         if (anchor) {
           auto phase = [&](bool xAxis) {
             double sc = 0, cc = 0;
-            for (const auto& t : res.templates) {
+            for (const auto& t : gridTemplates) {
               // In the downsized map: (full + 0.5) d - 0.5.
               const cv::Point2d c = (templateCentre(t) + cv::Point2d(0.5, 0.5)) * d - cv::Point2d(0.5, 0.5);
               const double v = xAxis ? c.x : c.y;
@@ -304,7 +322,7 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
 
         // Sec. 4.4.1 (or the greedy baseline of Sec. 5): the stitch centres.
         if (o.greedyGrid) {
-          centers = greedyCenters(res.merged.score, full, o.greedyThreshold);
+          centers = greedyCenters(gridMerged.score, full, o.greedyThreshold);
           if (int(centers.size()) != rows * cols) {
             res.grid.rows = rows, res.grid.cols = cols;
             res.grid.centers = centers;

@@ -51,8 +51,9 @@ struct ScanResult {
   std::vector<std::string> types;   ///< template type names, label i = types[i]
   Alignment alignment;
   cv::Mat aligned;                  ///< CV_32FC3 in [0, 1], the photo after scaling and rotation
-  std::vector<cv::Rect> templates;  ///< in aligned-image pixels
-  std::vector<cv::Mat> maps;        ///< likelihood per type (aligned-image size)
+  std::vector<cv::Rect> templates;  ///< in aligned-image pixels, one per TemplateSpec
+  std::vector<int> templateTypes;   ///< each template's type (index into types)
+  std::vector<cv::Mat> maps;        ///< likelihood per type (aligned-image size), the maximum over its templates
   MergedLikelihood merged;
   StripCount columnsStrip, rowsStrip;  ///< the strips whose counts were chosen
   StitchGrid grid;

@@ -75,7 +75,7 @@ cv::Mat gridOverlay(const ScanResult& r) {
   }
   if (full)
     for (int k : r.repeat.correctedCells) cv::circle(img, g.centers[size_t(k)], rad * 2, cv::Scalar(255, 255, 255), 2, cv::LINE_AA);
-  for (size_t t = 0; t < r.templates.size(); ++t) cv::rectangle(img, r.templates[t], typeColor(int(t)), 2);
+  for (size_t t = 0; t < r.templates.size(); ++t) cv::rectangle(img, r.templates[t], typeColor(r.templateTypes[t]), 2);
   return img;
 }
 
@@ -99,7 +99,7 @@ json reportJson(const std::string& photo, const ScanResult& r, const ScanOptions
   j["aligned_size"] = {r.aligned.cols, r.aligned.rows};
   json t = json::array();
   for (size_t i = 0; i < r.templates.size(); ++i)
-    t.push_back({{"type", r.types[i]},
+    t.push_back({{"type", r.types[size_t(r.templateTypes[i])]},
                  {"rect_aligned", {r.templates[i].x, r.templates[i].y, r.templates[i].width, r.templates[i].height}}});
   j["templates"] = t;
   auto strip = [](const StripCount& s) {

@@ -80,37 +80,42 @@ struct Projector {
   }
 };
 
-/// One template per type (Sec. 4.2's advice: a stitch that looks like the others of its
-/// type): the stitch with the most 8-neighbours of its own type, then nearest the centre, at
-/// least one stitch inside the photo.
-void chooseTemplates(CaseTruth& t) {
+/// The template of one type: of the stitches of that type at least one stitch inside the
+/// photo, the one with the most (`most`) or the fewest 8-neighbours of its own type, then the
+/// one nearest the centre; one stitch in size.
+cv::Rect pickTemplate(const CaseTruth& t, Stitch type, bool most) {
   std::map<std::pair<int, int>, Stitch> at;
   for (const auto& s : t.stitches) at[{s.row, s.col}] = s.type;
   const cv::Point2d mid(0.5 * (t.size.width - 1), 0.5 * (t.size.height - 1));
-  for (Stitch type : {Stitch::Knit, Stitch::Purl}) {
-    const TruthStitch* best = nullptr;
-    int bestSame = -1;
-    double bestDist = 1e300;
-    for (const auto& s : t.stitches) {
-      if (s.type != type) continue;
-      if (s.centre.x < t.stitchPx.width || s.centre.y < t.stitchPx.height || s.centre.x > t.size.width - 1 - t.stitchPx.width ||
-          s.centre.y > t.size.height - 1 - t.stitchPx.height)
-        continue;
-      int same = 0;
-      for (int dr = -1; dr <= 1; ++dr)
-        for (int dc = -1; dc <= 1; ++dc) {
-          auto it = at.find({s.row + dr, s.col + dc});
-          same += (dr || dc) && it != at.end() && it->second == type;
-        }
-      const double dist = cv::norm(s.centre - mid);
-      if (same > bestSame || (same == bestSame && dist < bestDist)) best = &s, bestSame = same, bestDist = dist;
-    }
-    if (!best) throw std::runtime_error(std::string("no ") + (type == Stitch::Knit ? "knit" : "purl") +
-                                        " stitch lies a stitch inside the photo for a template");
-    const cv::Rect r(int(std::lround(best->centre.x - 0.5 * t.stitchPx.width)), int(std::lround(best->centre.y - 0.5 * t.stitchPx.height)),
-                     int(std::lround(t.stitchPx.width)), int(std::lround(t.stitchPx.height)));
-    (type == Stitch::Knit ? t.knitTemplate : t.purlTemplate) = r;
+  const TruthStitch* best = nullptr;
+  int bestSame = 0;
+  double bestDist = 1e300;
+  for (const auto& s : t.stitches) {
+    if (s.type != type) continue;
+    if (s.centre.x < t.stitchPx.width || s.centre.y < t.stitchPx.height || s.centre.x > t.size.width - 1 - t.stitchPx.width ||
+        s.centre.y > t.size.height - 1 - t.stitchPx.height)
+      continue;
+    int same = 0;
+    for (int dr = -1; dr <= 1; ++dr)
+      for (int dc = -1; dc <= 1; ++dc) {
+        auto it = at.find({s.row + dr, s.col + dc});
+        same += (dr || dc) && it != at.end() && it->second == type;
+      }
+    const double dist = cv::norm(s.centre - mid);
+    const bool better = !best || (most ? same > bestSame : same < bestSame) || (same == bestSame && dist < bestDist);
+    if (better) best = &s, bestSame = same, bestDist = dist;
   }
+  if (!best) throw std::runtime_error(std::string("no ") + (type == Stitch::Knit ? "knit" : "purl") +
+                                      " stitch lies a stitch inside the photo for a template");
+  return cv::Rect(int(std::lround(best->centre.x - 0.5 * t.stitchPx.width)), int(std::lround(best->centre.y - 0.5 * t.stitchPx.height)),
+                  int(std::lround(t.stitchPx.width)), int(std::lround(t.stitchPx.height)));
+}
+
+/// One template per type (Sec. 4.2's advice: a stitch that looks like the others of its
+/// type): the stitch with the most 8-neighbours of its own type.
+void chooseTemplates(CaseTruth& t) {
+  t.knitTemplate = pickTemplate(t, Stitch::Knit, true);
+  t.purlTemplate = pickTemplate(t, Stitch::Purl, true);
 }
 
 }  // namespace
@@ -501,5 +506,7 @@ CaseTruth readTruth(const std::filesystem::path& dir) {
                                        std::to_string(t.size.height) + " pixels");
   return t;
 }
+
+cv::Rect contextTemplate(const CaseTruth& t, Stitch type) { return pickTemplate(t, type, false); }
 
 }  // namespace knit

@@ -70,6 +70,11 @@ Film renderCase(const ScanCase& c, const ProgressFn& progress = {});
 /// type, nearest the centre, at least one stitch from the border.
 CaseTruth computeTruth(const Scene& scene, const Pattern& repeat, double bandStitches = 0.1);
 
+/// A second template of a type, as a user marks one where that type looks different: the
+/// stitch of the type with the fewest 8-neighbours of its own type (one among the other type),
+/// then nearest the centre, at least one stitch inside the photo.
+cv::Rect contextTemplate(const CaseTruth& truth, Stitch type);
+
 /// Linear film -> CV_32FC3 BGR (linear).
 cv::Mat filmToMat(const Film& film);
 /// Sensor effects on a linear BGR image; occlusion also marks the truth's mask.
