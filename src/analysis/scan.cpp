@@ -204,8 +204,8 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
   int cols = colCounts[0].first, rows = rowCounts[0].first;
 
   // The counts to try: the best, then the runner-up, in order of the strips' scores given up
-  // (the sum over both axes of 1 - score / best, none for a near tie). Only the count that matches the whole area
-  // keeps Eq. 7 feasible.
+  // (the sum over both axes of 1 - score / best, none for a near tie). Only the count that
+  // matches the whole area keeps Eq. 7 feasible.
   auto top2 = [](const std::vector<std::pair<int, double>>& ranked) {
     return std::vector<std::pair<int, double>>(ranked.begin(), ranked.begin() + long(std::min<size_t>(2, ranked.size())));
   };
@@ -381,8 +381,9 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
   res.grid.extent = full;
   res.grid.ilp = ilp;
   if (o.regularizeGrid && !o.greedyGrid) res.gridMoved = regularizeGrid(res.grid, res.merged.label, res.merged.score);
-  // BBSg's and BBS's maps count best buddies among a few dozen features and are noisy from one
-  // pixel to the next; NCC's and SAD's are smooth, and on the benchmark read best at the pixel.
+  // BBSg's and BBS's maps count best buddies per window and change from pixel to pixel: their
+  // types are read over a window. NCC's and SAD's maps are smooth and, on the benchmark, read
+  // best at the pixel (docs/EVALUATION.md).
   const bool buddies = o.match.method == MatchMethod::BBSg || o.match.method == MatchMethod::BBS;
   const double window = o.readWindow >= 0 ? o.readWindow : buddies ? 0.2 : 0.0;
   if (window > 0) readStitchTypes(res.grid, res.maps, window);
