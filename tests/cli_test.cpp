@@ -11,7 +11,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "render/image_io.h"
 #include "render/scene.h"
@@ -377,4 +379,95 @@ TEST_F(Cli, KnitbenchSweepWritesItsTableChartAndPhotos) {
   Result c = run("chart -q " + out.string(), KNITBENCH_EXE);
   EXPECT_EQ(c.code, 0) << c.output;
   EXPECT_TRUE(fs::exists(out / "sweep_underexposure.png"));
+}
+
+namespace {
+std::string slurp(const fs::path& f) {
+  std::ifstream in(f, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+/// The names in `d`, sorted: what a refused command must leave exactly as it was.
+std::vector<std::string> listing(const fs::path& d) {
+  std::vector<std::string> names;
+  for (const auto& e : fs::recursive_directory_iterator(d)) names.push_back(fs::relative(e.path(), d).string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+}  // namespace
+
+TEST_F(Cli, OutputsNeverOverwriteInputsOrClashWithEachOtherOrTheirKind) {
+  // Each refusal: exit 2, one line naming the option, the input byte for byte as it was and
+  // no file (or temporary) added to the directory.
+  const fs::path s = write("scene.json", tiny());
+  const std::string scene = slurp(s);
+  const std::vector<std::string> before = listing(dir);
+  auto refused = [&](const std::string& args, const std::string& want) {
+    Result r = run(args);
+    EXPECT_EQ(r.code, 2) << args << "\n" << r.output;
+    EXPECT_NE(r.output.find(want), std::string::npos) << args << "\n" << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+    EXPECT_EQ(slurp(s), scene) << args;
+    EXPECT_EQ(listing(dir), before) << args;
+  };
+  const std::string q = s.string() + " -q --spp 1";
+  const std::string exr = (dir / "t.exr").string();
+  refused(q + " -o " + exr + " --png " + s.string(), s.string() + ": --png: is the input scene; refusing to overwrite an input");
+  refused(q + " -o " + exr + " --variance " + s.string(), "--variance: is the input scene");
+  refused(q + " -o " + exr + " --png " + (dir / "other.exr").string(), "other.exr: --png: expected a path ending in .png");
+  refused(q + " -o " + exr + " --save-vdb " + (dir / "grids.exr").string(), "grids.exr: --save-vdb: expected a path ending in .vdb");
+  refused(q + " -o " + exr + " --variance " + (dir / "v.png").string(), "v.png: --variance: expected a path ending in .exr");
+  refused(q + " -o " + exr + " --png " + exr, "t.exr: --png: is also the -o output");
+  refused(q + " -o " + exr + " --variance " + exr, "t.exr: --variance: is also the -o output");
+  // The same file by another spelling of its path, and an input inside --export-mitsuba's DIR.
+  refused(q + " -o " + exr + " --png " + (dir / "." / "scene.json").string(), "--png: is the input scene");
+  refused(q + " -o " + exr + " --export-mitsuba " + dir.string(), "scene.json: --export-mitsuba: is the input scene");
+  // A pattern file the scene reads is an input too: here one that --export-mitsuba would
+  // overwrite with its scene.json.
+  fs::create_directories(dir / "m");
+  knit::savePattern(dir / "m" / "scene.json", knit::namedPattern("rib2x2"));
+  const fs::path rs = write("rib.json", replaced("\"pattern\": \"stockinette\"", "\"pattern\": \"m/scene.json\""));
+  const std::string rib = slurp(dir / "m" / "scene.json");
+  const std::vector<std::string> withRib = listing(dir);
+  Result r = run(rs.string() + " -q --spp 1 -o " + exr + " --export-mitsuba " + (dir / "m").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("scene.json: --export-mitsuba: is a file the scene reads; refusing to overwrite an input"),
+            std::string::npos) << r.output;
+  EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+  EXPECT_EQ(slurp(dir / "m" / "scene.json"), rib);
+  EXPECT_EQ(listing(dir), withRib);
+}
+
+TEST_F(Cli, KnitpatternAndKnityarnRefuseToOverwriteTheirInput) {
+  const fs::path p = write("rib.txt", "KKPP\nKKPP\n");
+  const std::string text = slurp(p);
+  Result r = run("convert " + p.string() + " " + p.string(), KNITPATTERN_EXE);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("rib.txt: output: is the input pattern; refusing to overwrite an input"), std::string::npos) << r.output;
+  EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+  EXPECT_EQ(slurp(p), text);
+  EXPECT_EQ(listing(dir), std::vector<std::string>{"rib.txt"});
+
+  // A yarn file named like a fiber file, generated onto itself.
+  const fs::path y = write("yarn.obj", "{\"fibers_per_ply\": 4, \"seed\": 3}");
+  const std::string yarn = slurp(y);
+  Result g = run("generate " + y.string() + " --length 2 -o " + y.string(), KNITYARN_EXE);
+  EXPECT_EQ(g.code, 2) << g.output;
+  EXPECT_NE(g.output.find("yarn.obj: -o: is the yarn parameter file; refusing to overwrite an input"), std::string::npos) << g.output;
+  EXPECT_EQ(std::count(g.output.begin(), g.output.end(), '\n'), 1) << g.output;
+  EXPECT_EQ(slurp(y), yarn);
+  EXPECT_EQ((listing(dir)), (std::vector<std::string>{"rib.txt", "yarn.obj"}));
+}
+
+TEST_F(Cli, KnitscanRefusesAnOutputDirectoryHoldingItsPhoto) {
+  // knitscan writes fixed names (chart.png, ...) into DIR; a photo of that name there is kept.
+  fs::create_directories(dir / "scan");
+  fs::copy_file(std::string(TEST_DATA_DIR) + "/knitscan/photo.png", dir / "scan" / "chart.png");
+  const std::string photo = slurp(dir / "scan" / "chart.png");
+  Result r = run((dir / "scan" / "chart.png").string() + " --templates knit:240,225,40,32 purl:120,225,40,32 -q -o " +
+                     (dir / "scan").string(), KNITSCAN_EXE);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("chart.png: -o: is the photo; refusing to overwrite an input"), std::string::npos) << r.output;
+  EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+  EXPECT_EQ(slurp(dir / "scan" / "chart.png"), photo);
+  EXPECT_EQ((listing(dir)), (std::vector<std::string>{"scan", "scan/chart.png"}));
 }

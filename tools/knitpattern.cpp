@@ -8,6 +8,7 @@
 
 #include "cli_main.h"
 #include "core/error.h"
+#include "core/output_paths.h"
 #include "stitch/pattern_io.h"
 
 namespace fs = std::filesystem;
@@ -30,6 +31,7 @@ int main(int argc, char** argv) {
   named->add_option("-o,--output", out, "output file, as for convert")->required();
   if (auto rc = parseCommandLine(app, argc, argv)) return *rc;
   return runReportingErrors("knitpattern", [&] {
+    if (*conv) checkOutputs({{"the input pattern", in}}, {{"output", out}});
     fs::path parent = fs::path(out).parent_path();
     if (!parent.empty() && !fs::is_directory(parent)) throw InputError(out, "", "directory '" + parent.string() + "' does not exist");
     Pattern p;

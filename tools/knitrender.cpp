@@ -1,4 +1,5 @@
-// knitrender SCENE.json [-o OUT.exr] [--spp N] [--threads N] [--seed S] [--curves] [--quiet]
+// knitrender SCENE.json [-o OUT.exr] [--png OUT.png] [--spp N] [--threads N] [--seed S] [--save-vdb GRIDS.vdb]
+//            [--variance VAR.exr] [--export-mitsuba DIR] [--curves] [--quiet]
 // Renders a knitted patch end to end: pattern -> loops -> fibers -> voxels -> path tracing,
 // writing a float EXR (with spp, seed, time and scene hash) and a tone-mapped PNG beside it.
 #include <CLI/CLI.hpp>
@@ -11,6 +12,7 @@
 #include "core/atomic_file.h"
 #include "cli_main.h"
 #include "core/error.h"
+#include "core/output_paths.h"
 #include "progress_bar.h"
 #include "render/image_io.h"
 #include "render/integrator.h"
@@ -52,13 +54,28 @@ int main(int argc, char** argv) {
   ProgressBar::installInterruptHandler();
   ProgressBar bar(quiet);
   return runReportingErrors("knitrender", [&] {
+    if (outPath.empty()) outPath = fs::path(scenePath).stem().string() + ".exr";
+    if (pngPath.empty()) pngPath = fs::path(outPath).replace_extension(".png").string();
+    // No output may be an input or another output, or a file of another kind than its name
+    // says; checked before anything is read or written.
+    std::vector<RolePath> outputs = {{"-o", outPath}, {"--png", pngPath}, {"--variance", varPath}, {"--save-vdb", vdbPath}};
+    if (!mitsubaDir.empty()) {
+      outputs.push_back({"--export-mitsuba", mitsubaDir});
+      for (const auto& f : mitsubaExportFiles(mitsubaDir)) outputs.push_back({"--export-mitsuba", f});
+    }
+    std::vector<RolePath> inputs = {{"the input scene", scenePath}};
+    checkOutputs(inputs, outputs);
+    checkOutputExtension({"-o", outPath}, {".exr"});
+    checkOutputExtension({"--png", pngPath}, {".png"});
+    checkOutputExtension({"--variance", varPath}, {".exr"});
+    checkOutputExtension({"--save-vdb", vdbPath}, {".vdb"});
+
     Scene scene = loadScene(scenePath);
+    for (const auto& f : scene.files) inputs.push_back({"a file the scene reads", f});
+    checkOutputs(inputs, outputs);
     for (const auto& w : scene.warnings) std::fprintf(stderr, "knitrender: warning: %s\n", w.c_str());
     if (seed >= 0) scene.integrator.seed = uint64_t(seed);
     if (spp > 0) scene.integrator.spp = spp;
-    if (outPath.empty()) outPath = fs::path(scenePath).stem().string() + ".exr";
-    if (fs::path(outPath).extension() != ".exr") throw InputError(outPath, "", "expected an output path ending in .exr");
-    if (pngPath.empty()) pngPath = fs::path(outPath).replace_extension(".png").string();
     requireWritableDir(outPath, "output");
     requireWritableDir(pngPath, "png");
     if (!vdbPath.empty()) requireWritableDir(vdbPath, "save-vdb");
@@ -109,7 +126,10 @@ int main(int argc, char** argv) {
     // Write everything to temporaries first, then rename, so no half file is ever visible.
     AtomicFile exr(outPath), png(pngPath);
     writeExr(exr.tempPath(), film, meta);
-    writePng(png.tempPath(), film, scene.film.exposureEv);
+    // The PNG carries what identifies the image but not the time, so equal renders give equal bytes.
+    std::map<std::string, std::string> pngMeta = meta;
+    pngMeta.erase("knit:render_time_s");
+    writePng(png.tempPath(), film, scene.film.exposureEv, pngMeta);
     std::unique_ptr<AtomicFile> vdb;
     if (!vdbPath.empty()) {
       vdb = std::make_unique<AtomicFile>(vdbPath);

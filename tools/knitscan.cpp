@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -16,6 +17,7 @@
 #include "cli_main.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/output_paths.h"
 #include "progress_bar.h"
 
 namespace fs = std::filesystem;
@@ -97,6 +99,13 @@ int main(int argc, char** argv) {
     const cv::Mat img = cv::imread(photo, cv::IMREAD_COLOR);
     if (img.empty()) throw InputError(photo, "", "a readable image (PNG, JPEG, TIFF, ...); it is unreadable or corrupt");
     if (fs::exists(outDir) && !fs::is_directory(outDir)) throw InputError(outDir, "", "an output directory, not a file");
+    // The fixed names written into DIR must not be the photo or the templates file.
+    std::vector<std::string> types;
+    for (const auto& t : specs)
+      if (std::find(types.begin(), types.end(), t.type) == types.end()) types.push_back(t.type);
+    std::vector<RolePath> outputs;
+    for (const auto& f : scanOutputFiles(outDir, types)) outputs.push_back({"-o", f});
+    checkOutputs({{"the photo", photo}, {"the templates file", templatesFile}}, outputs);
 
     ScanOptions o;
     o.match.method = matchMethodFromName(method);

@@ -9,6 +9,7 @@
 
 #include "cli_main.h"
 #include "core/error.h"
+#include "core/output_paths.h"
 #include "core/random.h"
 #include "yarn/flyaways.h"
 #include "yarn/generator.h"
@@ -46,6 +47,7 @@ int main(int argc, char** argv) {
   if (auto rc = parseCommandLine(app, argc, argv)) return *rc;
   return runReportingErrors("knityarn", [&] {
     if (*gen) {
+      checkOutputs({{"the yarn parameter file", yarnPath}}, {{"-o", outPath}});
       std::string ext = fs::path(outPath).extension().string();
       if (ext != ".bcc" && ext != ".obj") throw InputError(outPath, "", "expected an output path ending in .bcc or .obj");
       fs::path parent = fs::path(outPath).parent_path();

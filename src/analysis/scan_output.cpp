@@ -210,6 +210,16 @@ cv::Mat chartImage(const Pattern& p) {
   return img;
 }
 
+std::vector<std::filesystem::path> scanOutputFiles(const std::filesystem::path& dir, const std::vector<std::string>& types) {
+  std::vector<std::filesystem::path> files;
+  for (const auto& t : types) files.push_back(dir / ("likelihood_" + t + ".png"));
+  for (const char* f : {"likelihood_max.png", "grid_overlay.png", "pattern.json", "chart.svg", "chart.png", "instructions.txt",
+                        "pattern.k", "report.json"})
+    files.push_back(dir / f);
+  return files;
+}
+
+// Writes the files scanOutputFiles names (keep the two in step).
 void writeScanOutputs(const std::filesystem::path& dir, const std::string& photoName, const ScanResult& r,
                       const ScanOptions& o, bool debug) {
   std::filesystem::create_directories(dir);

@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "analysis/scan.h"
 #include "stitch/pattern.h"
@@ -27,5 +28,8 @@ cv::Mat chartImage(const Pattern& p);
 /// when the types are knit and purl.
 void writeScanOutputs(const std::filesystem::path& dir, const std::string& photoName, const ScanResult& r,
                       const ScanOptions& o, bool debug);
+
+/// Every file writeScanOutputs may write into `dir` for templates of these stitch types.
+std::vector<std::filesystem::path> scanOutputFiles(const std::filesystem::path& dir, const std::vector<std::string>& types);
 
 }  // namespace knit

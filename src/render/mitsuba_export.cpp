@@ -100,4 +100,8 @@ void exportMitsuba(const Scene& sc, const FiberVolume& volume, const std::filesy
   std::ofstream(dir / "scene.json") << j.dump(2) << "\n";
 }
 
+std::vector<std::filesystem::path> mitsubaExportFiles(const std::filesystem::path& dir) {
+  return {dir / "sigma_t.vol", dir / "S.vol", dir / "scene.json"};
+}
+
 }  // namespace knit

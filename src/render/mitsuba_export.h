@@ -2,6 +2,7 @@
 #pragma once
 
 #include <filesystem>
+#include <vector>
 
 #include "render/scene.h"
 #include "volume/fiber_volume.h"
@@ -17,5 +18,8 @@ namespace knit {
 /// voxels' bounding box, and DIR/scene.json with what a Mitsuba scene needs: camera, lights,
 /// ground, the grids' bounding box, albedo and integrator settings.
 void exportMitsuba(const Scene& scene, const FiberVolume& volume, const std::filesystem::path& dir);
+
+/// The files exportMitsuba writes into `dir`.
+std::vector<std::filesystem::path> mitsubaExportFiles(const std::filesystem::path& dir);
 
 }  // namespace knit

@@ -18,7 +18,7 @@ using Obj = JsonObject;
 constexpr double kInf = 1e300;
 
 Pattern readPattern(const json& v, const std::string& where, const std::filesystem::path& sceneFile,
-                    std::string& name) {
+                    std::string& name, std::vector<std::filesystem::path>& filesRead) {
   const std::string file = sceneFile.string();
   if (v.is_array()) {
     std::vector<std::string> rows;
@@ -49,6 +49,7 @@ Pattern readPattern(const json& v, const std::string& where, const std::filesyst
   }
   if (!std::filesystem::exists(p)) throw InputError(file, where, "pattern file '" + p.string() + "' does not exist");
   name = s;
+  filesRead.push_back(p);
   return loadPattern(p);
 }
 
@@ -61,6 +62,7 @@ void readFiberCommon(Obj& o, Scene& sc) {
       std::filesystem::path f = y.get<std::string>();
       if (f.is_relative()) f = sc.file.parent_path() / f;
       if (!std::filesystem::exists(f)) o.fail(o.path("yarn"), "yarn file '" + f.string() + "' does not exist");
+      sc.files.push_back(f);
       p.yarn = loadYarnFile(f, &sc.warnings);
     } else {
       Obj yo(y, o.path("yarn"), sc.file.string());
@@ -96,7 +98,7 @@ void readPatch(Obj o, Scene& sc) {
   FiberObject& p = sc.object;
   o.str("type", "knit_patch");
   p.kind = FiberObject::Kind::KnitPatch;
-  if (o.has("pattern")) p.repeat = readPattern(o.raw("pattern"), o.path("pattern"), sc.file, p.patternName);
+  if (o.has("pattern")) p.repeat = readPattern(o.raw("pattern"), o.path("pattern"), sc.file, p.patternName, sc.files);
   else { p.repeat = namedPattern("stockinette"); p.patternName = "stockinette"; }
   if (o.has("stitches")) {
     const json& s = o.raw("stitches");

@@ -93,6 +93,7 @@ struct GroundSpec {
 
 struct Scene {
   std::filesystem::path file;
+  std::vector<std::filesystem::path> files;  ///< the yarn and pattern files the scene names (read)
   CameraSpec camera;
   std::vector<LightSpec> lights;
   FilmSpec film;
