@@ -17,6 +17,8 @@ PKGS=(
   libtbb-dev
   libgtest-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev
+  slurm-wlm munge          # knitfarm's Slurm backend and its single-node test cluster
+  fonts-dejavu-core        # labels of knitfarm's contact sheets
 )
 
 missing=()

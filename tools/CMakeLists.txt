@@ -16,3 +16,6 @@ target_link_libraries(knitscan PRIVATE knit_analysis knit_cli CLI11::CLI11 openc
 
 add_executable(knitbench knitbench.cpp)
 target_link_libraries(knitbench PRIVATE knit_evaluation knit_cli CLI11::CLI11 opencv_imgcodecs opencv_imgproc)
+
+add_executable(knitfarm knitfarm.cpp)
+target_link_libraries(knitfarm PRIVATE knit_farm knit_cli CLI11::CLI11)

@@ -18,7 +18,9 @@ void writeExr(const std::filesystem::path& file, const Film& film, const std::ma
 float displayValue(float linear);
 
 /// Writes an sRGB PNG: exposure (stops), the ACES filmic curve (Narkowicz 2015), sRGB encoding.
-void writePng(const std::filesystem::path& file, const Film& film, double exposureEv);
+/// Each metadata entry becomes a tEXt chunk (e.g. "knit:scene_hash").
+void writePng(const std::filesystem::path& file, const Film& film, double exposureEv,
+              const std::map<std::string, std::string>& meta = {});
 
 /// Reads an RGB(A) image (EXR, PNG, ...) as linear floats for EXR, raw values otherwise.
 Film readImage(const std::filesystem::path& file);
