@@ -59,3 +59,17 @@ target_link_libraries(regression_test PRIVATE knit_render)
 
 knit_test(evaluation_test evaluation_test.cpp)
 target_link_libraries(evaluation_test PRIVATE knit_evaluation opencv_imgproc opencv_imgcodecs)
+
+knit_test(farm_test farm_test.cpp)
+target_link_libraries(farm_test PRIVATE knit_farm knit_render)
+target_compile_definitions(farm_test PRIVATE TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+
+# knitfarm end to end: the local pool, and a real single-node Slurm cluster (needs root to start
+# it; skipped otherwise), each with tasks killed mid-render and resumed.
+add_test(NAME farm_local_kill_resume
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/farm/local_kill_resume_test.sh $<TARGET_FILE:knitfarm> ${CMAKE_SOURCE_DIR})
+add_test(NAME farm_slurm_kill_resume
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/farm/slurm_kill_resume_test.sh $<TARGET_FILE:knitfarm> ${CMAKE_SOURCE_DIR})
+set_tests_properties(farm_local_kill_resume farm_slurm_kill_resume PROPERTIES TIMEOUT 600)
+set_tests_properties(farm_slurm_kill_resume PROPERTIES SKIP_RETURN_CODE 77 RESOURCE_LOCK slurm_cluster)
+add_dependencies(farm_test knitfarm knitrender)

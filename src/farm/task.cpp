@@ -49,8 +49,13 @@ int runTask(const fs::path& farmDir, size_t index, const TaskOptions& options) {
 
   // One runner per job at a time: a second one (a duplicate submission) leaves it alone.
   const fs::path lockPath = farmDir / "state" / (job.id + ".lock");
-  const int lock = ::open(lockPath.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (lock < 0 || ::flock(lock, LOCK_EX | LOCK_NB) != 0) {
+  struct Lock {
+    int fd;
+    ~Lock() {
+      if (fd >= 0) ::close(fd);
+    }
+  } lock{::open(lockPath.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644)};
+  if (lock.fd < 0 || ::flock(lock.fd, LOCK_EX | LOCK_NB) != 0) {
     std::fprintf(stderr, "knitfarm: job %s is being run by another runner; leaving it\n", job.id.c_str());
     return 0;
   }
