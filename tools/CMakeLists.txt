@@ -15,7 +15,7 @@ add_executable(knitscan knitscan.cpp)
 target_link_libraries(knitscan PRIVATE knit_analysis knit_cli CLI11::CLI11 opencv_imgcodecs)
 
 add_executable(knitbench knitbench.cpp)
-target_link_libraries(knitbench PRIVATE knit_evaluation knit_cli CLI11::CLI11 opencv_imgcodecs opencv_imgproc)
+target_link_libraries(knitbench PRIVATE knit_evaluation knit_farm knit_cli CLI11::CLI11 opencv_imgcodecs opencv_imgproc)
 
 add_executable(knitfarm knitfarm.cpp)
 target_link_libraries(knitfarm PRIVATE knit_farm knit_cli CLI11::CLI11)

@@ -1,5 +1,5 @@
 // knitbench: knitscan's evaluation on photos with known charts (Trunz et al. 2019, Sec. 5).
-//   knitbench generate -o DIR [--preset full|ci] [--count N] [--seed S]
+//   knitbench generate -o DIR [--preset full|ci] [--count N] [--seed S] [--manifest | --only I]
 //       renders N photos of random or named knit-purl charts with their ground truth
 //   knitbench evaluate DIR [--configs bbsg,bbs,...] [--check-eg BOUND]
 //       scans every photo with each method/setting: results.csv, summary.md, and the
@@ -30,6 +30,7 @@
 #include "core/random.h"
 #include "evaluation/chart.h"
 #include "evaluation/scan_case.h"
+#include "farm/manifest.h"
 #include "progress_bar.h"
 
 namespace fs = std::filesystem;
@@ -134,16 +135,55 @@ std::string drawSweep(const fs::path& dir);
 double eGAllOf(const ScanMetrics& m) { return m.grid.sizeOk ? m.grid.eG : 1.0; }
 
 // ---------------------------------------------------------------------------------------
-int generate(const std::string& outDir, const std::string& presetName, int count, uint64_t seed, int spp, bool quiet) {
+std::string caseName(int i) {
+  char name[32];
+  std::snprintf(name, sizeof name, "case_%03d", i);
+  return name;
+}
+
+/// --manifest: each case's scene.json and a farm job list (src/farm) whose job i runs
+/// `knitbench generate --only i`, so that knitfarm renders the set on a pool or Slurm.
+int writeGenerateManifest(const std::string& outDir, const BenchPreset& preset, const std::string& presetName, int count,
+                          uint64_t seed, int spp, bool quiet) {
+  fs::create_directories(outDir);
+  std::vector<farm::Job> jobs;
+  for (int i = 0; i < count; ++i) {
+    const std::string name = caseName(i);
+    ScanCase c = drawCase(preset, seed, i);
+    fs::create_directories(fs::path(outDir) / name);
+    writeFileAtomically(fs::path(outDir) / name / "scene.json", c.sceneJson);
+    farm::Job job;
+    job.id = name;
+    job.command = {"knitbench", "generate", "-o", ".", "--preset", presetName, "--count", std::to_string(count),
+                   "--seed", std::to_string(seed), "--only", std::to_string(i)};
+    if (spp > 0) job.command.insert(job.command.end(), {"--spp", std::to_string(spp)});
+    job.inputs = {name + "/scene.json"};
+    job.outputs = {name + "/photo.png", name + "/truth_overlay.png", name + "/mask.png", name + "/truth.json"};
+    job.hashedOutputs = {name + "/truth.json"};  // renamed last (writeTruth)
+    job.sceneHash = farm::hashHex(c.scene.hash);
+    job.params = {{"/case", i}, {"/pattern", c.patternName}};
+    job.samples = double(spp > 0 ? spp : c.scene.integrator.spp) * c.scene.camera.width * c.scene.camera.height;
+    jobs.push_back(std::move(job));
+  }
+  farm::writeManifest(outDir, jobs);
+  if (!quiet)
+    std::fprintf(stderr, "knitbench: %d case scenes and %s in %s (render them with knitfarm run %s)\n", count,
+                 farm::kManifestName, outDir.c_str(), outDir.c_str());
+  return 0;
+}
+
+int generate(const std::string& outDir, const std::string& presetName, int count, uint64_t seed, int spp, bool quiet,
+             int only, bool manifest) {
   const BenchPreset preset = presetName == "ci" ? BenchPreset::ci() : BenchPreset::full();
   if (presetName != "ci" && presetName != "full") throw InputError("--preset", presetName, "full or ci");
+  if (only >= count) throw InputError("--only", std::to_string(only), "expected a case index below --count " + std::to_string(count));
+  if (manifest) return writeGenerateManifest(outDir, preset, presetName, count, seed, spp, quiet);
   fs::create_directories(outDir);
   ProgressBar bar(quiet);
   const auto start = Clock::now();
-  for (int i = 0; i < count; ++i) {
-    char name[32];
-    std::snprintf(name, sizeof name, "case_%03d", i);
-    const fs::path dir = fs::path(outDir) / name;
+  const int first = only >= 0 ? only : 0, last = only >= 0 ? only + 1 : count, todo = last - first;
+  for (int i = first; i < last; ++i) {
+    const fs::path dir = fs::path(outDir) / caseName(i);
     ScanCase c = drawCase(preset, seed, i);
     if (spp > 0) c.scene.integrator.spp = spp;
     // A case already generated from the same scene is kept.
@@ -163,7 +203,7 @@ int generate(const std::string& outDir, const std::string& presetName, int count
     auto progress = [&](const std::string& stage, double f) {
       // One stage for the whole set, so that the ETA is the set's (each case is build + render).
       const double part = stage == "render" ? 0.5 + 0.5 * std::clamp(f, 0.0, 1.0) : 0.5 * std::clamp(f, 0.0, 1.0);
-      return bar.update("generate " + std::to_string(count) + " cases", (i + part) / count);
+      return bar.update("generate " + std::to_string(todo) + " cases", (i - first + part) / todo);
     };
     try {
       writeFileAtomically(dir / "scene.json", c.sceneJson);
@@ -175,16 +215,16 @@ int generate(const std::string& outDir, const std::string& presetName, int count
       AtomicFile png(dir / "photo.png"), overlay(dir / "truth_overlay.png");
       if (!cv::imwrite(png.tempPath().string(), photo) || !cv::imwrite(overlay.tempPath().string(), truthOverlay(photo, truth)))
         throw std::runtime_error(dir.string() + ": cannot write the photo");
-      writeTruth(dir, truth, &c);
       overlay.commit();
       png.commit();
+      writeTruth(dir, truth, &c);  // last: a case with a truth.json is complete
     } catch (...) {
       fs::remove_all(dir);
       throw;
     }
   }
   bar.finish();
-  if (!quiet) std::fprintf(stderr, "knitbench: %d cases in %s (%.0f s)\n", count, outDir.c_str(), since(start));
+  if (!quiet) std::fprintf(stderr, "knitbench: %d cases in %s (%.0f s)\n", todo, outDir.c_str(), since(start));
   return 0;
 }
 
@@ -594,6 +634,10 @@ int main(int argc, char** argv) {
   gen->add_option("--count", count, "number of photos")->capture_default_str()->check(CLI::Range(1, 100000));
   gen->add_option("--seed", seed, "seed of the set")->capture_default_str();
   gen->add_option("--spp", spp, "samples per pixel (default: the preset's)")->check(CLI::Range(1, 1 << 20));
+  int only = -1;
+  bool manifest = false;
+  gen->add_option("--only", only, "generate case I of the set alone (what a farm job runs)")->check(CLI::NonNegativeNumber);
+  gen->add_flag("--manifest", manifest, "write the case scenes and a knitfarm job list (jobs.jsonl) instead of rendering");
 
   auto* ev = app.add_subcommand("evaluate", "scan every photo of a set with each configuration and measure it");
   std::string evDir, configList = "bbsg,bbs,ncc,sad,bbsg-greedy";
@@ -625,7 +669,7 @@ int main(int argc, char** argv) {
   if (auto code = parseCommandLine(app, argc, argv)) return *code;
   ProgressBar::installInterruptHandler();
   return runReportingErrors("knitbench", [&]() -> int {
-    if (*gen) return generate(genOut, preset, count, seed, spp, quiet);
+    if (*gen) return generate(genOut, preset, count, seed, spp, quiet, only, manifest);
     if (*ev) return evaluate(evDir, configList, ilpTime, checkEG, quiet);
     if (*ch) {
       const bool sa = fs::exists(fs::path(chDir) / "speed_accuracy.csv"), sweepCsv = fs::exists(fs::path(chDir) / "sweep.csv");

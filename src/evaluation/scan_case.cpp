@@ -1,5 +1,6 @@
 #include "evaluation/scan_case.h"
 
+#include <cstdio>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -464,10 +465,17 @@ void writeTruth(const std::filesystem::path& dir, const CaseTruth& t, const Scan
                  {"irregularity", {{"stitch_jitter", c->scene.object.irregularity.stitchJitter},
                                    {"row_jitter", c->scene.object.irregularity.rowJitter}}}};
   }
+  if (c) {
+    // The scene's hash, as knitrender writes it: a farm counts the case done when it matches.
+    char hash[17];
+    std::snprintf(hash, sizeof hash, "%016llx", (unsigned long long)c->scene.hash);
+    j["scene_hash"] = hash;
+  }
+  // truth.json is renamed last, so that a case with a truth.json has all its files.
   AtomicFile mask(dir / "mask.png");
   if (!cv::imwrite(mask.tempPath().string(), t.mask)) throw std::runtime_error((dir / "mask.png").string() + ": cannot write");
-  writeFileAtomically(dir / "truth.json", j.dump(1) + "\n");
   mask.commit();
+  writeFileAtomically(dir / "truth.json", j.dump(1) + "\n");
 }
 
 CaseTruth readTruth(const std::filesystem::path& dir) {
