@@ -53,11 +53,18 @@ for n in $TRIVIAL; do
   "$KF" status "$WORK/local$n" | grep -q "$n done" || { echo "local $n: not all done" >&2; exit 1; }
   awk -v n="$n" -v a="$t0" -v b="$t1" 'BEGIN { printf "local,%d,0,%.2f,%.4f\n", n, b - a, (b - a) / n }'
   if ((SLURM)); then
-    trivial_farm "$WORK/slurm$n" "$n"
-    t0=$(now); msg=$("$KF" run "$WORK/slurm$n" --backend slurm 2>&1 >/dev/null); t2=$(now)
-    submit=$(sed -n 's/^knitfarm: submitted .* in \([0-9.]*\) s$/\1/p' <<<"$msg")
-    "$KF" status "$WORK/slurm$n" | grep -q "$n done" || { echo "slurm $n: not all done" >&2; "$KF" status "$WORK/slurm$n" | head; exit 1; }
-    awk -v n="$n" -v a="$t0" -v s="$submit" -v c="$t2" 'BEGIN { printf "slurm,%d,%.2f,%.2f,%.4f\n", n, s, c - a, (c - a) / n }'
+    for group in 1 10; do
+      trivial_farm "$WORK/slurm$n-$group" "$n"
+      # submit_s: the whole `knitfarm run --no-wait` (checks, the done scan, sbatch); then the
+      # wall time until the queue is empty.
+      t0=$(now); "$KF" run "$WORK/slurm$n-$group" --backend slurm --group "$group" --no-wait -q; t1=$(now)
+      while out=$(squeue -h -o %i) && [[ -n $out ]]; do sleep 0.1; done
+      t2=$(now)
+      submit=$(awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.2f", b - a }')
+      "$KF" status "$WORK/slurm$n-$group" | grep -q "$n done" || { echo "slurm $n: not all done" >&2; exit 1; }
+      awk -v n="$n" -v g="$group" -v a="$t0" -v s="$submit" -v c="$t2" \
+        'BEGIN { printf "slurm --group %d,%d,%.2f,%.2f,%.4f\n", g, n, s, c - a, (c - a) / n }'
+    done
   fi
 done
 

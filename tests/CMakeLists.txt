@@ -72,4 +72,4 @@ add_test(NAME farm_slurm_kill_resume
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/farm/slurm_kill_resume_test.sh $<TARGET_FILE:knitfarm> ${CMAKE_SOURCE_DIR})
 set_tests_properties(farm_local_kill_resume farm_slurm_kill_resume PROPERTIES TIMEOUT 600)
 set_tests_properties(farm_slurm_kill_resume PROPERTIES SKIP_RETURN_CODE 77 RESOURCE_LOCK slurm_cluster)
-add_dependencies(farm_test knitfarm knitrender)
+add_dependencies(farm_test knitfarm knitfarm-task knitrender)

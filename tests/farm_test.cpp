@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "farm/image_meta.h"
 #include "farm/manifest.h"
 #include "farm/slurm.h"
 #include "farm/state.h"
@@ -148,6 +149,29 @@ TEST(FarmState, DoneMeansEveryOutputCarriesTheScenesHash) {
   job.outputs.push_back("r/b.exr");
   EXPECT_FALSE(outputsDone(dir, job, &why));
   EXPECT_NE(why.find("r/b.exr is missing"), std::string::npos) << why;
+}
+
+TEST(FarmState, HeadersAreReadAsOpenImageIOWroteThem) {
+  // The runner reads EXR attributes and PNG tEXt chunks itself; check against OIIO's writers.
+  const fs::path dir = freshDir("meta");
+  Film film;
+  film.width = 3;
+  film.height = 2;
+  film.pixels.assign(6, {0.25f, 0.5f, 1.0f});
+  const std::map<std::string, std::string> meta = {{"knit:scene_hash", "0123456789abcdef"}, {"knit:spp", "4"}};
+  writeExr(dir / "a.exr", film, meta);
+  writePng(dir / "a.png", film, 0, meta);
+  for (const char* f : {"a.exr", "a.png"}) {
+    EXPECT_EQ(imageStringAttribute(dir / f, "knit:scene_hash"), "0123456789abcdef") << f;
+    EXPECT_EQ(imageStringAttribute(dir / f, "knit:spp"), "4") << f;
+    EXPECT_EQ(imageStringAttribute(dir / f, "knit:nothing"), "") << f;
+  }
+  // A truncated header or another kind of file reads as no attribute.
+  const std::string exr = slurp(dir / "a.exr");
+  std::ofstream(dir / "cut.exr", std::ios::binary) << exr.substr(0, 40);
+  EXPECT_EQ(imageStringAttribute(dir / "cut.exr", "knit:scene_hash"), "");
+  std::ofstream(dir / "text.png") << "not a png";
+  EXPECT_EQ(imageStringAttribute(dir / "text.png", "knit:scene_hash"), "");
 }
 
 TEST(FarmState, OnlyTheAtomicWritersTemporariesOfTheJobAreRemoved) {

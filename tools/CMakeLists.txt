@@ -15,7 +15,12 @@ add_executable(knitscan knitscan.cpp)
 target_link_libraries(knitscan PRIVATE knit_analysis knit_cli CLI11::CLI11 opencv_imgcodecs)
 
 add_executable(knitbench knitbench.cpp)
-target_link_libraries(knitbench PRIVATE knit_evaluation knit_farm knit_cli CLI11::CLI11 opencv_imgcodecs opencv_imgproc)
+target_link_libraries(knitbench PRIVATE knit_evaluation knit_farm_run knit_cli CLI11::CLI11 opencv_imgcodecs opencv_imgproc)
 
 add_executable(knitfarm knitfarm.cpp)
 target_link_libraries(knitfarm PRIVATE knit_farm knit_cli CLI11::CLI11)
+
+# The runner of one job, kept light: it starts once per job on the pool or a Slurm node.
+add_executable(knitfarm-task knitfarm_task.cpp)
+target_link_libraries(knitfarm-task PRIVATE knit_farm_run CLI11::CLI11)
+add_dependencies(knitfarm knitfarm-task)

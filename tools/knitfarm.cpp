@@ -2,7 +2,7 @@
 //   knitfarm sweep BASE.json --vary KEY=V1,V2,... [--vary ...] -o FARMDIR
 //   knitfarm run FARMDIR [--backend local|slurm] [-j N] [--partition P --time T --mem M --throttle K] [--no-wait]
 //   knitfarm status FARMDIR | resume FARMDIR | cancel FARMDIR | collect FARMDIR
-//   knitfarm task FARMDIR --index I      (one job; what both backends run)
+// Each job runs in a knitfarm-task process (tools/knitfarm_task.cpp).
 #include <CLI/CLI.hpp>
 #include <unistd.h>
 
@@ -23,7 +23,6 @@
 #include "farm/slurm.h"
 #include "farm/state.h"
 #include "farm/sweep.h"
-#include "farm/task.h"
 #include "progress_bar.h"
 
 namespace fs = std::filesystem;
@@ -44,7 +43,7 @@ json toJson(const Backend& b) {
   return {{"backend", b.name},          {"jobs", b.local.jobs},        {"threads", b.local.threads},
           {"retries", b.local.retries}, {"partition", b.slurm.partition}, {"time", b.slurm.time},
           {"mem", b.slurm.mem},         {"throttle", b.slurm.throttle}, {"cpus_per_task", b.slurm.cpusPerTask},
-          {"requeue", b.slurm.requeue}};
+          {"requeue", b.slurm.requeue}, {"group", b.slurm.group}};
 }
 
 Backend lastBackend(const fs::path& farmDir) {
@@ -63,6 +62,7 @@ Backend lastBackend(const fs::path& farmDir) {
     b.slurm.throttle = j.value("throttle", 0);
     b.slurm.cpusPerTask = j.value("cpus_per_task", 1);
     b.slurm.requeue = j.value("requeue", false);
+    b.slurm.group = j.value("group", 1);
   } catch (const json::exception&) {
   }
   return b;
@@ -233,6 +233,8 @@ int main(int argc, char** argv) {
     sub->add_option("--mem", opt.slurm.mem, "slurm: memory per task (e.g. 8G)");
     sub->add_option("--throttle", opt.slurm.throttle, "slurm: tasks at once (%K), 0 for no limit")->check(CLI::Range(0, 1000000));
     sub->add_option("--cpus-per-task", opt.slurm.cpusPerTask, "slurm: CPUs (and render threads) per task")->check(CLI::Range(1, 1024));
+    sub->add_option("--group", opt.slurm.group, "slurm: jobs per array task, run one after the other (for jobs of a few seconds)")
+        ->check(CLI::Range(1, 100000));
     sub->add_flag("--requeue", opt.slurm.requeue, "slurm: let Slurm requeue tasks after a node failure or preemption");
     sub->add_flag("!--no-wait", opt.wait, "slurm: submit and return instead of waiting for the tasks");
   };
@@ -250,14 +252,6 @@ int main(int argc, char** argv) {
   int tileWidth = 256;
   co->add_option("--tile-width", tileWidth, "width of a render on the contact sheet (px)")->check(CLI::Range(16, 4096));
 
-  auto* tk = app.add_subcommand("task", "run one job (what the backends run)");
-  tk->add_option("farm", farmDir, "farm directory")->required();
-  int64_t index = -1;
-  TaskOptions taskOpt;
-  tk->add_option("--index", index, "the job's line in jobs.jsonl, from 0")->required()->check(CLI::NonNegativeNumber);
-  tk->add_option("--retries", taskOpt.retries, "further attempts of a failure")->check(CLI::Range(0, 100));
-  tk->add_option("--threads", taskOpt.threads, "threads for the job's command")->check(CLI::Range(0, 1024));
-
   for (auto* sub : {sw, rn, rs, co}) sub->add_flag("-q,--quiet", quiet, "no progress output");
   if (auto code = parseCommandLine(app, argc, argv)) return *code;
 
@@ -272,7 +266,6 @@ int main(int argc, char** argv) {
       if (!quiet) std::fprintf(stderr, "knitfarm: %zu scenes and %s in %s\n", jobs.size(), kManifestName, swOut.c_str());
       return 0;
     }
-    if (*tk) return runTask(farmDir, size_t(index), taskOpt);
     if (*st) return status(farmDir);
     if (*co) {
       const auto r = collectFarm(farmDir, tileWidth);
@@ -304,6 +297,7 @@ int main(int argc, char** argv) {
     if (given("--throttle") || *rn) b.slurm.throttle = opt.slurm.throttle;
     if (given("--cpus-per-task") || *rn) b.slurm.cpusPerTask = opt.slurm.cpusPerTask;
     if (given("--requeue") || *rn) b.slurm.requeue = opt.slurm.requeue;
+    if (given("--group") || *rn) b.slurm.group = opt.slurm.group;
     b.wait = opt.wait;
     return run(farmDir, b, quiet);
   });

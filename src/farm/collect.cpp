@@ -12,7 +12,7 @@
 #include "farm/manifest.h"
 #include "farm/state.h"
 #include "farm/sweep.h"
-#include "render/image_io.h"
+#include "farm/image_meta.h"
 
 namespace knit::farm {
 namespace fs = std::filesystem;
@@ -61,7 +61,7 @@ CollectResult collectFarm(const fs::path& farmDir, int tileWidth) {
     double renderSeconds = 0;
     for (const auto& out : job.outputs)
       if (done && fs::path(out).extension() == ".exr") {
-        const std::string t = readImageAttribute(farmDir / out, "knit:render_time_s");
+        const std::string t = imageStringAttribute(farmDir / out, "knit:render_time_s");
         if (!t.empty()) renderSeconds = std::atof(t.c_str());
         break;
       }

@@ -39,7 +39,7 @@ size_t runLocal(const fs::path& farmDir, const std::vector<size_t>& indices, con
   const int slots = std::max(1, options.jobs);
   const int cores = int(std::max(1u, std::thread::hardware_concurrency()));
   const int threads = options.threads > 0 ? options.threads : std::max(1, cores / slots);
-  const fs::path self = selfDirectory() / "knitfarm";
+  const fs::path runner = selfDirectory() / "knitfarm-task";
   const fs::path dir = fs::absolute(farmDir);
 
   blockFarmSignals();
@@ -54,7 +54,7 @@ size_t runLocal(const fs::path& farmDir, const std::vector<size_t>& indices, con
   while (next < indices.size() || !running.empty()) {
     // Keep every slot busy until a stop was asked for.
     while (!stopSignal && next < indices.size() && int(running.size()) < slots) {
-      std::vector<std::string> argv = {self.string(), "task", dir.string(), "--index", std::to_string(indices[next]),
+      std::vector<std::string> argv = {runner.string(), dir.string(), "--index", std::to_string(indices[next]),
                                        "--retries", std::to_string(options.retries), "--threads", std::to_string(threads)};
       running[spawn({argv, "", "", true})] = indices[next];
       ++next;

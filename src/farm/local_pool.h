@@ -1,4 +1,4 @@
-// The embedded backend: a pool of at most N `knitfarm task` processes on this machine.
+// The embedded backend: a pool of at most N `knitfarm-task` processes on this machine.
 #pragma once
 
 #include <cstddef>

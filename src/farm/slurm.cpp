@@ -1,6 +1,7 @@
 #include "farm/slurm.h"
 
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <ctime>
@@ -89,32 +90,45 @@ std::vector<std::string> submitSlurm(const fs::path& farmDir, const std::vector<
   fs::create_directories(dir / "slurm");
   fs::create_directories(dir / "logs");
 
-  // The batch script: one array task runs one manifest line (task id + the chunk's offset).
+  // The tasks of this submission: line t of its task file lists the manifest lines that
+  // array task t (+ the chunk's offset) runs, `group` of them, one after the other.
+  const size_t group = size_t(std::max(1, options.group));
+  std::ostringstream lines;
+  size_t taskCount = 0;
+  for (size_t i = 0; i < indices.size(); i += group, ++taskCount) {
+    for (size_t k = i; k < std::min(indices.size(), i + group); ++k) lines << (k > i ? "," : "") << indices[k];
+    lines << '\n';
+  }
+  const std::string stamp = std::to_string(std::time(nullptr)) + "-" + std::to_string(::getpid());
+  const fs::path taskFile = dir / "slurm" / ("tasks-" + stamp + ".txt");
+  writeFileAtomically(taskFile, lines.str());
+
+  // The batch script: the task's line of the task file, run by knitfarm-task.
   const fs::path script = dir / "slurm" / "task.sh";
   std::ostringstream sh;
   sh << "#!/bin/bash\n"
-     << "# One Slurm array task runs one job of jobs.jsonl (written by knitfarm run --backend slurm).\n"
-     << "exec " << quoted((selfDirectory() / "knitfarm").string()) << " task " << quoted(dir.string())
-     << " --index $((SLURM_ARRAY_TASK_ID + ${KNITFARM_OFFSET:-0})) --retries " << options.retries
-     << " --threads \"${SLURM_CPUS_PER_TASK:-" << options.cpusPerTask << "}\"\n";
+     << "# A Slurm array task runs the jobs of jobs.jsonl on line (task id + offset) of its task file\n"
+     << "# (written by knitfarm run --backend slurm).\n"
+     << "set -euo pipefail\n"
+     << "jobs=$(sed -n \"$((SLURM_ARRAY_TASK_ID + KNITFARM_OFFSET + 1))p\" \"$KNITFARM_TASKS\")\n"
+     << "exec " << quoted((selfDirectory() / "knitfarm-task").string()) << ' ' << quoted(dir.string())
+     << " --index \"$jobs\" --retries " << options.retries << " --threads \"${SLURM_CPUS_PER_TASK:-" << options.cpusPerTask
+     << "}\"\n";
   writeFileAtomically(script, sh.str());
   ::chmod(script.c_str(), 0755);
 
-  // Task ids must stay below MaxArraySize: indices are split into chunks with an offset each.
+  // Task ids must stay below MaxArraySize: larger submissions are split with an offset each.
   const size_t chunk = maxArraySize();
-  std::map<size_t, std::vector<size_t>> byOffset;
-  for (size_t i : indices) byOffset[(i / chunk) * chunk].push_back(i - (i / chunk) * chunk);
-
   std::vector<std::string> ids;
   std::string submissions;
-  for (auto& [offset, tasks] : byOffset) {
-    std::sort(tasks.begin(), tasks.end());
-    std::string array = arrayRanges(tasks);
+  for (size_t offset = 0; offset < taskCount; offset += chunk) {
+    const size_t n = std::min(chunk, taskCount - offset);
+    std::string array = n == 1 ? "0" : "0-" + std::to_string(n - 1);
     if (options.throttle > 0) array += "%" + std::to_string(options.throttle);
     std::vector<std::string> argv = {"sbatch", "--parsable", "--array=" + array, "--job-name=knitfarm-" + dir.filename().string(),
                                      "--output=" + (dir / "logs" / "slurm-%A_%a.out").string(), "--chdir=" + dir.string(),
                                      "--cpus-per-task=" + std::to_string(options.cpusPerTask),
-                                     "--export=ALL,KNITFARM_OFFSET=" + std::to_string(offset)};
+                                     "--export=ALL,KNITFARM_OFFSET=" + std::to_string(offset) + ",KNITFARM_TASKS=" + taskFile.string()};
     if (!options.partition.empty()) argv.push_back("--partition=" + options.partition);
     if (!options.time.empty()) argv.push_back("--time=" + options.time);
     if (!options.mem.empty()) argv.push_back("--mem=" + options.mem);
@@ -125,7 +139,10 @@ std::vector<std::string> submitSlurm(const fs::path& farmDir, const std::vector<
     if (c.exitCode != 0 || id.empty() || !std::all_of(id.begin(), id.end(), ::isdigit))
       throw std::runtime_error("sbatch refused the array " + array + ": " + firstLine(c.err.empty() ? c.out : c.err));
     ids.push_back(id);
-    submissions += json({{"array", id}, {"offset", offset}, {"tasks", array}, {"submitted", std::time(nullptr)}}).dump() + "\n";
+    std::vector<size_t> jobs(indices.begin() + std::ptrdiff_t(offset * group),
+                             indices.begin() + std::ptrdiff_t(std::min(indices.size(), (offset + n) * group)));
+    submissions += json({{"array", id}, {"offset", offset}, {"tasks", n}, {"jobs", arrayRanges(jobs)},
+                         {"task_file", taskFile.filename().string()}, {"submitted", std::time(nullptr)}}).dump() + "\n";
   }
   std::ofstream log(dir / "slurm" / "submissions.jsonl", std::ios::app);
   log << submissions;

@@ -1,5 +1,6 @@
 // The Slurm backend: the jobs of a farm as one `sbatch --array` (per chunk of the site's
-// MaxArraySize), each array task a `knitfarm task` for one manifest line, with per-task logs.
+// MaxArraySize), each array task a `knitfarm-task` for one manifest line (or a group of them),
+// with per-task logs.
 #pragma once
 
 #include <filesystem>
@@ -17,6 +18,7 @@ struct SlurmOptions {
   int cpusPerTask = 1;     ///< --cpus-per-task, also each command's thread count
   bool requeue = false;    ///< --requeue: Slurm may requeue a task after a node failure or preemption
   int retries = 2;         ///< passed to each task
+  int group = 1;           ///< jobs per array task, run one after the other (for short jobs)
 };
 
 /// Checks that sbatch, squeue and a controller answer, and that the partition exists; throws
@@ -26,8 +28,9 @@ void checkSlurm(const SlurmOptions& options);
 /// "0-3,5,7-9" for sorted indices (an --array list).
 std::string arrayRanges(const std::vector<size_t>& sorted);
 
-/// Submits the jobs with these manifest indices; returns the array job ids. Writes
-/// FARMDIR/slurm/task.sh and appends each submission to FARMDIR/slurm/submissions.jsonl.
+/// Submits the jobs with these manifest indices, `group` to an array task; returns the array
+/// job ids. Writes FARMDIR/slurm/task.sh and the submission's task file (a line of manifest
+/// indices per array task), and appends each array to FARMDIR/slurm/submissions.jsonl.
 std::vector<std::string> submitSlurm(const std::filesystem::path& farmDir, const std::vector<size_t>& indices,
                                      const SlurmOptions& options);
 

@@ -9,7 +9,7 @@
 #include <sstream>
 
 #include "core/atomic_file.h"
-#include "render/image_io.h"
+#include "farm/image_meta.h"
 
 namespace knit::farm {
 namespace fs = std::filesystem;
@@ -22,13 +22,13 @@ std::string thisHost() {
   return buf;
 }
 
-// A live process whose name is knitfarm (guards against a reused pid).
+// A live runner process, knitfarm-task (guards against a reused pid).
 bool runnerAlive(long pid) {
   if (pid <= 0 || ::kill(pid_t(pid), 0) != 0) return false;
   std::ifstream comm("/proc/" + std::to_string(pid) + "/comm");
   std::string name;
   std::getline(comm, name);
-  return name == "knitfarm";
+  return name == "knitfarm-task";
 }
 }  // namespace
 
@@ -84,7 +84,7 @@ bool outputsDone(const fs::path& farmDir, const Job& job, std::string* why) {
         return no(out + " is not valid JSON");
       }
     } else {
-      hash = readImageAttribute(file, "knit:scene_hash");
+      hash = imageStringAttribute(file, "knit:scene_hash");
     }
     if (hash != job.sceneHash)
       return no(out + (hash.empty() ? " carries no scene hash" : " was made from another scene (hash " + hash + ")"));

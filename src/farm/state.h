@@ -10,7 +10,7 @@
 
 namespace knit::farm {
 
-/// The record of a job's latest attempt, written atomically by `knitfarm task`.
+/// The record of a job's latest attempt, written atomically by `knitfarm-task`.
 struct JobRecord {
   std::string status;        ///< "" (never started), "running", "done" or "failed"
   int attempts = 0;          ///< attempts started, over every submission

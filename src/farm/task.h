@@ -1,4 +1,4 @@
-// knitfarm task: runs one job of a farm, the unit both backends schedule (a local pool's
+// knitfarm-task: runs one job of a farm, the unit both backends schedule (a local pool's
 // process, a Slurm array task). It skips a job that is done, removes temporaries a killed
 // attempt left, runs the command with its output in FARMDIR/logs/ID.log, retries a failure up
 // to a limit, and records every attempt in FARMDIR/state/ID.json.

@@ -46,11 +46,11 @@ wait_rendering() {
     sleep 0.1
   done
 }
-# runner_pid TASK: the knitfarm task process of array task TASK (found by its Slurm environment).
+# runner_pid TASK: the knitfarm-task process of array task TASK (found by its Slurm environment).
 runner_pid() {
   local d env
   for d in /proc/[0-9]*; do
-    [[ $(cat "$d/comm" 2>/dev/null) == knitfarm ]] || continue
+    [[ $(cat "$d/comm" 2>/dev/null) == knitfarm-task ]] || continue
     env=$(tr '\0' '\n' <"$d/environ" 2>/dev/null) || continue
     if grep -qx "SLURM_ARRAY_JOB_ID=$ARRAY" <<<"$env" && grep -qx "SLURM_ARRAY_TASK_ID=$1" <<<"$env"; then
       echo "${d#/proc/}"; return 0
@@ -84,7 +84,7 @@ grep -q "^failed  0002 .*lost" <<<"$status" || fail "status does not say job 000
 "$KNITFARM" resume "$WORK/slurm" -q
 [[ $(wc -l <"$WORK/slurm/slurm/submissions.jsonl") == 2 ]] || fail "resume did not submit exactly one more array"
 second=$(tail -n1 "$WORK/slurm/slurm/submissions.jsonl")
-grep -q '"tasks":"1-2' <<<"$second" || fail "resume submitted other tasks than 1-2: $second"
+grep -q '"jobs":"1-2"' <<<"$second" || fail "resume submitted other jobs than 1-2: $second"
 tail -n1 "$WORK/slurm/slurm/submissions.jsonl" | sed 's/.*"array":"\([0-9]*\)".*/\1/' >>"$WORK/arrays"
 "$KNITFARM" status "$WORK/slurm" | grep -q "4 done, 0 running, 0 failed, 0 pending" || fail "not every job is done after resume"
 
