@@ -2,24 +2,27 @@
 # knitfarm's overhead, measured (docs/PERFORMANCE.md, "Batch farm"):
 #   1. trivial tasks (each writes one small JSON file) through the local pool and through Slurm:
 #      wall time from `knitfarm run` to every output done, per task; and the time to submit;
-#   2. a render sweep through the local pool and Slurm against its renders run back to back
-#      by plain knitrender with the same thread count.
-#   bench/farm-overhead.sh [--trivial "100 1000"] [--renders N] [--spp S] [--skip-slurm]
+#   2. a render sweep (renders of about 10 s) through the local pool and Slurm, one job at a
+#      time and as one group, against its renders run back to back by plain knitrender with
+#      the same thread count, in rounds (the machines are noisy).
+#   bench/farm-overhead.sh [--trivial "100 1000"] [--renders N] [--spp S] [--rounds R] [--skip-slurm]
 # Needs root for the single-node Slurm cluster (scripts/slurm-cluster.sh), which it starts and
 # stops if it was not running.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 TRIVIAL="100 1000"
-RENDERS=6
-SPP=800
+RENDERS=4
+SPP=1500
+ROUNDS=2
 SLURM=1
 while (($#)); do
   case $1 in
     --trivial) TRIVIAL=$2; shift 2 ;;
     --renders) RENDERS=$2; shift 2 ;;
     --spp) SPP=$2; shift 2 ;;
+    --rounds) ROUNDS=$2; shift 2 ;;
     --skip-slurm) SLURM=0; shift ;;
-    *) echo "usage: $0 [--trivial \"100 1000\"] [--renders N] [--spp S] [--skip-slurm]" >&2; exit 2 ;;
+    *) echo "usage: $0 [--trivial \"100 1000\"] [--renders N] [--spp S] [--rounds R] [--skip-slurm]" >&2; exit 2 ;;
   esac
 done
 ./scripts/build.sh >/dev/null
@@ -68,23 +71,29 @@ for n in $TRIVIAL; do
   fi
 done
 
-echo "== render sweep: $RENDERS renders of tests/farm/base.json at $SPP spp, 2 threads each, one at a time"
+echo "== render sweep: $RENDERS renders of tests/farm/base.json at $SPP spp, 2 threads each, one at a time, $ROUNDS rounds"
 seeds=$(seq -s, 1 "$RENDERS")
-"$KF" sweep tests/farm/base.json --vary "/integrator/seed=$seeds" --vary "/integrator/spp=$SPP" -o "$WORK/b2b" -q
-t0=$(now)
-for s in "$WORK"/b2b/scenes/*.json; do "$KR" "$s" -o "$WORK/b2b/renders/$(basename "$s" .json).exr" --threads 2 --quiet; done
-t1=$(now)
-b2b=$(awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.2f", b - a }')
-echo "mode,wall_s,ratio_to_back_to_back"
-echo "back-to-back knitrender,$b2b,1.000"
-"$KF" sweep tests/farm/base.json --vary "/integrator/seed=$seeds" --vary "/integrator/spp=$SPP" -o "$WORK/pool" -q
-t0=$(now); "$KF" run "$WORK/pool" -j 1 --threads 2 -q; t1=$(now)
-awk -v a="$t0" -v b="$t1" -v r="$b2b" 'BEGIN { printf "local pool -j 1 --threads 2,%.2f,%.3f\n", b - a, (b - a) / r }'
-if ((SLURM)); then
-  "$KF" sweep tests/farm/base.json --vary "/integrator/seed=$seeds" --vary "/integrator/spp=$SPP" -o "$WORK/slurm" -q
-  t0=$(now); "$KF" run "$WORK/slurm" --backend slurm --cpus-per-task 2 -q; t1=$(now)
-  awk -v a="$t0" -v b="$t1" -v r="$b2b" 'BEGIN { printf "slurm --cpus-per-task 2,%.2f,%.3f\n", b - a, (b - a) / r }'
-  for f in "$WORK"/pool/renders/*.png; do cmp "$f" "$WORK/slurm/renders/$(basename "$f")" || { echo "$(basename "$f") differs" >&2; exit 1; }; done
-fi
-"$KF" collect "$WORK/pool" -q
-awk -F, 'NR > 1 { s += $7; n++ } END { printf "mean render time (knit:render_time_s) %.2f s a job\n", s / n }' "$WORK/pool/index.csv"
+sweep() { "$KF" sweep tests/farm/base.json --vary "/integrator/seed=$seeds" --vary "/integrator/spp=$SPP" -o "$1" -q; }
+timed() { local t0 t1; t0=$(now); "$@"; t1=$(now); awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.2f", b - a }'; }
+echo "round,mode,wall_s,ratio_to_back_to_back"
+for ((r = 1; r <= ROUNDS; ++r)); do
+  sweep "$WORK/b2b$r"
+  b2b=$(timed bash -c 'for s in "$1"/scenes/*.json; do "$2" "$s" -o "$1/renders/$(basename "$s" .json).exr" --threads 2 --quiet; done' _ "$WORK/b2b$r" "$KR")
+  echo "$r,back-to-back knitrender,$b2b,1.000"
+  row() { awk -v r="$r" -v m="$1" -v w="$2" -v b="$b2b" 'BEGIN { printf "%d,%s,%.2f,%.3f\n", r, m, w, w / b }'; }
+  sweep "$WORK/pool$r"
+  row "local pool -j 1 --threads 2" "$(timed "$KF" run "$WORK/pool$r" -j 1 --threads 2 -q)"
+  if ((SLURM)); then
+    sweep "$WORK/slurm$r"
+    row "slurm --cpus-per-task 2" "$(timed "$KF" run "$WORK/slurm$r" --backend slurm --cpus-per-task 2 -q)"
+    sweep "$WORK/group$r"
+    row "slurm --cpus-per-task 2 --group $RENDERS" "$(timed "$KF" run "$WORK/group$r" --backend slurm --cpus-per-task 2 --group "$RENDERS" -q)"
+    for f in "$WORK/pool$r"/renders/*.png; do
+      for other in slurm group; do
+        cmp "$f" "$WORK/$other$r/renders/$(basename "$f")" || { echo "$(basename "$f") differs ($other)" >&2; exit 1; }
+      done
+    done
+  fi
+done
+"$KF" collect "$WORK/pool1" -q
+awk -F, 'NR > 1 { s += $7; n++ } END { printf "mean render time (knit:render_time_s) %.2f s a job\n", s / n }' "$WORK/pool1/index.csv"

@@ -225,6 +225,17 @@ TEST(FarmTask, ACommandThatExitsZeroWithoutItsOutputHasFailed) {
   EXPECT_NE(readRecord(dir, readManifest(dir)[0]).lastLog.find("out.png is missing"), std::string::npos);
 }
 
+TEST(FarmTask, AMissingInputFailsAtOnceWithoutRunning) {
+  Job job = shellJob("j", "echo ran > ran.txt", "out.txt");
+  job.inputs = {"scenes/j.json"};
+  const fs::path dir = shellFarm("noinput", {job});
+  EXPECT_EQ(runTask(dir, 0, {}), 2);
+  EXPECT_FALSE(fs::exists(dir / "ran.txt"));
+  const JobRecord r = readRecord(dir, readManifest(dir)[0]);
+  EXPECT_EQ(r.status, "failed");
+  EXPECT_EQ(r.lastLog, "input scenes/j.json is missing");
+}
+
 TEST(FarmManifest, BadLinesAreNamed) {
   const fs::path dir = freshDir("manifest");
   std::ofstream(dir / "jobs.jsonl") << "{\"id\":\"a\",\"command\":[\"true\"],\"outputs\":[\"x\"]}\n"

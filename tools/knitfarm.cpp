@@ -134,6 +134,8 @@ int run(const fs::path& farmDir, const Backend& b, bool quiet) {
   const auto jobs = readManifest(farmDir);
   if (b.name != "local" && b.name != "slurm") throw InputError("--backend", b.name, "expected local or slurm");
   if (b.name == "slurm") checkSlurm(b.slurm);
+  if (const long pool = runningPool(farmDir))
+    throw InputError(farmDir.string(), "", "a local pool (pid " + std::to_string(pool) + ") runs this farm; wait for it or knitfarm cancel it");
 
   // What is to run: not done, and not running or queued now (a rerun never duplicates).
   const auto views = currentViews(farmDir, jobs);
@@ -176,7 +178,9 @@ int run(const fs::path& farmDir, const Backend& b, bool quiet) {
   if (!quiet) std::fprintf(stderr, "knitfarm: submitted %zu jobs as Slurm array %s in %.2f s\n", todo.size(), idList.c_str(), submitS);
   if (!b.wait) return 0;
 
-  // Wait until no task of these arrays is queued, drawing the progress of the submitted jobs.
+  // Wait until no task of these arrays is queued, drawing the progress of the submitted jobs;
+  // Ctrl-C stops the waiting, not the tasks.
+  ProgressBar::installInterruptHandler();
   size_t failed = 0;
   for (;;) {
     const auto active = activeSlurmTasks(farmDir, ids);

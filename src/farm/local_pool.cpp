@@ -21,11 +21,6 @@ using json = nlohmann::json;
 namespace {
 fs::path poolFile(const fs::path& farmDir) { return farmDir / "local.json"; }
 
-std::string hostName() {
-  char buf[256] = {};
-  ::gethostname(buf, sizeof buf - 1);
-  return buf;
-}
 }  // namespace
 
 std::vector<size_t> jobsNotDone(const fs::path& farmDir, const std::vector<Job>& jobs) {
@@ -77,21 +72,26 @@ size_t runLocal(const fs::path& farmDir, const std::vector<size_t>& indices, con
   return failed;
 }
 
-bool cancelLocal(const fs::path& farmDir) {
+long runningPool(const fs::path& farmDir) {
   std::ifstream in(poolFile(farmDir));
-  if (!in) return false;
+  if (!in) return 0;
   json j;
   try {
     j = json::parse(in);
   } catch (const json::exception&) {
-    return false;
+    return 0;
   }
   const long pid = j.value("pid", 0L);
-  if (j.value("host", "") != hostName() || pid <= 0) return false;
+  if (j.value("host", "") != hostName() || pid <= 0 || pid == long(::getpid())) return 0;
   std::ifstream comm("/proc/" + std::to_string(pid) + "/comm");
   std::string name;
   std::getline(comm, name);
-  return name == "knitfarm" && ::kill(pid_t(pid), SIGTERM) == 0;
+  return name == "knitfarm" ? pid : 0;
+}
+
+bool cancelLocal(const fs::path& farmDir) {
+  const long pid = runningPool(farmDir);
+  return pid > 0 && ::kill(pid_t(pid), SIGTERM) == 0;
 }
 
 }  // namespace knit::farm

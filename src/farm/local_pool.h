@@ -28,6 +28,9 @@ std::vector<size_t> jobsNotDone(const std::filesystem::path& farmDir, const std:
 size_t runLocal(const std::filesystem::path& farmDir, const std::vector<size_t>& indices, const LocalOptions& options,
                 const PoolTick& tick);
 
+/// The pid of the pool running this farm on this machine, 0 if none runs.
+long runningPool(const std::filesystem::path& farmDir);
+
 /// Sends SIGTERM to the pool running this farm on this machine; false if none runs.
 bool cancelLocal(const std::filesystem::path& farmDir);
 

@@ -45,6 +45,12 @@ fs::path selfDirectory() {
   return ec ? fs::path() : self.parent_path();
 }
 
+std::string hostName() {
+  char buf[256] = {};
+  ::gethostname(buf, sizeof buf - 1);
+  return buf;
+}
+
 std::string resolveProgram(const std::string& name) {
   if (name.find('/') != std::string::npos) return name;
   const fs::path beside = selfDirectory() / name;

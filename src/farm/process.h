@@ -29,6 +29,8 @@ pid_t spawn(const SpawnSpec& spec);
 std::string resolveProgram(const std::string& name);
 /// The directory of the running executable.
 std::filesystem::path selfDirectory();
+/// This machine's host name (where a job ran, in its record).
+std::string hostName();
 
 /// One event: a child that ended (pid > 0, its exit code as a shell reports it: 128 + signal
 /// when killed), a signal (SIGINT or SIGTERM), or neither after `timeoutSeconds`.

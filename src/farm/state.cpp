@@ -10,18 +10,13 @@
 
 #include "core/atomic_file.h"
 #include "farm/image_meta.h"
+#include "farm/process.h"
 
 namespace knit::farm {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
 namespace {
-std::string thisHost() {
-  char buf[256] = {};
-  ::gethostname(buf, sizeof buf - 1);
-  return buf;
-}
-
 // A live runner process, knitfarm-task (guards against a reused pid).
 bool runnerAlive(long pid) {
   if (pid <= 0 || ::kill(pid_t(pid), 0) != 0) return false;
@@ -129,7 +124,7 @@ std::string lastLine(const fs::path& file) {
 }
 
 std::vector<JobView> viewJobs(const fs::path& farmDir, const std::vector<Job>& jobs, const std::vector<std::string>* slurmActive) {
-  const std::string host = thisHost();
+  const std::string host = hostName();
   std::vector<JobView> views;
   views.reserve(jobs.size());
   for (const auto& job : jobs) {

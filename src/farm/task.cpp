@@ -21,12 +21,6 @@ namespace fs = std::filesystem;
 namespace {
 double unixNow() { return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count(); }
 
-std::string hostName() {
-  char buf[256] = {};
-  ::gethostname(buf, sizeof buf - 1);
-  return buf;
-}
-
 std::string envOr(const char* name, const std::string& def) {
   const char* v = std::getenv(name);
   return v ? v : def;
@@ -69,6 +63,16 @@ int runTask(const fs::path& farmDir, size_t index, const TaskOptions& options) {
     }
     return 0;
   }
+  // A missing input fails at once: no attempt could succeed.
+  for (const auto& in : job.inputs)
+    if (!fs::exists(farmDir / in)) {
+      rec.status = "failed";
+      rec.exitCode = 2;
+      rec.lastLog = "input " + in + " is missing";
+      writeRecord(farmDir, job, rec);
+      appendLine(logFile(farmDir, job), "knitfarm: " + rec.lastLog);
+      return 2;
+    }
 
   std::vector<std::string> argv = job.command;
   if (options.threads > 0 && !job.threadsFlag.empty()) {

@@ -9,7 +9,7 @@ REPO=$2
 BASE=$REPO/tests/farm/base.json
 WORK=$(mktemp -d /tmp/knitfarm-local-test.XXXXXX)
 trap 'rm -rf "$WORK"' EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
+source "$REPO/tests/farm/common.sh"
 
 # Bad input: exit 2, one line naming the key, no farm directory.
 expect_refused() {  # expect_refused WHAT ARGS...
@@ -32,22 +32,21 @@ rc=0; "$KNITFARM" run "$WORK/none" 2>"$WORK/err" || rc=$?
 
 "$KNITFARM" sweep "$BASE" --vary '/objects/0/albedo=[0.8,0.25,0.2],[0.2,0.6,0.8]' --vary /integrator/seed=1,2 -o "$WORK/farm" -q
 
+# A missing Slurm is one line and exit 2, before anything is submitted.
+rc=0; env PATH=/nonexistent "$KNITFARM" run "$WORK/farm" --backend slurm 2>"$WORK/err" || rc=$?
+[[ $rc == 2 && $(wc -l <"$WORK/err") == 1 ]] || fail "run --backend slurm without Slurm: exit $rc: $(cat "$WORK/err")"
+grep -q "sbatch is not on PATH" "$WORK/err" || fail "the missing sbatch is not named: $(cat "$WORK/err")"
+[[ ! -e $WORK/farm/slurm && ! -e $WORK/farm/state ]] || fail "a refused run left files"
+
 # Run the pool in the background and kill it (SIGKILL) while a job renders.
 "$KNITFARM" run "$WORK/farm" --backend local -j 2 -q &
 pool=$!
-end=$((SECONDS + 120))
-until [[ -f $WORK/farm/logs/0000.log ]] && grep -q '^render:' "$WORK/farm/logs/0000.log"; do
-  ((SECONDS < end)) || fail "job 0000 never reached its render stage"
-  sleep 0.1
-done
+wait_rendering "$WORK/farm" 0000
 kill -9 "$pool"
 wait "$pool" 2>/dev/null || true
 # The runners got SIGTERM from the kernel (their parent died) and stop their renders.
-end=$((SECONDS + 60))
-while "$KNITFARM" status "$WORK/farm" | grep -q '^running'; do
-  ((SECONDS < end)) || fail "runners still running 60 s after the pool was killed"
-  sleep 0.2
-done
+runners_left() { "$KNITFARM" status "$WORK/farm" | grep -q '^running'; }
+wait_while 60 "runners still running after the pool was killed" runners_left
 status=$("$KNITFARM" status "$WORK/farm")
 echo "$status"
 grep -q "^failed  0000 .*cancelled (SIGTERM)" <<<"$status" || fail "job 0000 is not reported as cancelled"
@@ -61,6 +60,20 @@ grep -q "^failed  0000 .*cancelled (SIGTERM)" <<<"$status" || fail "job 0000 is 
 # A second resume finds nothing to do and runs nothing.
 "$KNITFARM" resume "$WORK/farm" 2>"$WORK/err"
 grep -q "nothing to run" "$WORK/err" || fail "a second resume ran something: $(cat "$WORK/err")"
+
+# knitfarm cancel stops a running pool: its jobs record the cancel, run exits with 130.
+"$KNITFARM" sweep "$BASE" --vary /integrator/seed=7,8 -o "$WORK/cancel" -q
+"$KNITFARM" run "$WORK/cancel" -j 2 -q &
+pool=$!
+wait_rendering "$WORK/cancel" 0000
+rc=0; "$KNITFARM" run "$WORK/cancel" 2>"$WORK/err" || rc=$?
+[[ $rc == 2 ]] && grep -q "a local pool (pid $pool) runs this farm" "$WORK/err" || fail "a second run beside a running pool: exit $rc: $(cat "$WORK/err")"
+"$KNITFARM" cancel "$WORK/cancel" 2>"$WORK/err"
+grep -q "and the local pool" "$WORK/err" || fail "cancel did not find the pool: $(cat "$WORK/err")"
+rc=0; wait "$pool" || rc=$?
+[[ $rc == 130 ]] || fail "the cancelled pool exited with $rc, expected 130"
+"$KNITFARM" status "$WORK/cancel" | grep -q "^failed  0000 .*cancelled (SIGTERM)" || fail "job 0000 does not show the cancel"
+[[ -z $(find "$WORK/cancel" -name '.*tmp*') && ! -e $WORK/cancel/local.json ]] || fail "cancel left temporaries or the pool record"
 
 "$KNITFARM" collect "$WORK/farm" -q
 [[ $(wc -l <"$WORK/farm/index.csv") == 5 ]] || fail "index.csv should have a header and 4 rows"

@@ -16,7 +16,7 @@ cleanup() {
   rm -rf "$WORK"
 }
 trap cleanup EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
+source "$REPO/tests/farm/common.sh"
 
 if [[ $(id -u) != 0 ]]; then echo "SKIP: starting a Slurm cluster needs root"; exit 77; fi
 if ! "$REPO/scripts/slurm-cluster.sh" status 2>/dev/null; then
@@ -38,14 +38,6 @@ ARRAY=$(head -n1 "$WORK/slurm/slurm/submissions.jsonl" | sed 's/.*"array":"\([0-
 [[ $ARRAY =~ ^[0-9]+$ ]] || fail "no array id in slurm/submissions.jsonl"
 echo "$ARRAY" >"$WORK/arrays"
 
-# wait_rendering ID: until the job's log shows the render stage (mid-render, not yet written).
-wait_rendering() {
-  local end=$((SECONDS + 120)) log=$WORK/slurm/logs/$1.log
-  until [[ -f $log ]] && grep -q '^render:' "$log"; do
-    ((SECONDS < end)) || fail "job $1 never reached its render stage"
-    sleep 0.1
-  done
-}
 # runner_pid TASK: the knitfarm-task process of array task TASK (found by its Slurm environment).
 runner_pid() {
   local d env
@@ -59,21 +51,17 @@ runner_pid() {
   return 1
 }
 
-wait_rendering 0001
+wait_rendering "$WORK/slurm" 0001
 scancel "${ARRAY}_1"
-wait_rendering 0002
+wait_rendering "$WORK/slurm" 0002
 pid=""
 for _ in $(seq 100); do pid=$(runner_pid 2) && break; sleep 0.1; done
 [[ -n $pid ]] || fail "the runner of task 2 was not found"
 kill -9 "$pid"
 
 # Wait for the array to leave the queue.
-end=$((SECONDS + 300))
-while out=$(squeue -h -r -o %i) && grep -q "^${ARRAY}_" <<<"$out"; do
-  ((SECONDS < end)) || fail "the array did not finish"
-  sleep 0.5
-done
-
+array_queued() { local out; out=$(squeue -h -r -o %i) && grep -q "^${ARRAY}_" <<<"$out"; }
+wait_while 300 "the array is still queued" array_queued
 status=$("$KNITFARM" status "$WORK/slurm")
 echo "$status"
 grep -q "2 done, 0 running, 2 failed, 0 pending" <<<"$status" || fail "status after the kills: expected 2 done and 2 failed"
@@ -103,4 +91,18 @@ leftovers=$(find "$WORK/slurm" -name '.*tmp*' -print)
 for id in 0001 0002; do
   grep -q '"attempts":2' "$WORK/slurm/state/$id.json" || fail "job $id should have run twice: $(cat "$WORK/slurm/state/$id.json")"
 done
+# knitfarm cancel: every queued task of the farm is cancelled, the running one records it.
+"$KNITFARM" sweep "$BASE" --vary /integrator/seed=7,8,9 -o "$WORK/cancel" -q
+"$KNITFARM" run "$WORK/cancel" --backend slurm --throttle 1 --no-wait -q
+sed 's/.*"array":"\([0-9]*\)".*/\1/' "$WORK/cancel/slurm/submissions.jsonl" >>"$WORK/arrays"
+wait_rendering "$WORK/cancel" 0000
+"$KNITFARM" cancel "$WORK/cancel" 2>"$WORK/err"
+grep -q "cancelled 1 Slurm array" "$WORK/err" || fail "cancel: $(cat "$WORK/err")"
+ARRAY=$(head -n1 "$WORK/cancel/slurm/submissions.jsonl" | sed 's/.*"array":"\([0-9]*\)".*/\1/')
+wait_while 60 "the cancelled array is still queued" array_queued
+status=$("$KNITFARM" status "$WORK/cancel")
+grep -q "0 done, 0 running, 1 failed, 2 pending" <<<"$status" || fail "status after cancel: $status"
+grep -q "^failed  0000 .*cancelled (SIGTERM)" <<<"$status" || fail "job 0000 does not show the cancel: $status"
+[[ -z $(find "$WORK/cancel" -name '.*tmp*') ]] || fail "cancel left temporaries"
+
 echo "PASS: 2 of 4 Slurm tasks killed (scancel, kill -9), resumed, 8 outputs equal to the local pool's"
