@@ -75,19 +75,25 @@ echo "== render sweep: $RENDERS renders of tests/farm/base.json at $SPP spp, 2 t
 seeds=$(seq -s, 1 "$RENDERS")
 sweep() { "$KF" sweep tests/farm/base.json --vary "/integrator/seed=$seeds" --vary "/integrator/spp=$SPP" -o "$1" -q; }
 timed() { local t0 t1; t0=$(now); "$@"; t1=$(now); awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.2f", b - a }'; }
-echo "round,mode,wall_s,ratio_to_back_to_back"
+# overhead of a farm run: its wall time less the sum of its jobs' command times (state/*.json),
+# as a share of that sum; unlike a ratio of wall times, the renderer's own noise cancels.
+jobs_seconds() { cat "$1"/state/*.json | sed 's/.*"seconds":\([0-9.e+-]*\).*/\1/' | awk '{ s += $1 } END { printf "%.2f", s }'; }
+echo "round,mode,wall_s,ratio_to_back_to_back,jobs_s,overhead_s,overhead_share"
 for ((r = 1; r <= ROUNDS; ++r)); do
   sweep "$WORK/b2b$r"
   b2b=$(timed bash -c 'for s in "$1"/scenes/*.json; do "$2" "$s" -o "$1/renders/$(basename "$s" .json).exr" --threads 2 --quiet; done' _ "$WORK/b2b$r" "$KR")
-  echo "$r,back-to-back knitrender,$b2b,1.000"
-  row() { awk -v r="$r" -v m="$1" -v w="$2" -v b="$b2b" 'BEGIN { printf "%d,%s,%.2f,%.3f\n", r, m, w, w / b }'; }
+  echo "$r,back-to-back knitrender,$b2b,1.000,,,"
+  row() {  # row MODE WALL FARMDIR
+    awk -v r="$r" -v m="$1" -v w="$2" -v b="$b2b" -v j="$(jobs_seconds "$3")" \
+      'BEGIN { printf "%d,%s,%.2f,%.3f,%.2f,%.2f,%.4f\n", r, m, w, w / b, j, w - j, (w - j) / j }'
+  }
   sweep "$WORK/pool$r"
-  row "local pool -j 1 --threads 2" "$(timed "$KF" run "$WORK/pool$r" -j 1 --threads 2 -q)"
+  row "local pool -j 1 --threads 2" "$(timed "$KF" run "$WORK/pool$r" -j 1 --threads 2 -q)" "$WORK/pool$r"
   if ((SLURM)); then
     sweep "$WORK/slurm$r"
-    row "slurm --cpus-per-task 2" "$(timed "$KF" run "$WORK/slurm$r" --backend slurm --cpus-per-task 2 -q)"
+    row "slurm --cpus-per-task 2" "$(timed "$KF" run "$WORK/slurm$r" --backend slurm --cpus-per-task 2 -q)" "$WORK/slurm$r"
     sweep "$WORK/group$r"
-    row "slurm --cpus-per-task 2 --group $RENDERS" "$(timed "$KF" run "$WORK/group$r" --backend slurm --cpus-per-task 2 --group "$RENDERS" -q)"
+    row "slurm --cpus-per-task 2 --group $RENDERS" "$(timed "$KF" run "$WORK/group$r" --backend slurm --cpus-per-task 2 --group "$RENDERS" -q)" "$WORK/group$r"
     for f in "$WORK/pool$r"/renders/*.png; do
       for other in slurm group; do
         cmp "$f" "$WORK/$other$r/renders/$(basename "$f")" || { echo "$(basename "$f") differs ($other)" >&2; exit 1; }
@@ -95,5 +101,16 @@ for ((r = 1; r <= ROUNDS; ++r)); do
     done
   fi
 done
-"$KF" collect "$WORK/pool1" -q
-awk -F, 'NR > 1 { s += $7; n++ } END { printf "mean render time (knit:render_time_s) %.2f s a job\n", s / n }' "$WORK/pool1/index.csv"
+echo "== the same renders two at a time, 1 thread each (overhead: wall less the jobs' time / 2)"
+echo "mode,wall_s,jobs_s,overhead_s,overhead_share"
+row2() {  # row2 MODE WALL FARMDIR
+  awk -v m="$1" -v w="$2" -v j="$(jobs_seconds "$3")" 'BEGIN { printf "%s,%.2f,%.2f,%.2f,%.4f\n", m, w, j, w - j / 2, (w - j / 2) / (j / 2) }'
+}
+sweep "$WORK/pool2x"
+row2 "local pool -j 2 --threads 1" "$(timed "$KF" run "$WORK/pool2x" -j 2 --threads 1 -q)" "$WORK/pool2x"
+if ((SLURM)); then
+  sweep "$WORK/slurm2x"
+  row2 "slurm --cpus-per-task 1" "$(timed "$KF" run "$WORK/slurm2x" --backend slurm --cpus-per-task 1 -q)" "$WORK/slurm2x"
+fi
+"$KF" collect "$WORK/pool2x" -q
+awk -F, 'NR > 1 { s += $7; n++ } END { printf "mean render time (knit:render_time_s) %.2f s a job\n", s / n }' "$WORK/pool2x/index.csv"
