@@ -143,7 +143,7 @@ int run(const fs::path& farmDir, const Backend& b, bool quiet) {
   size_t busy = 0;
   for (size_t i = 0; i < jobs.size(); ++i) {
     if (views[i].state == JobState::Running) ++busy;
-    else if (views[i].state != JobState::Done || !outputsDone(farmDir, jobs[i])) todo.push_back(i);
+    else if (views[i].state != JobState::Done) todo.push_back(i);
   }
   const auto arrays = submittedArrays(farmDir);
   if (const auto active = activeSlurmTasks(farmDir, arrays); active && !active->empty() && !todo.empty())
@@ -171,6 +171,7 @@ int run(const fs::path& farmDir, const Backend& b, bool quiet) {
     return failed ? 1 : 0;
   }
 
+  const double submitted = unixNow();
   const auto ids = submitSlurm(farmDir, todo, b.slurm);
   const double submitS = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::string idList;
@@ -181,15 +182,15 @@ int run(const fs::path& farmDir, const Backend& b, bool quiet) {
   // Wait until no task of these arrays is queued, drawing the progress of the submitted jobs;
   // Ctrl-C stops the waiting, not the tasks.
   ProgressBar::installInterruptHandler();
-  size_t failed = 0;
-  for (;;) {
+  for (int silent = 0;;) {
     const auto active = activeSlurmTasks(farmDir, ids);
+    silent = active ? 0 : silent + 1;  // polls 0.5 s apart
+    if (silent > 120) throw std::runtime_error("squeue has not answered for 60 s; the tasks may still run (knitfarm status)");
     size_t finished = 0;
-    failed = 0;
     for (size_t i : todo) {
+      // Only attempts of this submission count (a record may be a failure from before).
       const auto r = readRecord(farmDir, jobs[i]);
-      finished += r.status == "done" || r.status == "failed";
-      failed += r.status == "failed";
+      finished += (r.status == "done" || r.status == "failed") && r.started >= submitted - 1;
     }
     if (!bar.update(stage, double(finished) / double(todo.size()))) {
       bar.finish();

@@ -43,6 +43,13 @@ size_t maxArraySize() {
   return 1001;
 }
 
+// The job name of a farm's arrays: knitfarm-<its folder's name> (squeue filters on it).
+std::string jobName(const fs::path& farmDir) {
+  fs::path p = fs::absolute(farmDir).lexically_normal();
+  if (p.filename().empty()) p = p.parent_path();
+  return "knitfarm-" + p.filename().string();
+}
+
 // A word safe inside double quotes of a bash script.
 std::string quoted(const std::string& s) {
   std::string q = "\"";
@@ -86,7 +93,8 @@ std::string arrayRanges(const std::vector<size_t>& sorted) {
 
 std::vector<std::string> submitSlurm(const fs::path& farmDir, const std::vector<size_t>& indices, const SlurmOptions& options) {
   if (indices.empty()) return {};
-  const fs::path dir = fs::absolute(farmDir).lexically_normal();
+  fs::path dir = fs::absolute(farmDir).lexically_normal();
+  if (dir.filename().empty()) dir = dir.parent_path();
   fs::create_directories(dir / "slurm");
   fs::create_directories(dir / "logs");
 
@@ -125,7 +133,7 @@ std::vector<std::string> submitSlurm(const fs::path& farmDir, const std::vector<
     const size_t n = std::min(chunk, taskCount - offset);
     std::string array = n == 1 ? "0" : "0-" + std::to_string(n - 1);
     if (options.throttle > 0) array += "%" + std::to_string(options.throttle);
-    std::vector<std::string> argv = {"sbatch", "--parsable", "--array=" + array, "--job-name=knitfarm-" + dir.filename().string(),
+    std::vector<std::string> argv = {"sbatch", "--parsable", "--array=" + array, "--job-name=" + jobName(dir),
                                      "--output=" + (dir / "logs" / "slurm-%A_%a.out").string(), "--chdir=" + dir.string(),
                                      "--cpus-per-task=" + std::to_string(options.cpusPerTask),
                                      "--export=ALL,KNITFARM_OFFSET=" + std::to_string(offset) + ",KNITFARM_TASKS=" + taskFile.string()};
@@ -165,8 +173,9 @@ std::vector<std::string> submittedArrays(const fs::path& farmDir) {
 std::optional<std::vector<std::string>> activeSlurmTasks(const fs::path& farmDir, const std::vector<std::string>& arrays) {
   if (arrays.empty()) return std::vector<std::string>{};
   if (resolveProgram("squeue").empty()) return std::nullopt;
-  // -r lists every array task on a line of its own, pending ones included.
-  const Captured c = capture({"squeue", "-h", "-r", "-o", "%i"});
+  // -r lists every array task on a line of its own, pending ones included; the name keeps the
+  // answer to this farm's arrays on a busy cluster.
+  const Captured c = capture({"squeue", "-h", "-r", "-o", "%i", "--name=" + jobName(farmDir)});
   if (c.exitCode != 0) return std::nullopt;
   std::vector<std::string> active;
   std::istringstream ss(c.out);
