@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -13,6 +14,7 @@
 #include <fstream>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "render/image_io.h"
@@ -470,4 +472,140 @@ TEST_F(Cli, KnitscanRefusesAnOutputDirectoryHoldingItsPhoto) {
   EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
   EXPECT_EQ(slurp(dir / "scan" / "chart.png"), photo);
   EXPECT_EQ((listing(dir)), (std::vector<std::string>{"scan", "scan/chart.png"}));
+}
+
+// Hostile inputs to the input-reading layer: each refused with exit 2 and one line naming the
+// file, never a crash, a hang or a raw library message.
+namespace {
+/// Runs a tool under `timeout`, so that a hang fails the test (exit 124) instead of stalling it.
+Result runBounded(const std::string& args, const char* exe) { return run(args, (std::string("timeout 60 ") + exe).c_str()); }
+
+void expectOneLineRefusal(const Result& r, const std::string& what, const std::string& file, const std::string& fragment) {
+  EXPECT_EQ(r.code, 2) << what << "\n" << r.output;
+  EXPECT_NE(r.output.find(file), std::string::npos) << what << "\n" << r.output;
+  EXPECT_NE(r.output.find(fragment), std::string::npos) << what << "\n" << r.output;
+  EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << what << "\n" << r.output;
+}
+}  // namespace
+
+TEST_F(Cli, EveryToolRefusesJsonNestedTooDeep) {
+  // 100000 nested arrays crashed the scene reader (the parser recursed); 257 is one too many.
+  const std::string deep(100000, '[');
+  const fs::path scene = write("deep.json", deep);
+  expectOneLineRefusal(runBounded(scene.string() + " -q -o " + (dir / "out.exr").string(), KNITRENDER_EXE), "scene", scene.string(),
+                       "line 1, column 257: nesting deeper than 256");
+  std::string nestedObjects;
+  for (int i = 0; i < 300; ++i) nestedObjects += "{\"a\": ";
+  const fs::path objects = write("objects.json", nestedObjects);
+  expectOneLineRefusal(runBounded(objects.string() + " -q -o " + (dir / "out.exr").string(), KNITRENDER_EXE), "objects", objects.string(),
+                       "nesting deeper than 256");
+  const fs::path yarn = write("yarn.json", "{\"seed\": " + deep);
+  expectOneLineRefusal(runBounded("check " + yarn.string(), KNITYARN_EXE), "yarn", yarn.string(), "nesting deeper than 256");
+  const fs::path pattern = write("pattern.json", "{\"chart\": " + deep);
+  expectOneLineRefusal(runBounded("convert " + pattern.string() + " " + (dir / "p.txt").string(), KNITPATTERN_EXE), "pattern",
+                       pattern.string(), "nesting deeper than 256");
+  const fs::path templates = write("templates.json", "{\"templates\": " + deep);
+  expectOneLineRefusal(runBounded(std::string(TEST_DATA_DIR) + "/knitscan/photo.png --templates-file " + templates.string() + " -q -o " +
+                                      (dir / "scan").string(), KNITSCAN_EXE),
+                       "templates", templates.string(), "nesting deeper than 256");
+  // Nesting to the limit (the scene, the camera, the position and 253 more) is read as JSON;
+  // brackets inside strings do not count.
+  auto position = [](int depth) {
+    return "\"position\": [\"[[[[{{{{\", " + std::string(size_t(depth), '[') + std::string(size_t(depth), ']') + "]";
+  };
+  const fs::path fine = write("fine.json", replaced("\"position\": [10.8, 5.8, 60.0]", position(253)));
+  Result r = runBounded(fine.string() + " -q -o " + (dir / "out.exr").string(), KNITRENDER_EXE);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("/camera/position: expected an array of 3 numbers"), std::string::npos) << r.output;
+  const fs::path over = write("over.json", replaced("\"position\": [10.8, 5.8, 60.0]", position(254)));
+  expectOneLineRefusal(runBounded(over.string() + " -q -o " + (dir / "out.exr").string(), KNITRENDER_EXE), "over", over.string(),
+                       "nesting deeper than 256");
+  EXPECT_FALSE(fs::exists(dir / "out.exr"));
+  EXPECT_FALSE(fs::exists(dir / "scan"));
+  EXPECT_FALSE(fs::exists(dir / "p.txt"));
+}
+
+TEST_F(Cli, EveryToolReadsOnlyRegularFilesOfBoundedSize) {
+  const fs::path fifo = dir / "fifo.json";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  fs::create_directories(dir / "folder.json");
+  const fs::path big = dir / "big.json";
+  std::ofstream(big) << "{";
+  fs::resize_file(big, (uint64_t(64) << 20) + 1);  // sparse: one byte over the limit
+  const std::vector<std::tuple<std::string, std::string, std::string>> inputs = {
+      {"/dev/zero", "/dev/zero", "a character device"},
+      {fifo.string(), fifo.string(), "a FIFO"},
+      {(dir / "folder.json").string(), "folder.json", "a directory"},
+      {big.string(), big.string(), "of at most 64 MiB (the limit of text inputs, checked before reading), got 67108865 bytes"},
+  };
+  for (const auto& [path, file, why] : inputs) {
+    expectOneLineRefusal(runBounded(path + " -q -o " + (dir / "out.exr").string(), KNITRENDER_EXE), "scene " + path, file,
+                         "scene file");
+    expectOneLineRefusal(runBounded(path + " -q -o " + (dir / "out.exr").string(), KNITRENDER_EXE), "scene " + path, file, why);
+    expectOneLineRefusal(runBounded("check " + path, KNITYARN_EXE), "yarn " + path, file, why);
+    expectOneLineRefusal(runBounded("generate " + path + " -o " + (dir / "y.bcc").string(), KNITYARN_EXE), "yarn " + path, file, why);
+    expectOneLineRefusal(runBounded("convert " + path + " " + (dir / "p.txt").string(), KNITPATTERN_EXE), "pattern " + path, file, why);
+    expectOneLineRefusal(runBounded(std::string(TEST_DATA_DIR) + "/knitscan/photo.png --templates-file " + path + " -q -o " +
+                                        (dir / "scan").string(), KNITSCAN_EXE),
+                         "templates " + path, file, why);
+  }
+  // A scene naming a FIFO as its yarn file or its pattern.
+  expectOneLineRefusal(runBounded(write("y.json", replaced("{ \"fibers_per_ply\": 20, \"seed\": 2 }", "\"fifo.json\"")).string() +
+                                      " -q -o " + (dir / "out.exr").string(), KNITRENDER_EXE),
+                       "yarn fifo", fifo.string(), "expected the yarn file to be a regular file, got a FIFO");
+  expectOneLineRefusal(runBounded(write("p.json", replaced("\"stockinette\"", "\"fifo.json\"")).string() + " -q -o " +
+                                      (dir / "out.exr").string(), KNITRENDER_EXE),
+                       "pattern fifo", fifo.string(), "expected the pattern file to be a regular file, got a FIFO");
+  EXPECT_FALSE(fs::exists(dir / "out.exr"));
+  EXPECT_FALSE(fs::exists(dir / "y.bcc"));
+  EXPECT_FALSE(fs::exists(dir / "p.txt"));
+  EXPECT_FALSE(fs::exists(dir / "scan"));
+}
+
+TEST_F(Cli, RejectsDuplicateKeysWithTheirPointer) {
+  // The first, invalid value was never reported: the parser kept the last.
+  expectRejected(replaced("\"spp\": 4", "\"spp\": \"x\", \"spp\": 4"), "/integrator/spp: duplicate key, expected each key once per object");
+  expectRejected(replaced("\"seed\": 2", "\"seed\": 2, \"seed\": 3"), "/objects/0/yarn/seed: duplicate key");
+  const fs::path yarn = write("yarn.json", "{\"ply_count\": 2,\n \"ply_count\": 3}");
+  expectOneLineRefusal(run("check " + yarn.string(), KNITYARN_EXE), "yarn", yarn.string(), "/ply_count: duplicate key");
+  const fs::path pattern = write("pattern.json", "{\"chart\": [\"KP\"], \"construction\": \"flat\", \"construction\": \"round\"}");
+  expectOneLineRefusal(run("convert " + pattern.string() + " " + (dir / "p.txt").string(), KNITPATTERN_EXE), "pattern",
+                       pattern.string(), "/construction: duplicate key");
+  EXPECT_FALSE(fs::exists(dir / "p.txt"));
+}
+
+TEST_F(Cli, RejectsNumbersBeyondADoubleWithLineAndColumn) {
+  // Was a raw "[json.exception.out_of_range.406]" with exit code 1.
+  const std::string scene = replaced("\"fov_deg\": 22.0", "\"fov_deg\": 1e400");
+  const size_t at = scene.find("1e400");
+  const size_t line = 1 + std::count(scene.begin(), scene.begin() + at, '\n');
+  const size_t column = at - scene.rfind('\n', at);
+  expectRejected(scene, "line " + std::to_string(line) + ", column " + std::to_string(column) +
+                            ": expected a number within the range of a double (about 1.8e308), got 1e400");
+  expectRejected("{\n  \"camera\": }", "line 2, column 13: not valid JSON: syntax error while parsing value");
+}
+
+TEST_F(Cli, KnitscanRejectsTemplateNumbersOutOfRange) {
+  // Was "error: stoi" with exit code 1; values that fit an int but not a photo are refused too.
+  const std::string photo = std::string(TEST_DATA_DIR) + "/knitscan/photo.png";
+  const std::string out = " -q -o " + (dir / "scan").string();
+  const fs::path big = write("big.json", "{\"templates\": [{\"type\": \"knit\", \"rect\": [1, 2, 3, 99999999999]}]}");
+  const fs::path huge = write("huge.json", "{\"templates\": [{\"type\": \"knit\", \"rect\": [18446744073709551615, 2, 3, 4]}]}");
+  const fs::path neg = write("neg.json", "{\"templates\": [{\"type\": \"knit\", \"rect\": [1, 2, -3, 4]}]}");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"--templates knit:99999999999,225,40,32 purl:120,225,40,32",
+       "--templates: knit:99999999999,225,40,32: expected x in [-1000000000, 1000000000] photo pixels, got 99999999999"},
+      {"--templates knit:240,-99999999999999999999999,40,32 purl:120,225,40,32", "expected y in [-1000000000, 1000000000] photo pixels"},
+      {"--templates knit:240,225,40,32 purl:120,225,2147483648,32", "expected w in [0, 1000000000] photo pixels, got 2147483648"},
+      {"--templates-file " + big.string(), "big.json: /templates/0/rect/3: expected h in [0, 1000000000] photo pixels, got 99999999999"},
+      {"--templates-file " + huge.string(), "huge.json: /templates/0/rect/0: expected x in [-1000000000, 1000000000] photo pixels"},
+      {"--templates-file " + neg.string(), "neg.json: /templates/0/rect/2: expected w in [0, 1000000000] photo pixels, got -3"},
+  };
+  for (const auto& [args, want] : cases) {
+    Result r = run(photo + " " + args + out, KNITSCAN_EXE);
+    EXPECT_EQ(r.code, 2) << args << "\n" << r.output;
+    EXPECT_NE(r.output.find(want), std::string::npos) << args << "\n" << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+  }
+  EXPECT_FALSE(fs::exists(dir / "scan"));
 }

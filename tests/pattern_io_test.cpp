@@ -84,6 +84,35 @@ TEST(PatternForms, MalformedRowsNameLineAndColumn) {
   EXPECT_EQ(errorOf("Row 1 (RS): k4.\n"), "p.txt: line 1, column 1: expected 'Cast on', got 'Row 1 (RS): '");
 }
 
+TEST(PatternForms, JsonWithRepeatedKeysDeepNestingOrBadNumbersIsRefusedWithItsPlace) {
+  auto err = [](const std::string& text) {
+    try {
+      patternFromJson(text, "p.json");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(err(R"({"chart": ["KP"], "construction": "flat", "construction": "round"})"),
+            "p.json: /construction: duplicate key, expected each key once per object");
+  EXPECT_EQ(err("{\"chart\": " + std::string(100000, '[')).rfind("p.json: line 1, column 266: nesting deeper than 256", 0), 0u);
+  EXPECT_EQ(err("{\"chart\": [\"KP\"],\n\"repeat\": [1e400, 1]}"),
+            "p.json: line 2, column 12: expected a number within the range of a double (about 1.8e308), got 1e400");
+  EXPECT_EQ(err("{\"chart\": [\"KP\"]}"), "no error");
+}
+
+TEST(PatternForms, OnlyRegularFilesAreRead) {
+  for (const char* path : {"/dev/zero", "/"}) {
+    try {
+      loadPattern(path);
+      ADD_FAILURE() << path;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(std::string(path) + ": expected the pattern file to be a regular file, got a "), std::string::npos)
+          << e.what();
+    }
+  }
+}
+
 TEST(PatternForms, SmallestRepeatOfWrittenInstructions) {
   Pattern p = patternFromInstructions("Cast on 10 sts.\nRow 1 (RS): *k2, p2; rep from * to last 2 sts, k2.\n"
                                       "Row 2 (WS): *p2, k2; rep from * to last 2 sts, p2.\n", "p.txt");

@@ -1,12 +1,17 @@
 // The fiber microflake phase function (Jakob et al. 2010): normalization, sampling, symmetry.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 
 #include "render/microflake.h"
 #include "render/sggx.h"
 #include "render/scene.h"
 #include "core/error.h"
+#include "core/json_object.h"
+#include "core/text_file.h"
 
 using namespace knit;
 
@@ -254,4 +259,89 @@ TEST(Scene, ErrorsNameTheJsonPointer) {
   Scene sc = parseScene(R"({)" + lights + R"(, "objects": [{"type": "knit_patch", "stripes": [{"rows": 2, "albedo": [1, 0, 0]}, {"rows": 1, "albedo": [0, 0, 1]}]}]})", "s.json");
   for (int row : {0, 1, 3, 4}) EXPECT_EQ(sc.object.rowAlbedo(row).x(), 1.f) << row;
   for (int row : {2, 5}) EXPECT_EQ(sc.object.rowAlbedo(row).z(), 1.f) << row;
+}
+
+namespace {
+template <typename F>
+std::string errorOf(F&& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+}  // namespace
+
+TEST(Json, RepeatedKeysAreRefusedWithTheirPointer) {
+  auto err = [](const std::string& text) { return errorOf([&] { parseJson(text, "f.json"); }); };
+  EXPECT_EQ(err(R"({"a": 1, "a": 2})"), "f.json: /a: duplicate key, expected each key once per object");
+  EXPECT_EQ(err(R"({"a": [1, {"b": 1, "c": {}, "b": 2}]})"), "f.json: /a/1/b: duplicate key, expected each key once per object");
+  EXPECT_EQ(err(R"([[0], [1, {"k": 0, "k": 1}]])"), "f.json: /1/1/k: duplicate key, expected each key once per object");
+  EXPECT_EQ(err(R"({"x/y": {"~": 1, "~": [2]}})"), "f.json: /x~1y/~0: duplicate key, expected each key once per object");
+  // The same key in different objects is fine, and the document is the one nlohmann builds.
+  const std::string text = R"({"a": {"k": 1}, "b": {"k": [1, 2.5, "s", null, true, {"k": {}}]}, "k": -3, "u": 18446744073709551615})";
+  EXPECT_EQ(parseJson(text, "f.json"), nlohmann::json::parse(text));
+  EXPECT_TRUE(parseJson(text, "f.json")["u"].is_number_unsigned());
+}
+
+TEST(Json, NestingIsBoundedBeforeParsing) {
+  auto err = [](const std::string& text) { return errorOf([&] { parseJson(text, "f.json"); }); };
+  EXPECT_EQ(err(std::string(100000, '[')),
+            "f.json: line 1, column 257: nesting deeper than 256 (expected at most 256 arrays and objects inside each other)");
+  EXPECT_EQ(err("{\"a\":\n" + std::string(300, '[')).rfind("f.json: line 2, column 256: nesting deeper than 256", 0), 0u);
+  const std::string limit = std::string(kMaxJsonDepth, '[') + std::string(kMaxJsonDepth, ']');
+  EXPECT_EQ(parseJson(limit, "f.json").size(), 1u);
+  // Brackets inside strings, escaped quotes included, do not count.
+  const std::string strings = "[\"\\\"" + std::string(300, '[') + "\", " + std::string(255, '[') + std::string(255, ']') + "]";
+  EXPECT_EQ(parseJson(strings, "f.json").size(), 2u);
+}
+
+TEST(Json, ParseErrorsNameLineAndColumn) {
+  auto err = [](const std::string& text) { return errorOf([&] { parseJson(text, "f.json"); }); };
+  EXPECT_EQ(err("[1,\n -1e400]"), "f.json: line 2, column 2: expected a number within the range of a double (about 1.8e308), got -1e400");
+  EXPECT_EQ(err("{\"a\": 1e400}"), "f.json: line 1, column 7: expected a number within the range of a double (about 1.8e308), got 1e400");
+  EXPECT_EQ(err("{\n  \"a\": tru }").rfind("f.json: line 2, column 11: not valid JSON: syntax error while parsing value - invalid literal", 0), 0u)
+      << err("{\n  \"a\": tru }");
+  EXPECT_EQ(err("{\"a\": 1,\n").rfind("f.json: line 2, column 1: not valid JSON: syntax error while parsing object key - unexpected end of input", 0), 0u)
+      << err("{\"a\": 1,\n");
+  EXPECT_EQ(err("").rfind("f.json: line 1, column 1: not valid JSON", 0), 0u) << err("");
+  for (const std::string bad : {"{", "[1,]", "{\"a\" 1}", "\"\\x\"", "[1e400]", "\xff", "[1] [2]"}) {
+    const std::string e = err(bad);
+    EXPECT_EQ(e.rfind("f.json: line 1, column ", 0), 0u) << bad << ": " << e;
+    EXPECT_EQ(e.find('\n'), std::string::npos) << bad << ": " << e;
+    EXPECT_EQ(e.find("json.exception"), std::string::npos) << bad << ": " << e;
+  }
+}
+
+TEST(Scene, AtMostOneGround) {
+  const std::string lights = R"("lights": [{"type": "environment"}])";
+  auto err = [&](const std::string& objects) { return errorOf([&] { parseScene("{" + lights + ", \"objects\": [" + objects + "]}", "s.json"); }); };
+  EXPECT_EQ(err(R"({"type": "ground"}, {"type": "knit_patch"})"), "no error");
+  EXPECT_EQ(err(R"({"type": "ground"}, {"type": "knit_patch"}, {"type": "ground", "height_mm": 1})"),
+            "s.json: /objects/2: expected at most one ground per scene");
+  EXPECT_EQ(err(R"({"type": "knit_patch", "voxel_size_mm": 0.2, "voxel_size_mm": 0.3})"),
+            "s.json: /objects/0/voxel_size_mm: duplicate key, expected each key once per object");
+}
+
+TEST(TextFile, ReadsOnlyRegularFilesWithinTheLimit) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("knit_text_file_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string content("{\"a\": 1}\n\0tail", 13);
+  std::ofstream(dir / "f.json", std::ios::binary) << content;
+  EXPECT_EQ(readTextFile(dir / "f.json", "scene file"), content);
+  EXPECT_EQ(readTextFile(dir / "f.json", "scene file", 13), content);
+  EXPECT_EQ(errorOf([&] { readTextFile(dir / "f.json", "scene file", 12); }),
+            (dir / "f.json").string() + ": expected a scene file of at most 12 bytes (the limit of text inputs, checked before reading), got 13 bytes");
+  EXPECT_EQ(errorOf([&] { readTextFile(dir, "yarn file"); }), dir.string() + ": expected the yarn file to be a regular file, got a directory");
+  EXPECT_EQ(errorOf([&] { readTextFile("/dev/zero", "pattern file"); }),
+            "/dev/zero: expected the pattern file to be a regular file, got a character device");
+  EXPECT_EQ(errorOf([&] { readTextFile(dir / "none.json", "scene file"); }),
+            (dir / "none.json").string() + ": cannot open the scene file (No such file or directory)");
+  fs::remove_all(dir);
+  EXPECT_EQ(textPosition("ab\ncd", 0), "line 1, column 1");
+  EXPECT_EQ(textPosition("ab\ncd", 2), "line 1, column 3");
+  EXPECT_EQ(textPosition("ab\ncd", 3), "line 2, column 1");
+  EXPECT_EQ(textPosition("ab\ncd", 99), "line 2, column 3");
 }

@@ -237,6 +237,32 @@ TEST(YarnFiles, ParameterJsonRoundTrips) {
   fs::remove(f);
 }
 
+TEST(YarnFiles, RefusesRepeatedKeysDeepNestingAndFilesThatAreNotRegular) {
+  const fs::path dir = fs::temp_directory_path() / "knit_yarn_hostile";
+  fs::create_directories(dir);
+  auto err = [&](const std::string& name, const std::string& text) {
+    std::ofstream(dir / name) << text;
+    try {
+      loadYarnFile(dir / name, nullptr);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(err("dup.json", "{\"ply_count\": \"two\", \"ply_count\": 2}"),
+            (dir / "dup.json").string() + ": /ply_count: duplicate key, expected each key once per object");
+  EXPECT_EQ(err("deep.json", "{\"seed\": " + std::string(100000, '[')).rfind((dir / "deep.json").string() + ": line 1, column 265: nesting deeper than 256", 0), 0u);
+  EXPECT_EQ(err("big.json", "{\"seed\": 1e999}"), (dir / "big.json").string() + ": line 1, column 10: expected a number within the range of a double (about 1.8e308), got 1e999");
+  EXPECT_EQ(err("ok.json", "{\"ply_count\": 2}"), "no error");
+  try {
+    loadYarnFile(dir, nullptr);
+    ADD_FAILURE();
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), dir.string() + ": expected the yarn file to be a regular file, got a directory");
+  }
+  fs::remove_all(dir);
+}
+
 TEST(YarnFiles, ImpossibleValuesAreErrorsAndOddOnesWarnings) {
   auto read = [](const std::string& text, std::vector<std::string>& warnings) {
     nlohmann::json j = nlohmann::json::parse(text);

@@ -28,6 +28,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/random.h"
+#include "core/text_file.h"
 #include "evaluation/chart.h"
 #include "evaluation/scan_case.h"
 #include "farm/manifest.h"
@@ -356,8 +357,7 @@ const std::vector<Perturbation>& perturbations() {
 
 /// Rows of a CSV file written by knitbench (no quoted fields).
 std::vector<std::map<std::string, std::string>> readCsv(const fs::path& file) {
-  std::ifstream in(file);
-  if (!in) throw InputError(file.string(), "", "a CSV file written by knitbench");
+  std::istringstream in(readTextFile(file, "CSV file written by knitbench"));
   std::vector<std::string> header;
   std::vector<std::map<std::string, std::string>> rows;
   for (std::string line; std::getline(in, line);) {

@@ -8,6 +8,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <algorithm>
+#include <charconv>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -17,7 +18,9 @@
 #include "cli_main.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/json_object.h"
 #include "core/output_paths.h"
+#include "core/text_file.h"
 #include "progress_bar.h"
 
 namespace fs = std::filesystem;
@@ -25,22 +28,33 @@ using namespace knit;
 
 namespace {
 
+// Template rectangles in photo pixels: coordinates and sizes up to a billion pixels, so that
+// x + w (and what the scan computes from them) stays inside an int.
+constexpr long long kMaxTemplateCoordinate = 1000000000;
+const char* const kRectNames[4] = {"x", "y", "w", "h"};
+
+/// The range of rectangle value k (x, y, w, h): sizes are not negative.
+std::string rectRange(int k) { return k < 2 ? "[-1000000000, 1000000000]" : "[0, 1000000000]"; }
+bool inRectRange(int k, long long v) { return v >= (k < 2 ? -kMaxTemplateCoordinate : 0) && v <= kMaxTemplateCoordinate; }
+
 TemplateSpec parseTemplate(const std::string& s) {
   static const std::regex re(R"(^([A-Za-z_]+):(-?\d+),(-?\d+),(\d+),(\d+)$)");
   std::smatch m;
   if (!std::regex_match(s, m, re)) throw InputError("--templates", s, "TYPE:X,Y,W,H (e.g. knit:120,80,40,40)");
-  return {m[1], cv::Rect(std::stoi(m[2]), std::stoi(m[3]), std::stoi(m[4]), std::stoi(m[5]))};
+  int v[4];
+  for (int k = 0; k < 4; ++k) {
+    const std::string digits = m[k + 2];
+    long long x = 0;
+    const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), x);
+    if (ec != std::errc() || end != digits.data() + digits.size() || !inRectRange(k, x))
+      throw InputError("--templates", s, std::string("expected ") + kRectNames[k] + " in " + rectRange(k) + " photo pixels, got " + digits);
+    v[k] = int(x);
+  }
+  return {m[1], cv::Rect(v[0], v[1], v[2], v[3])};
 }
 
 std::vector<TemplateSpec> readTemplateFile(const std::string& file) {
-  std::ifstream is(file);
-  if (!is) throw InputError(file, "", "a readable templates JSON file");
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(is);
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(file, "", std::string("valid JSON (") + e.what() + ")");
-  }
+  const nlohmann::json j = parseJson(readTextFile(file, "templates file"), file);
   if (!j.is_object() || !j.contains("templates") || !j["templates"].is_array())
     throw InputError(file, "/templates", "an array of {\"type\": name, \"rect\": [x, y, w, h]}");
   std::vector<TemplateSpec> out;
@@ -54,7 +68,17 @@ std::vector<TemplateSpec> readTemplateFile(const std::string& file) {
     for (const auto& v : t["rect"])
       if (!v.is_number_integer()) throw InputError(file, where + "/rect", "[x, y, w, h] as integers");
     const auto& r = t["rect"];
-    out.push_back({t["type"].get<std::string>(), cv::Rect(r[0].get<int>(), r[1].get<int>(), r[2].get<int>(), r[3].get<int>())});
+    int v[4];
+    for (int k = 0; k < 4; ++k) {
+      // An unsigned value above the range of long long is out of range too.
+      const bool fits = !r[k].is_number_unsigned() || r[k].get<unsigned long long>() <= (unsigned long long)kMaxTemplateCoordinate;
+      const long long x = fits ? r[k].get<long long>() : kMaxTemplateCoordinate + 1;
+      if (!inRectRange(k, x))
+        throw InputError(file, where + "/rect/" + std::to_string(k),
+                         std::string("expected ") + kRectNames[k] + " in " + rectRange(k) + " photo pixels, got " + r[k].dump());
+      v[k] = int(x);
+    }
+    out.push_back({t["type"].get<std::string>(), cv::Rect(v[0], v[1], v[2], v[3])});
   }
   return out;
 }

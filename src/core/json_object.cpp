@@ -5,10 +5,157 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/text_file.h"
 
 namespace knit {
 
 using json = nlohmann::json;
+
+namespace {
+
+/// Where a JSON text first nests arrays and objects deeper than kMaxJsonDepth (brackets inside
+/// strings do not count), or npos. The parser and the values' destructors would otherwise
+/// recurse as deep as the input.
+size_t tooDeepAt(const std::string& text) {
+  int depth = 0;
+  bool inString = false;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (inString) {
+      if (c == '\\') ++i;
+      else if (c == '"') inString = false;
+    } else if (c == '"') {
+      inString = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > kMaxJsonDepth) return i;
+    } else if ((c == ']' || c == '}') && depth > 0) {
+      --depth;
+    }
+  }
+  return std::string::npos;
+}
+
+std::string pointerToken(const std::string& key) {
+  std::string out;
+  for (char c : key) {
+    if (c == '~') out += "~0";
+    else if (c == '/') out += "~1";
+    else out += c;
+  }
+  return out;
+}
+
+/// Builds the document as nlohmann's own DOM parser does, and also stops at a repeated key
+/// (which that parser would silently overwrite) and keeps where a parse error happened.
+class CheckedDomBuilder : public nlohmann::json_sax<json> {
+ public:
+  json root;
+  std::string duplicate;  // JSON pointer of the first repeated key
+  bool failed = false;    // a parse error (position, token, id, message below)
+  size_t errorPosition = 0;
+  std::string errorToken, errorMessage;
+  int errorId = 0;
+
+  bool null() override { return put(json(nullptr)); }
+  bool boolean(bool v) override { return put(json(v)); }
+  bool number_integer(number_integer_t v) override { return put(json(v)); }
+  bool number_unsigned(number_unsigned_t v) override { return put(json(v)); }
+  bool number_float(number_float_t v, const string_t&) override { return put(json(v)); }
+  bool string(string_t& v) override { return put(json(std::move(v))); }
+  bool binary(binary_t& v) override { return put(json::binary(std::move(v))); }
+  bool start_object(std::size_t) override { return open(json::object()); }
+  bool start_array(std::size_t) override { return open(json::array()); }
+  bool end_object() override { return close(); }
+  bool end_array() override { return close(); }
+  bool key(string_t& k) override {
+    Frame& f = stack_.back();
+    if (f.value->contains(k)) {
+      duplicate = pointer(stack_.size() - 1) + "/" + pointerToken(k);
+      return false;
+    }
+    f.key = k;
+    (*f.value)[k] = nullptr;
+    return true;
+  }
+  bool parse_error(std::size_t position, const std::string& lastToken, const nlohmann::detail::exception& ex) override {
+    failed = true;
+    errorPosition = position;
+    errorToken = lastToken;
+    errorId = ex.id;
+    errorMessage = ex.what();
+    return false;
+  }
+
+ private:
+  struct Frame {
+    json* value;
+    std::string key;  // of the member being read, in an object
+  };
+  std::vector<Frame> stack_;
+
+  /// The pointer of the member being read in each of the first `levels` open values.
+  std::string pointer(size_t levels) const {
+    std::string p;
+    for (size_t i = 0; i < levels; ++i)
+      p += "/" + (stack_[i].value->is_array() ? std::to_string(stack_[i].value->size() - 1) : pointerToken(stack_[i].key));
+    return p;
+  }
+  json* place(json v) {
+    if (stack_.empty()) {
+      root = std::move(v);
+      return &root;
+    }
+    Frame& f = stack_.back();
+    if (f.value->is_array()) {
+      f.value->push_back(std::move(v));
+      return &f.value->back();
+    }
+    json& slot = (*f.value)[f.key];
+    slot = std::move(v);
+    return &slot;
+  }
+  bool put(json v) {
+    place(std::move(v));
+    return true;
+  }
+  bool open(json v) {
+    stack_.push_back({place(std::move(v)), ""});
+    return true;
+  }
+  bool close() {
+    stack_.pop_back();
+    return true;
+  }
+};
+
+}  // namespace
+
+json parseJson(const std::string& text, const std::string& file) {
+  const size_t deep = tooDeepAt(text);
+  if (deep != std::string::npos)
+    throw InputError(file, textPosition(text, deep),
+                     "nesting deeper than " + std::to_string(kMaxJsonDepth) + " (expected at most " +
+                         std::to_string(kMaxJsonDepth) + " arrays and objects inside each other)");
+  CheckedDomBuilder b;
+  const bool ok = json::sax_parse(text, &b);
+  if (!b.duplicate.empty()) throw InputError(file, b.duplicate, "duplicate key, expected each key once per object");
+  if (b.failed) {
+    if (b.errorId == 406) {  // a number beyond the range of a double: the position is after it
+      const size_t end = b.errorPosition > 0 ? b.errorPosition - 1 : 0;
+      const size_t start = end >= b.errorToken.size() ? end - b.errorToken.size() + 1 : 0;
+      throw InputError(file, textPosition(text, start),
+                       "expected a number within the range of a double (about 1.8e308), got " + b.errorToken);
+    }
+    // nlohmann's message less its "[json.exception.parse_error.101] parse error at line L,
+    // column C: " prefix; the place is ours, from the byte offset, as for the other errors.
+    std::string what = b.errorMessage;
+    const size_t colon = what.find(": ");
+    if (what.compare(0, 15, "[json.exception") == 0 && colon != std::string::npos) what = what.substr(colon + 2);
+    throw InputError(file, textPosition(text, b.errorPosition > 0 ? b.errorPosition - 1 : 0), "not valid JSON: " + what);
+  }
+  if (!ok) throw InputError(file, "", "not valid JSON");
+  return std::move(b.root);
+}
 
 const char* jsonTypeName(const json& v) {
   switch (v.type()) {

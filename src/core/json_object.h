@@ -13,6 +13,15 @@ namespace knit {
 /// "an integer", "a string", ... for messages.
 const char* jsonTypeName(const nlohmann::json& v);
 
+/// The deepest nesting of arrays and objects a JSON input may have.
+constexpr int kMaxJsonDepth = 256;
+
+/// Parses the JSON text of `file` (named in errors). Throws knit::InputError, one line, for
+/// nesting deeper than kMaxJsonDepth (checked before parsing), any syntax error and a number
+/// beyond the range of a double (each with line and column), and a key that an object repeats
+/// (with the repeated key's JSON pointer).
+nlohmann::json parseJson(const std::string& text, const std::string& file);
+
 class JsonObject {
  public:
   using json = nlohmann::json;

@@ -13,7 +13,9 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/json_object.h"
 #include "core/random.h"
+#include "core/text_file.h"
 #include "render/fiber_object.h"
 #include "render/image_io.h"
 #include "yarn/sampler.h"
@@ -480,14 +482,7 @@ void writeTruth(const std::filesystem::path& dir, const CaseTruth& t, const Scan
 
 CaseTruth readTruth(const std::filesystem::path& dir) {
   const std::string file = (dir / "truth.json").string();
-  std::ifstream in(file);
-  if (!in) throw InputError(file, "", "expected a truth.json written by knitbench generate");
-  json j;
-  try {
-    j = json::parse(in);
-  } catch (const std::exception& e) {
-    throw InputError(file, "", std::string("expected JSON: ") + e.what());
-  }
+  const json j = parseJson(readTextFile(file, "truth.json of knitbench generate"), file);
   CaseTruth t;
   try {
     t.size = cv::Size(j.at("width").get<int>(), j.at("height").get<int>());

@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "core/json_object.h"
+#include "core/text_file.h"
 #include "stitch/pattern_io.h"
 #include "yarn/yarn_io.h"
 
@@ -199,12 +200,7 @@ Scene parseScene(const std::string& text, const std::filesystem::path& file) {
   Scene sc;
   sc.file = file;
   const std::string fname = file.string();
-  json root;
-  try {
-    root = json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw InputError(fname, "byte " + std::to_string(e.byte), "not valid JSON (" + std::string(e.what()).substr(std::string(e.what()).find(':') + 2) + ")");
-  }
+  const json root = parseJson(text, fname);
   sc.hash = fnv1a(root.dump());
   Obj top(root, "", fname);
 
@@ -251,7 +247,7 @@ Scene parseScene(const std::string& text, const std::filesystem::path& file) {
   if (!top.has("objects")) top.fail("/objects", "expected an array of objects with one knit_patch or straight_yarn");
   const json& objs = top.raw("objects");
   if (!objs.is_array()) top.fail("/objects", "expected an array of objects");
-  int fiberObjects = 0;
+  int fiberObjects = 0, grounds = 0;
   for (size_t i = 0; i < objs.size(); ++i) {
     std::string ptr = "/objects/" + std::to_string(i);
     const json& o = objs[i];
@@ -263,6 +259,7 @@ Scene parseScene(const std::string& text, const std::filesystem::path& file) {
       if (type == "knit_patch") readPatch(Obj(o, ptr, fname), sc);
       else readStraightYarn(Obj(o, ptr, fname), sc);
     } else if (type == "ground") {
+      if (++grounds > 1) throw InputError(fname, ptr, "expected at most one ground per scene");
       readGround(Obj(o, ptr, fname), sc);
     } else {
       throw InputError(fname, ptr + "/type", "expected knit_patch, straight_yarn or ground, got '" + type + "'");
@@ -273,11 +270,7 @@ Scene parseScene(const std::string& text, const std::filesystem::path& file) {
 }
 
 Scene loadScene(const std::filesystem::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file.string(), "", "cannot open the scene file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parseScene(ss.str(), file);
+  return parseScene(readTextFile(file, "scene file"), file);
 }
 
 }  // namespace knit

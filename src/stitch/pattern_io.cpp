@@ -7,6 +7,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/json_object.h"
+#include "core/text_file.h"
 
 namespace knit {
 namespace {
@@ -48,14 +49,6 @@ std::string runs(const std::string& s) {
     i = j;
   }
   return out;
-}
-
-std::string readAll(const std::filesystem::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file.string(), "", "cannot open the pattern file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
 }
 
 bool endsWith(const std::string& s, const std::string& suffix) {
@@ -163,12 +156,7 @@ std::string patternJson(const Pattern& p) {
 }
 
 Pattern patternFromJson(const std::string& text, const std::string& file) {
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw InputError(file, "byte " + std::to_string(e.byte), "not valid JSON");
-  }
+  const json j = parseJson(text, file);
   JsonObject o(j, "", file);
   o.allow("name");
   o.allow("stitches");
@@ -436,7 +424,7 @@ std::string knitout(const Pattern& p, int carrier) {
 // ---- Files ------------------------------------------------------------------------------
 
 Pattern loadPattern(const std::filesystem::path& file) {
-  std::string text = readAll(file);
+  std::string text = readTextFile(file, "pattern file");
   size_t first = text.find_first_not_of(" \t\r\n");
   if (first != std::string::npos && text[first] == '{') return patternFromJson(text, file.string());
   if (text.compare(first == std::string::npos ? 0 : first, 7, "Cast on") == 0) return patternFromInstructions(text, file.string());

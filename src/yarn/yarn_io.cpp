@@ -7,6 +7,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/json_object.h"
+#include "core/text_file.h"
 
 namespace knit {
 
@@ -54,16 +55,7 @@ YarnParams readYarnParams(JsonObject& o, std::vector<std::string>* warnings) {
 }
 
 YarnParams loadYarnFile(const std::filesystem::path& file, std::vector<std::string>* warnings) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file.string(), "", "cannot open the yarn file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  json j;
-  try {
-    j = json::parse(ss.str());
-  } catch (const json::parse_error& e) {
-    throw InputError(file.string(), "byte " + std::to_string(e.byte), "not valid JSON");
-  }
+  const json j = parseJson(readTextFile(file, "yarn file"), file.string());
   JsonObject o(j, "", file.string());
   return readYarnParams(o, warnings);
 }
