@@ -67,9 +67,10 @@ target_compile_definitions(farm_test PRIVATE TEST_DATA_DIR="${CMAKE_CURRENT_SOUR
 # knitfarm end to end: the local pool, and a real single-node Slurm cluster (needs root to start
 # it; skipped otherwise), each with tasks killed mid-render and resumed.
 add_test(NAME farm_local_kill_resume
-         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/farm/local_kill_resume_test.sh $<TARGET_FILE:knitfarm> ${CMAKE_SOURCE_DIR})
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/farm/local_kill_resume_test.sh $<TARGET_FILE:knitfarm> ${CMAKE_SOURCE_DIR}
+                 $<TARGET_FILE:knitbench>)
 add_test(NAME farm_slurm_kill_resume
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/farm/slurm_kill_resume_test.sh $<TARGET_FILE:knitfarm> ${CMAKE_SOURCE_DIR})
 set_tests_properties(farm_local_kill_resume farm_slurm_kill_resume PROPERTIES TIMEOUT 600)
 set_tests_properties(farm_slurm_kill_resume PROPERTIES SKIP_RETURN_CODE 77 RESOURCE_LOCK slurm_cluster)
-add_dependencies(farm_test knitfarm knitfarm-task knitrender)
+add_dependencies(farm_test knitfarm knitfarm-task knitrender knitbench)

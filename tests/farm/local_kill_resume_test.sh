@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # knitfarm's local pool: bad sweeps refused up front, a pool kill -9-ed mid-render leaves no
 # temporaries and no false "done", resume finishes every job once, collect writes the index and
-# a contact sheet of every render.
-#   local_kill_resume_test.sh KNITFARM REPO_DIR
+# a contact sheet of every render; knitbench's manifest through the pool gives the same photos
+# as knitbench's own loop.
+#   local_kill_resume_test.sh KNITFARM REPO_DIR KNITBENCH
 set -euo pipefail
 KNITFARM=$1
 REPO=$2
+KNITBENCH=$3
 BASE=$REPO/tests/farm/base.json
 WORK=$(mktemp -d /tmp/knitfarm-local-test.XXXXXX)
 trap 'rm -rf "$WORK"' EXIT
@@ -82,4 +84,15 @@ awk -F, 'NR > 1 && $2 != "done" { exit 1 }' "$WORK/farm/index.csv" || fail "inde
 info=$(oiiotool --info "$WORK/farm/contact_sheet.png")
 # 2 x 2 tiles of 256 px with 6 px margins, each with 3 label lines of 16 px.
 grep -q '536 x  *632' <<<"$info" || fail "contact sheet size: $info"
-echo "PASS: local pool killed mid-render, resumed, collected"
+# knitbench generate --manifest: the same cases through the farm as through its own loop.
+"$KNITBENCH" generate -o "$WORK/bench_farm" --preset ci --count 2 --spp 2 --manifest -q
+"$KNITFARM" run "$WORK/bench_farm" -j 2 -q
+"$KNITFARM" status "$WORK/bench_farm" | grep -q "2 done, 0 running, 0 failed, 0 pending" || fail "knitbench's manifest did not run"
+"$KNITBENCH" generate -o "$WORK/bench_loop" --preset ci --count 2 --spp 2 -q
+for c in case_000 case_001; do
+  for f in photo.png mask.png truth.json truth_overlay.png scene.json; do
+    cmp "$WORK/bench_farm/$c/$f" "$WORK/bench_loop/$c/$f" || fail "$c/$f differs between the farm and knitbench's loop"
+  done
+done
+
+echo "PASS: local pool killed mid-render, resumed, collected; knitbench's manifest as its loop"
