@@ -248,4 +248,11 @@ TEST(FarmManifest, BadLinesAreNamed) {
   }
   std::ofstream(dir / "jobs.jsonl") << "{\"id\":\"a\",\"command\":[\"true\"],\"outputs\":[\"../../etc/passwd\"]}\n";
   EXPECT_THROW(readManifest(dir), InputError);
+  std::ofstream(dir / "jobs.jsonl") << "{\"id\":\"a\",\"command\":[\"true\"],\"outputs\":[\"x\"]}\n\n{\"id\": \"b\",, }\n";
+  try {
+    readManifest(dir);
+    FAIL() << "a broken line was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("jobs.jsonl: line 3, column 12"), std::string::npos) << e.what();
+  }
 }

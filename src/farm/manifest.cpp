@@ -8,6 +8,8 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/json_object.h"
+#include "core/text_file.h"
 
 namespace knit::farm {
 namespace fs = std::filesystem;
@@ -89,8 +91,9 @@ Job jobFromJson(const json& j, const std::string& file, const std::string& where
 
 std::vector<Job> readManifest(const fs::path& farmDir) {
   const fs::path file = farmDir / kManifestName;
-  std::ifstream in(file);
-  if (!in) throw InputError(file.string(), "", "cannot open the job list (is this a farm directory written by knitfarm sweep?)");
+  if (!fs::exists(file)) throw InputError(file.string(), "", "no job list here (is this a farm directory written by knitfarm sweep?)");
+  // A job list of a million jobs is about 400 MB.
+  std::istringstream in(readTextFile(file, "job list", uint64_t(1) << 30));
   std::vector<Job> jobs;
   std::set<std::string> ids;
   int lineNo = 0;
@@ -100,9 +103,11 @@ std::vector<Job> readManifest(const fs::path& farmDir) {
     const std::string where = "line " + std::to_string(lineNo);
     json j;
     try {
-      j = json::parse(line);
-    } catch (const json::parse_error& e) {
-      throw InputError(file.string(), where, "expected one JSON object per line (byte " + std::to_string(e.byte) + ")");
+      j = parseJson(line, file.string());
+    } catch (const InputError& e) {
+      // The line's own "line 1, column C" becomes the file's "line N, column C".
+      const std::string& w = e.where();
+      throw InputError(file.string(), w.rfind("line 1, ", 0) == 0 ? where + w.substr(6) : where + ": " + w, e.expected());
     }
     Job job = jobFromJson(j, file.string(), where);
     if (!ids.insert(job.id).second) throw InputError(file.string(), where + ": /id", "duplicate job id '" + job.id + "'");

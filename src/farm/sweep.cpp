@@ -5,10 +5,11 @@
 #include <algorithm>
 #include <ctime>
 #include <fstream>
-#include <sstream>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/json_object.h"
+#include "core/text_file.h"
 #include "render/scene.h"
 #include "stitch/pattern.h"
 
@@ -43,14 +44,6 @@ std::vector<std::string> splitTopLevel(const std::string& s) {
   }
   out.push_back(cur);
   return out;
-}
-
-std::string readText(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file.string(), "", "cannot open the base scene");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
 }
 
 // A scene names yarn and pattern files relative to itself. The sweep's scenes live in
@@ -105,7 +98,7 @@ std::vector<Job> writeSweep(const SweepSpec& spec) {
   if (spec.vary.empty()) throw InputError("--vary", "", "expected at least one --vary KEY=V1,V2,...");
   // The base must be a valid scene on its own.
   (void)loadScene(spec.base);
-  json base = json::parse(readText(spec.base));
+  json base = parseJson(readTextFile(spec.base, "base scene"), spec.base.string());
   const fs::path baseDir = fs::absolute(spec.base).parent_path();
 
   size_t total = 1;
