@@ -24,6 +24,7 @@ add_subdirectory(src/render)
 add_subdirectory(src/analysis)
 add_subdirectory(src/evaluation)
 add_subdirectory(src/farm)
+add_subdirectory(src/neural)
 add_subdirectory(tools)
 
 if(KNIT_BUILD_TESTS)

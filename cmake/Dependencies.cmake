@@ -48,6 +48,22 @@ if(GLPK_INCLUDE_DIR AND GLPK_LIBRARY)
 endif()
 knit_require(GLPK libglpk-dev)
 
+# ONNX Runtime's C API (not packaged in bookworm): scripts/install-onnxruntime.sh puts the
+# PyPI wheel's library and trixie's header into /opt/onnxruntime.
+set(ONNXRUNTIME_ROOT "/opt/onnxruntime" CACHE PATH "ONNX Runtime prefix (include/, lib/)")
+find_path(ONNXRUNTIME_INCLUDE_DIR onnxruntime_c_api.h HINTS ${ONNXRUNTIME_ROOT}/include NO_DEFAULT_PATH)
+find_library(ONNXRUNTIME_LIBRARY NAMES onnxruntime HINTS ${ONNXRUNTIME_ROOT}/lib NO_DEFAULT_PATH)
+if(ONNXRUNTIME_INCLUDE_DIR AND ONNXRUNTIME_LIBRARY)
+  set(onnxruntime_FOUND TRUE)
+  add_library(onnxruntime::onnxruntime SHARED IMPORTED)
+  set_target_properties(onnxruntime::onnxruntime PROPERTIES
+    IMPORTED_LOCATION "${ONNXRUNTIME_LIBRARY}"
+    INTERFACE_INCLUDE_DIRECTORIES "${ONNXRUNTIME_INCLUDE_DIR}")
+endif()
+if(NOT onnxruntime_FOUND)
+  message(FATAL_ERROR "knitwear: ONNX Runtime not found in ${ONNXRUNTIME_ROOT}; run scripts/install-onnxruntime.sh (scripts/setup.sh does)")
+endif()
+
 find_package(nlohmann_json 3 CONFIG QUIET)
 knit_require(nlohmann_json nlohmann-json3-dev)
 

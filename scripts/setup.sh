@@ -19,6 +19,8 @@ PKGS=(
   nlohmann-json3-dev libcli11-dev
   slurm-wlm munge          # knitfarm's Slurm backend and its single-node test cluster
   fonts-dejavu-core        # labels of knitfarm's contact sheets
+  python3-onnx             # the test suite's ONNX decoders (tests/latent/make_decoders.py)
+  unzip                    # scripts/install-onnxruntime.sh
 )
 
 missing=()
@@ -28,15 +30,19 @@ for p in "${PKGS[@]}"; do
   fi
 done
 
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+HERE="$(cd "$(dirname "$0")" && pwd)"
+
 if [ ${#missing[@]} -eq 0 ]; then
   echo "setup: all ${#PKGS[@]} packages present"
+  $SUDO "$HERE/install-onnxruntime.sh"
   exit 0
 fi
 
-SUDO=""
-if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 echo "setup: installing ${missing[*]}"
 export DEBIAN_FRONTEND=noninteractive
 $SUDO apt-get update -qq
 $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+$SUDO "$HERE/install-onnxruntime.sh"
 echo "setup: done"

@@ -74,3 +74,16 @@ add_test(NAME farm_slurm_kill_resume
 set_tests_properties(farm_local_kill_resume farm_slurm_kill_resume PROPERTIES TIMEOUT 600)
 set_tests_properties(farm_slurm_kill_resume PROPERTIES SKIP_RETURN_CODE 77 RESOURCE_LOCK slurm_cluster)
 add_dependencies(farm_test knitfarm knitfarm-task knitrender knitbench)
+
+# knitlatent: decoders exported to ONNX by Debian's python3-onnx (a fixture run before the tests).
+set(LATENT_MODELS_DIR ${CMAKE_CURRENT_BINARY_DIR}/latent_models)
+add_test(NAME latent_models COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/latent/make_decoders.py ${LATENT_MODELS_DIR})
+set_tests_properties(latent_models PROPERTIES FIXTURES_SETUP latent_models)
+add_executable(latent_test latent_test.cpp)
+target_link_libraries(latent_test PRIVATE knit_neural GTest::gtest_main)
+target_compile_definitions(latent_test PRIVATE LATENT_MODELS_DIR="${LATENT_MODELS_DIR}")
+gtest_discover_tests(latent_test WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR} DISCOVERY_TIMEOUT 60
+                     PROPERTIES FIXTURES_REQUIRED latent_models)
+add_test(NAME latent_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/latent/cli_test.sh $<TARGET_FILE:knitlatent> ${LATENT_MODELS_DIR})
+set_tests_properties(latent_cli PROPERTIES FIXTURES_REQUIRED latent_models)
+add_dependencies(latent_test knitlatent)

@@ -24,3 +24,6 @@ target_link_libraries(knitfarm PRIVATE knit_farm knit_cli CLI11::CLI11)
 add_executable(knitfarm-task knitfarm_task.cpp)
 target_link_libraries(knitfarm-task PRIVATE knit_farm_run CLI11::CLI11)
 add_dependencies(knitfarm knitfarm-task)
+
+add_executable(knitlatent knitlatent.cpp)
+target_link_libraries(knitlatent PRIVATE knit_neural knit_chart knit_cli CLI11::CLI11)

@@ -1,0 +1,321 @@
+#include "neural/shapley.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+
+#include "core/random.h"
+
+namespace knit {
+namespace {
+
+double change(const float* a, const float* b, size_t k, OutputNorm norm) {
+  double s = 0;
+  if (norm == OutputNorm::L1) {
+    for (size_t o = 0; o < k; ++o) s += std::fabs(double(a[o]) - double(b[o]));
+    return s;
+  }
+  for (size_t o = 0; o < k; ++o) {
+    const double d = double(a[o]) - double(b[o]);
+    s += d * d;
+  }
+  return std::sqrt(s);
+}
+
+// Running mean and sum of squared deviations (Welford).
+struct Running {
+  uint64_t count = 0;
+  double mean = 0, m2 = 0;
+  void add(double x) {
+    ++count;
+    const double d = x - mean;
+    mean += d / double(count);
+    m2 += d * (x - mean);
+  }
+  double variance() const { return count > 1 ? m2 / double(count - 1) : 0; }
+};
+
+// The decoder's calls, counted and batched.
+struct Evaluator {
+  const BatchDecoder& d;
+  uint64_t evaluations = 0;
+  void run(const std::vector<float>& in, size_t count, std::vector<float>& out) {
+    out.resize(count * d.outputs);
+    if (count) d.run(in.data(), count, out.data());
+    evaluations += count;
+  }
+};
+
+void finish(ShapleyResult& r, std::chrono::steady_clock::time_point t0) {
+  const size_t n = r.values.size();
+  r.order.resize(n);
+  std::iota(r.order.begin(), r.order.end(), 0);
+  std::stable_sort(r.order.begin(), r.order.end(), [&](int a, int b) { return r.values[a] > r.values[b]; });
+  const double total = std::accumulate(r.values.begin(), r.values.end(), 0.0);
+  r.cumulative.resize(n);
+  double run = 0;
+  for (size_t k = 0; k < n; ++k) {
+    run += r.values[r.order[k]];
+    r.cumulative[k] = total > 0 ? run / total : double(k + 1) / double(n);
+  }
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void report(const ShapleyOptions& o, double fraction) {
+  if (o.progress && !o.progress("shapley", std::clamp(fraction, 0.0, 1.0))) throw Cancelled{};
+}
+
+// ---------------------------------------------------------------------------------------
+// Eq. 2 summed over every coalition: the decoder at all 2^n masks of each latent vector, then
+// every pair (M, M + i) weighted by |M|!(n-|M|-1)!/n!.
+ShapleyResult exact(const BatchDecoder& dec, const std::vector<float>& z, size_t m, const ShapleyOptions& opt) {
+  const size_t n = dec.n;
+  if (n > 20) throw std::invalid_argument("exact Shapley values enumerate 2^n coalitions: n = " + std::to_string(n) +
+                                          " is beyond 20; use --method permutation or stratified");
+  const size_t masks = size_t(1) << n;
+  if (double(masks) * double(dec.outputs) * 4 > double(1u << 30))
+    throw std::invalid_argument("exact Shapley values keep 2^n x outputs = " + std::to_string(masks * dec.outputs) +
+                                " floats per latent vector, beyond 1 GiB; use a sampling method");
+  // w(s) = s!(n-s-1)!/n! = 1 / (n C(n-1, s)).
+  std::vector<double> w(n);
+  for (size_t s = 0; s < n; ++s) {
+    double c = 1;
+    for (size_t k = 1; k <= s; ++k) c = c * double(n - 1 - s + k) / double(k);
+    w[s] = 1.0 / (double(n) * c);
+  }
+  Evaluator ev{dec};
+  ShapleyResult r;
+  r.values.assign(n, 0.0);
+  r.standardErrors.assign(n, 0.0);
+  std::vector<float> all(masks * dec.outputs), in, out;
+  const size_t chunk = std::max<size_t>(1, opt.batch);
+  for (size_t k = 0; k < m; ++k) {
+    const float* zk = z.data() + k * n;
+    for (size_t start = 0; start < masks; start += chunk) {
+      const size_t count = std::min(chunk, masks - start);
+      in.assign(count * n, 0.0f);
+      for (size_t c = 0; c < count; ++c)
+        for (size_t j = 0; j < n; ++j)
+          if (((start + c) >> j) & 1) in[c * n + j] = zk[j];
+      ev.run(in, count, out);
+      std::copy(out.begin(), out.end(), all.begin() + std::ptrdiff_t(start * dec.outputs));
+    }
+    for (size_t mask = 0; mask < masks; ++mask) {
+      const double ws = w[size_t(__builtin_popcountll(mask))];
+      for (size_t i = 0; i < n; ++i)
+        if (!((mask >> i) & 1))
+          r.values[i] += ws * change(&all[(mask | (size_t(1) << i)) * dec.outputs], &all[mask * dec.outputs], dec.outputs, opt.norm);
+    }
+    report(opt, double(k + 1) / double(m));
+  }
+  for (auto& v : r.values) v /= double(m);
+  r.evaluations = ev.evaluations;
+  return r;
+}
+
+// ---------------------------------------------------------------------------------------
+// The stopping rule shared by the sampling methods: every standard error at most the share
+// of the largest value, once every latent vector was used; or the budget is spent.
+struct Stop {
+  const ShapleyOptions& o;
+  size_t m;
+  bool done(const std::vector<double>& values, const std::vector<double>& errors, uint64_t samples, uint64_t evaluations,
+            bool& converged) const {
+    const double top = *std::max_element(values.begin(), values.end());
+    const double worst = *std::max_element(errors.begin(), errors.end());
+    const double target = o.relativeError * top;
+    const bool covered = samples >= m;
+    // Fraction done: the error falls as 1/sqrt(samples), so (target / error)^2 of the work is done.
+    double f = worst > 0 ? (target / worst) * (target / worst) : 1.0;
+    if (!covered) f = std::min(f, double(samples) / double(m));
+    if (o.maxEvaluations) f = std::max(f, double(evaluations) / double(o.maxEvaluations));
+    report(o, f);
+    converged = covered && worst <= target;
+    return converged || (o.maxEvaluations && evaluations >= o.maxEvaluations);
+  }
+};
+
+// Permutation sampling (Castro et al. 2009) in antithetic pairs: an order and its reverse give
+// every dimension two marginal contributions whose errors are negatively correlated. A chain of
+// n decoder calls (the empty coalition is decoded once) gives all n contributions of an order.
+ShapleyResult permutation(const BatchDecoder& dec, const std::vector<float>& z, size_t m, const ShapleyOptions& opt) {
+  const size_t n = dec.n;
+  Evaluator ev{dec};
+  std::vector<float> in(n, 0.0f), out, d0;
+  ev.run(in, 1, d0);  // d(0): the baseline
+  std::vector<Running> acc(n);
+  Rng rng(opt.seed, 0x5348);
+  const size_t pairsPerRound = std::max<size_t>(1, opt.batch / (2 * n));
+  std::vector<int> perm(n);
+  std::vector<double> values(n), errors(n);
+  std::vector<std::vector<int>> orders;
+  std::vector<size_t> latentOf;
+  uint64_t pairs = 0;
+  const Stop stop{opt, m};
+  for (bool converged = false;;) {
+    // Build the round's chains: for pair p, its order and the reverse.
+    orders.clear();
+    latentOf.clear();
+    for (size_t p = 0; p < pairsPerRound; ++p) {
+      std::iota(perm.begin(), perm.end(), 0);
+      for (size_t a = n; a-- > 1;) std::swap(perm[a], perm[size_t(rng.uniformInt(0, int(a)))]);
+      orders.push_back(perm);
+      orders.emplace_back(perm.rbegin(), perm.rend());
+      latentOf.push_back(size_t((pairs + p) % m));
+    }
+    in.assign(orders.size() * n * n, 0.0f);
+    for (size_t c = 0; c < orders.size(); ++c) {
+      const float* zk = z.data() + latentOf[c / 2] * n;
+      float* chain = in.data() + c * n * n;
+      for (size_t t = 0; t < n; ++t) {
+        if (t) std::copy(chain + (t - 1) * n, chain + t * n, chain + t * n);
+        chain[t * n + size_t(orders[c][t])] = zk[orders[c][t]];
+      }
+    }
+    ev.run(in, orders.size() * n, out);
+    std::vector<double> delta(2 * n);
+    for (size_t p = 0; p < pairsPerRound; ++p) {
+      for (size_t h = 0; h < 2; ++h) {
+        const size_t c = 2 * p + h;
+        const float* chain = out.data() + c * n * dec.outputs;
+        for (size_t t = 0; t < n; ++t) {
+          const float* before = t ? chain + (t - 1) * dec.outputs : d0.data();
+          delta[h * n + size_t(orders[c][t])] = change(chain + t * dec.outputs, before, dec.outputs, opt.norm);
+        }
+      }
+      for (size_t i = 0; i < n; ++i) acc[i].add(0.5 * (delta[i] + delta[n + i]));
+    }
+    pairs += pairsPerRound;
+    for (size_t i = 0; i < n; ++i) {
+      values[i] = acc[i].mean;
+      errors[i] = std::sqrt(acc[i].variance() / double(acc[i].count));
+    }
+    if (stop.done(values, errors, pairs, ev.evaluations, converged)) {
+      ShapleyResult r;
+      r.values = values;
+      r.standardErrors = errors;
+      r.evaluations = ev.evaluations;
+      r.converged = converged;
+      return r;
+    }
+  }
+}
+
+// Stratified by coalition size (Eq. 3: phi_i = 1/n sum_j E_j[...], Maleki et al. 2013): the
+// stratum (i, j) samples a random coalition of j other dimensions and a latent vector; after a
+// first round of a few samples each, every round gives the strata samples in proportion to
+// their standard deviation (Neyman allocation), which minimizes the variance of the sum.
+ShapleyResult stratified(const BatchDecoder& dec, const std::vector<float>& z, size_t m, const ShapleyOptions& opt) {
+  const size_t n = dec.n, strata = n * n;
+  Evaluator ev{dec};
+  std::vector<float> in(n, 0.0f), out, d0;
+  ev.run(in, 1, d0);
+  std::vector<Running> acc(strata);  // index i * n + j
+  Rng rng(opt.seed, 0x5354);
+  std::vector<double> values(n), errors(n);
+  std::vector<int> others(n);
+  uint64_t samples = 0, nextLatent = 0;
+  const Stop stop{opt, m};
+  const size_t perRound = std::max<size_t>(strata, opt.batch / 2);
+  std::vector<size_t> alloc(strata, 4);  // first round: 4 samples a stratum
+  for (bool converged = false;;) {
+    // Inputs: for each sample, z_S and z_{S+i} (j = 0 uses the decoded baseline for z_S).
+    std::vector<std::pair<size_t, size_t>> job;  // (stratum, row of z_{S+i}); z_S is the row before
+    in.clear();
+    for (size_t s = 0; s < strata; ++s) {
+      const size_t i = s / n, j = s % n;
+      for (size_t k = 0; k < alloc[s]; ++k) {
+        const float* zk = z.data() + size_t(nextLatent++ % m) * n;
+        // A random j-subset of the other dimensions: a partial Fisher-Yates shuffle.
+        size_t c = 0;
+        for (size_t d = 0; d < n; ++d)
+          if (d != i) others[c++] = int(d);
+        for (size_t a = 0; a < j; ++a) std::swap(others[a], others[a + size_t(rng.uniformInt(0, int(n - 2 - a)))]);
+        const size_t row = in.size() / n;
+        in.resize(in.size() + 2 * n, 0.0f);
+        float* without = in.data() + row * n;
+        for (size_t a = 0; a < j; ++a) without[others[a]] = zk[others[a]];
+        float* with = without + n;
+        std::copy(without, without + n, with);
+        with[i] = zk[i];
+        job.emplace_back(s, row + 1);
+      }
+    }
+    ev.run(in, in.size() / n, out);
+    for (const auto& [s, row] : job) {
+      const size_t j = s % n;
+      const float* before = j == 0 ? d0.data() : out.data() + (row - 1) * dec.outputs;
+      acc[s].add(change(out.data() + row * dec.outputs, before, dec.outputs, opt.norm));
+    }
+    samples += job.size();
+    // phi_i = 1/n sum_j mean_ij, Var = 1/n^2 sum_j s_ij^2 / c_ij.
+    for (size_t i = 0; i < n; ++i) {
+      double v = 0, var = 0;
+      for (size_t j = 0; j < n; ++j) {
+        const Running& a = acc[i * n + j];
+        v += a.mean;
+        var += a.variance() / double(std::max<uint64_t>(a.count, 1));
+      }
+      values[i] = v / double(n);
+      errors[i] = std::sqrt(var) / double(n);
+    }
+    if (stop.done(values, errors, samples, ev.evaluations, converged)) {
+      ShapleyResult r;
+      r.values = values;
+      r.standardErrors = errors;
+      r.evaluations = ev.evaluations;
+      r.converged = converged;
+      return r;
+    }
+    // Neyman allocation of the next round: in proportion to each stratum's standard deviation.
+    std::vector<double> sd(strata);
+    double total = 0;
+    for (size_t s = 0; s < strata; ++s) total += sd[s] = std::sqrt(acc[s].variance());
+    std::fill(alloc.begin(), alloc.end(), 0);
+    if (total <= 0) {
+      std::fill(alloc.begin(), alloc.end(), 1);
+      continue;
+    }
+    size_t given = 0;
+    std::vector<std::pair<double, size_t>> rest;
+    for (size_t s = 0; s < strata; ++s) {
+      const double share = double(perRound) * sd[s] / total;
+      alloc[s] = size_t(share);
+      given += alloc[s];
+      rest.emplace_back(share - double(alloc[s]), s);
+    }
+    std::sort(rest.rbegin(), rest.rend());
+    for (size_t k = 0; given < perRound && k < rest.size(); ++k, ++given) ++alloc[rest[k].second];
+  }
+}
+}  // namespace
+
+const char* methodName(ShapleyMethod m) {
+  switch (m) {
+    case ShapleyMethod::Exact: return "exact";
+    case ShapleyMethod::Permutation: return "permutation";
+    case ShapleyMethod::Stratified: return "stratified";
+  }
+  return "?";
+}
+
+ShapleyResult shapleyValues(const BatchDecoder& decoder, const std::vector<float>& latents, size_t m, const ShapleyOptions& options) {
+  if (decoder.n == 0 || m == 0 || latents.size() != m * decoder.n)
+    throw std::invalid_argument("shapleyValues: expected m x n latent values");
+  const auto t0 = std::chrono::steady_clock::now();
+  ShapleyResult r = options.method == ShapleyMethod::Exact       ? exact(decoder, latents, m, options)
+                    : options.method == ShapleyMethod::Stratified ? stratified(decoder, latents, m, options)
+                                                                  : permutation(decoder, latents, m, options);
+  finish(r, t0);
+  return r;
+}
+
+size_t dimensionsCovering(const ShapleyResult& r, double share) {
+  for (size_t k = 0; k < r.cumulative.size(); ++k)
+    if (r.cumulative[k] >= share - 1e-12) return k + 1;
+  return r.cumulative.size();
+}
+
+}  // namespace knit

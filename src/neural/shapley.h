@@ -1,0 +1,68 @@
+// Shapley values of the latent dimensions of an encoder-decoder, with the decoder as the
+// coalition function (Trunz et al. 2022, Sec. 3.3, Eq. 2): a dimension outside the coalition
+// is set to the baseline 0, a dimension's contribution to a coalition S is the absolute
+// change of the decoder's output when it joins, |d(z_{S+i}) - d(z_S)| summed over the output
+// components (or its Euclidean norm), and the value averages it over m example latents z:
+//   phi_i = 1/m sum_z sum_{S subset of N\{i}} |S|!(n-|S|-1)!/n! * |d(z_{S+i}) - d(z_S)|.
+// The ordering by phi, its cumulative share and the k that covers a share choose how many
+// dimensions to keep (Algorithm 1).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "core/progress.h"
+
+namespace knit {
+
+/// A decoder run on a batch: `z` holds count x n latent values, `out` receives count x outputs.
+struct BatchDecoder {
+  size_t n = 0, outputs = 0;
+  std::function<void(const float* z, size_t count, float* out)> run;
+};
+
+enum class ShapleyMethod {
+  Exact,        ///< every coalition: 2^n decoder evaluations per latent (n <= 20)
+  Permutation,  ///< random orders in antithetic pairs (an order and its reverse): n evaluations an order
+  Stratified,   ///< by coalition size (Eq. 3; Maleki et al. 2013), Neyman allocation: 2 evaluations a sample
+};
+
+/// How the change of the output is measured: the seed's componentwise absolute values summed
+/// (L1), or the Euclidean norm (L2, the norm under which Theorem 1 orders by singular values).
+enum class OutputNorm { L1, L2 };
+
+struct ShapleyOptions {
+  ShapleyMethod method = ShapleyMethod::Permutation;
+  OutputNorm norm = OutputNorm::L1;
+  uint64_t seed = 1;
+  /// Sampling stops when every value's standard error is at most this share of the largest
+  /// value (after a first pass over every latent vector)...
+  double relativeError = 0.01;
+  /// ...or after this many decoder evaluations (0: no limit).
+  uint64_t maxEvaluations = 0;
+  size_t batch = 4096;  ///< latents per decoder call
+  ProgressFn progress;  ///< stage "shapley", fraction of the budget or of the error target
+};
+
+struct ShapleyResult {
+  std::vector<double> values, standardErrors;  ///< per latent dimension (errors 0 for exact)
+  std::vector<int> order;                      ///< dimensions by decreasing value
+  std::vector<double> cumulative;              ///< share of the total covered by the first k + 1 of the order
+  uint64_t evaluations = 0;                    ///< decoder evaluations (latent vectors decoded)
+  double seconds = 0;
+  bool converged = true;  ///< the error target was met (false: stopped by the budget)
+};
+
+/// Throws std::invalid_argument for an exact computation beyond n = 20 or more than 1 GiB of
+/// outputs per latent vector (2^n x outputs floats), knit::Cancelled when progress asks.
+ShapleyResult shapleyValues(const BatchDecoder& decoder, const std::vector<float>& latents, size_t m,
+                            const ShapleyOptions& options);
+
+/// The smallest k whose first k dimensions of the order cover `share` of the total.
+size_t dimensionsCovering(const ShapleyResult& r, double share);
+
+const char* methodName(ShapleyMethod m);
+
+}  // namespace knit

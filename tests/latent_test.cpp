@@ -1,0 +1,191 @@
+// knitlatent's pieces: ONNX Runtime runs the exported decoders as numpy computes them;
+// Theorem 1 of Trunz et al. 2022 (the Shapley order of a linear decoder's singular directions
+// is the order of its singular values, also when they are close or repeated) and its corollary
+// (the first k of the order give the best rank-k reconstruction, Eckart-Young-Mirsky); the
+// sampling estimators agree with the exact values within their stated errors.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <numeric>
+
+#include "core/error.h"
+#include "neural/latents.h"
+#include "neural/onnx_model.h"
+#include "neural/shapley.h"
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+using namespace knit;
+
+namespace {
+// Written by tests/latent/make_decoders.py (the CTest fixture latent_models).
+const fs::path kModels = LATENT_MODELS_DIR;
+
+json meta(const std::string& name) {
+  std::ifstream in(kModels / (name + ".json"));
+  return json::parse(in);
+}
+
+struct Case {
+  OnnxModel model;
+  LatentMatrix z;
+  BatchDecoder dec;
+  explicit Case(const std::string& name)
+      : model(kModels / (name + ".onnx"), 1), z(readLatents(kModels / (name + ".npy"))) {
+    dec = {z.cols, model.outputSize(), [this](const float* in, size_t count, float* out) { model.run(in, count, out); }};
+  }
+  ShapleyResult values(ShapleyMethod method, OutputNorm norm = OutputNorm::L2, double error = 0.01) {
+    ShapleyOptions o;
+    o.method = method;
+    o.norm = norm;
+    o.relativeError = error;
+    o.seed = 7;
+    return shapleyValues(dec, z.values, z.rows, o);
+  }
+};
+
+}  // namespace
+
+TEST(Onnx, DecodersRunAsNumpyComputesThem) {
+  for (const char* name : {"linear_distinct", "linear_close", "linear_repeated", "mlp"}) {
+    Case c(name);
+    const json ref = meta(name)["reference"];
+    std::vector<float> out(4 * c.model.outputSize());
+    c.model.run(c.z.values.data(), 4, out.data());
+    ASSERT_EQ(c.model.outputSize(), ref[0].size()) << name;
+    for (size_t r = 0; r < 4; ++r)
+      for (size_t o = 0; o < ref[r].size(); ++o) EXPECT_NEAR(out[r * ref[r].size() + o], ref[r][o].get<double>(), 1e-5) << name;
+  }
+}
+
+TEST(Onnx, AFileThatIsNotAModelIsBadInput) {
+  const fs::path f = fs::temp_directory_path() / "knit_not_a_model.onnx";
+  std::ofstream(f) << "not a model";
+  EXPECT_THROW(OnnxModel m(f), InputError);
+  EXPECT_THROW(OnnxModel m(kModels / "missing.onnx"), InputError);
+}
+
+TEST(Theorem1, ShapleyOrderIsTheSingularValueOrder) {
+  // Exact values under the Euclidean norm of the output's change: with |z_i| = 1 they are
+  // sigma_i themselves, so the order is sigma's for distinct, close and repeated values.
+  for (const char* name : {"linear_distinct", "linear_close", "linear_repeated"}) {
+    Case c(name);
+    const auto sigma = meta(name)["sigma"].get<std::vector<double>>();
+    const ShapleyResult r = c.values(ShapleyMethod::Exact);
+    for (size_t i = 0; i < sigma.size(); ++i) EXPECT_NEAR(r.values[i], sigma[i], 1e-5 * sigma[i]) << name << " dim " << i;
+    // The order is sigma's; equal singular values (a tie) may come in either order.
+    for (size_t a = 0; a + 1 < r.order.size(); ++a) EXPECT_GE(sigma[r.order[a]], sigma[r.order[a + 1]]) << name;
+  }
+}
+
+TEST(Theorem1, TheFirstKOfTheOrderGiveTheBestRankKReconstruction) {
+  // Eckart-Young-Mirsky: among all k-subsets of the dimensions, the first k of the Shapley
+  // order reconstruct the decoded latents with the least squared error.
+  Case c("linear_distinct");
+  const size_t n = c.z.cols, m = c.z.rows, outs = c.model.outputSize();
+  const ShapleyResult r = c.values(ShapleyMethod::Exact);
+  std::vector<float> full(m * outs);
+  c.model.run(c.z.values.data(), m, full.data());
+  auto error = [&](unsigned mask) {
+    std::vector<float> in(c.z.values), out(m * outs);
+    for (size_t k = 0; k < m; ++k)
+      for (size_t j = 0; j < n; ++j)
+        if (!((mask >> j) & 1)) in[k * n + j] = 0;
+    c.model.run(in.data(), m, out.data());
+    double e = 0;
+    for (size_t i = 0; i < out.size(); ++i) e += double(out[i] - full[i]) * double(out[i] - full[i]);
+    return e;
+  };
+  for (size_t k = 1; k < n; ++k) {
+    unsigned top = 0;
+    for (size_t a = 0; a < k; ++a) top |= 1u << r.order[a];
+    const double best = error(top);
+    for (unsigned mask = 0; mask < (1u << n); ++mask)
+      if (size_t(__builtin_popcount(mask)) == k) {
+        EXPECT_GE(error(mask), best * (1 - 1e-5)) << "k = " << k << ", mask " << mask;
+      }
+  }
+}
+
+TEST(ShapleyEstimators, AgreeWithTheExactValuesWithinTheirErrors) {
+  // A nonlinear decoder (two tanh layers), n = 10, m = 24, the seed's L1 change.
+  Case c("mlp");
+  const ShapleyResult exact = c.values(ShapleyMethod::Exact, OutputNorm::L1);
+  EXPECT_EQ(exact.evaluations, uint64_t(c.z.rows) << c.z.cols);
+  for (ShapleyMethod method : {ShapleyMethod::Permutation, ShapleyMethod::Stratified}) {
+    const ShapleyResult est = c.values(method, OutputNorm::L1, 0.01);
+    EXPECT_TRUE(est.converged) << methodName(method);
+    const double top = *std::max_element(est.values.begin(), est.values.end());
+    size_t within2 = 0;
+    for (size_t i = 0; i < exact.values.size(); ++i) {
+      // The stated error: at most 1 % of the largest value, and the truth within 4 of them.
+      EXPECT_LE(est.standardErrors[i], 0.01 * top) << methodName(method);
+      EXPECT_NEAR(est.values[i], exact.values[i], 4 * est.standardErrors[i]) << methodName(method) << " dim " << i;
+      within2 += std::fabs(est.values[i] - exact.values[i]) <= 2 * est.standardErrors[i];
+    }
+    // About 95 % should lie within 2 standard errors; the errors are not understated.
+    EXPECT_GE(within2, 7u) << methodName(method);
+  }
+}
+
+TEST(ShapleyEstimators, OrderCloseSingularValuesWithinTheirErrors) {
+  // Close singular values (1 % apart) with a sampling method: every adjacent pair the
+  // estimate orders differently from sigma must be within its errors of a tie.
+  Case c("linear_close");
+  const auto sigma = meta("linear_close")["sigma"].get<std::vector<double>>();
+  for (ShapleyMethod method : {ShapleyMethod::Permutation, ShapleyMethod::Stratified}) {
+    const ShapleyResult r = c.values(method, OutputNorm::L2, 0.002);
+    for (size_t a = 0; a + 1 < r.order.size(); ++a) {
+      const int i = r.order[a], j = r.order[a + 1];
+      if (sigma[i] < sigma[j]) {
+        EXPECT_LE(r.values[i] - r.values[j], 2 * std::hypot(r.standardErrors[i], r.standardErrors[j])) << methodName(method);
+      }
+    }
+  }
+}
+
+TEST(ShapleyEstimators, StopAtTheBudget) {
+  Case c("mlp");
+  ShapleyOptions o;
+  o.method = ShapleyMethod::Permutation;
+  o.relativeError = 1e-6;
+  o.maxEvaluations = 5000;
+  o.batch = 1000;
+  const ShapleyResult r = shapleyValues(c.dec, c.z.values, c.z.rows, o);
+  EXPECT_FALSE(r.converged);
+  EXPECT_GE(r.evaluations, 5000u);
+  EXPECT_LT(r.evaluations, 5000u + 1001u);  // at most one round past the budget
+}
+
+TEST(ShapleyEstimators, ExactRefusesBeyondTwentyDimensions) {
+  BatchDecoder d{21, 1, [](const float*, size_t count, float* out) { std::fill(out, out + count, 0.0f); }};
+  ShapleyOptions o;
+  o.method = ShapleyMethod::Exact;
+  EXPECT_THROW(shapleyValues(d, std::vector<float>(21, 1.0f), 1, o), std::invalid_argument);
+}
+
+TEST(Latents, NpyRoundTripAndBadFiles) {
+  LatentMatrix m;
+  m.rows = 3;
+  m.cols = 2;
+  m.values = {1, 2, 3, 4, 5, 6};
+  const fs::path f = fs::temp_directory_path() / "knit_latents_test.npy";
+  writeNpy(f, m);
+  const LatentMatrix back = readLatents(f);
+  EXPECT_EQ(back.rows, 3u);
+  EXPECT_EQ(back.cols, 2u);
+  EXPECT_EQ(back.values, m.values);
+  m.values[4] = NAN;
+  writeNpy(f, m);
+  try {
+    readLatents(f);
+    FAIL() << "a NaN was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("row 2, column 0"), std::string::npos) << e.what();
+  }
+  std::ofstream(f) << "plain text";
+  EXPECT_THROW(readLatents(f), InputError);
+}
