@@ -80,7 +80,7 @@ set(LATENT_MODELS_DIR ${CMAKE_CURRENT_BINARY_DIR}/latent_models)
 add_test(NAME latent_models COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/latent/make_decoders.py ${LATENT_MODELS_DIR})
 set_tests_properties(latent_models PROPERTIES FIXTURES_SETUP latent_models)
 add_executable(latent_test latent_test.cpp)
-target_link_libraries(latent_test PRIVATE knit_neural GTest::gtest_main)
+target_link_libraries(latent_test PRIVATE knit_neural knit_render GTest::gtest_main)
 target_compile_definitions(latent_test PRIVATE LATENT_MODELS_DIR="${LATENT_MODELS_DIR}")
 gtest_discover_tests(latent_test WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR} DISCOVERY_TIMEOUT 60
                      PROPERTIES FIXTURES_REQUIRED latent_models)

@@ -15,6 +15,7 @@
 #include "neural/latents.h"
 #include "neural/onnx_model.h"
 #include "neural/shapley.h"
+#include "render/image_io.h"
 
 namespace fs = std::filesystem;
 using json = nlohmann::json;
@@ -188,4 +189,19 @@ TEST(Latents, NpyRoundTripAndBadFiles) {
   }
   std::ofstream(f) << "plain text";
   EXPECT_THROW(readLatents(f), InputError);
+}
+
+TEST(Latents, AnExrHoldsOneVectorPerRow) {
+  // A float EXR written as knitrender writes its images: width n, height m, the first channel.
+  Film film;
+  film.width = 4;
+  film.height = 3;
+  film.pixels.resize(12);
+  for (int i = 0; i < 12; ++i) film.pixels[size_t(i)] = {float(i) - 5.5f, 0.0f, 1.0f};
+  const fs::path f = fs::temp_directory_path() / "knit_latents_test.exr";
+  writeExr(f, film, {});
+  const LatentMatrix m = readLatents(f);
+  ASSERT_EQ(m.rows, 3u);
+  ASSERT_EQ(m.cols, 4u);
+  for (size_t i = 0; i < 12; ++i) EXPECT_EQ(m.values[i], float(i) - 5.5f);
 }

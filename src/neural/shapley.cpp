@@ -137,6 +137,15 @@ struct Stop {
   }
 };
 
+ShapleyResult sampled(const std::vector<double>& values, const std::vector<double>& errors, uint64_t evaluations, bool converged) {
+  ShapleyResult r;
+  r.values = values;
+  r.standardErrors = errors;
+  r.evaluations = evaluations;
+  r.converged = converged;
+  return r;
+}
+
 // Permutation sampling (Castro et al. 2009) in antithetic pairs: an order and its reverse give
 // every dimension two marginal contributions whose errors are negatively correlated. A chain of
 // n decoder calls (the empty coalition is decoded once) gives all n contributions of an order.
@@ -192,14 +201,7 @@ ShapleyResult permutation(const BatchDecoder& dec, const std::vector<float>& z, 
       values[i] = acc[i].mean;
       errors[i] = std::sqrt(acc[i].variance() / double(acc[i].count));
     }
-    if (stop.done(values, errors, pairs, ev.evaluations, converged)) {
-      ShapleyResult r;
-      r.values = values;
-      r.standardErrors = errors;
-      r.evaluations = ev.evaluations;
-      r.converged = converged;
-      return r;
-    }
+    if (stop.done(values, errors, pairs, ev.evaluations, converged)) return sampled(values, errors, ev.evaluations, converged);
   }
 }
 
@@ -261,14 +263,7 @@ ShapleyResult stratified(const BatchDecoder& dec, const std::vector<float>& z, s
       values[i] = v / double(n);
       errors[i] = std::sqrt(var) / double(n);
     }
-    if (stop.done(values, errors, samples, ev.evaluations, converged)) {
-      ShapleyResult r;
-      r.values = values;
-      r.standardErrors = errors;
-      r.evaluations = ev.evaluations;
-      r.converged = converged;
-      return r;
-    }
+    if (stop.done(values, errors, samples, ev.evaluations, converged)) return sampled(values, errors, ev.evaluations, converged);
     // Neyman allocation of the next round: in proportion to each stratum's standard deviation.
     std::vector<double> sd(strata);
     double total = 0;
