@@ -8,6 +8,8 @@
 
 #include "core/random.h"
 
+#include <tbb/parallel_for.h>
+
 namespace knit {
 namespace {
 
@@ -22,6 +24,19 @@ double change(const float* a, const float* b, size_t k, OutputNorm norm) {
     s += d * d;
   }
   return std::sqrt(s);
+}
+
+// The same in float arithmetic, which the compiler vectorizes: the exact method's inner loop
+// (n 2^n pairs per latent vector). A float sum of one output vector's terms is exact to about
+// 1e-7 of it, far below any estimator's error.
+double changeF(const float* a, const float* b, size_t k, OutputNorm norm) {
+  float s = 0;
+  if (norm == OutputNorm::L1) {
+    for (size_t o = 0; o < k; ++o) s += std::fabs(a[o] - b[o]);
+    return s;
+  }
+  for (size_t o = 0; o < k; ++o) s += (a[o] - b[o]) * (a[o] - b[o]);
+  return std::sqrt(double(s));
 }
 
 // Running mean and sum of squared deviations (Welford).
@@ -102,12 +117,21 @@ ShapleyResult exact(const BatchDecoder& dec, const std::vector<float>& z, size_t
       ev.run(in, count, out);
       std::copy(out.begin(), out.end(), all.begin() + std::ptrdiff_t(start * dec.outputs));
     }
-    for (size_t mask = 0; mask < masks; ++mask) {
-      const double ws = w[size_t(__builtin_popcountll(mask))];
-      for (size_t i = 0; i < n; ++i)
-        if (!((mask >> i) & 1))
-          r.values[i] += ws * change(&all[(mask | (size_t(1) << i)) * dec.outputs], &all[mask * dec.outputs], dec.outputs, opt.norm);
-    }
+    // Every pair (M, M + i), in fixed blocks of masks summed in block order, so that the
+    // result does not depend on the thread count.
+    const size_t blocks = std::min<size_t>(masks, 256), perBlock = (masks + blocks - 1) / blocks;
+    std::vector<double> partial(blocks * n, 0.0);
+    tbb::parallel_for(size_t(0), blocks, [&](size_t b) {
+      double* phi = partial.data() + b * n;
+      for (size_t mask = b * perBlock; mask < std::min(masks, (b + 1) * perBlock); ++mask) {
+        const double ws = w[size_t(__builtin_popcountll(mask))];
+        const float* base = &all[mask * dec.outputs];
+        for (size_t i = 0; i < n; ++i)
+          if (!((mask >> i) & 1)) phi[i] += ws * changeF(&all[(mask | (size_t(1) << i)) * dec.outputs], base, dec.outputs, opt.norm);
+      }
+    });
+    for (size_t b = 0; b < blocks; ++b)
+      for (size_t i = 0; i < n; ++i) r.values[i] += partial[b * n + i];
     report(opt, double(k + 1) / double(m));
   }
   for (auto& v : r.values) v /= double(m);
