@@ -92,10 +92,12 @@ for ((r = 1; r <= ROUNDS; ++r)); do
   if ((SLURM)); then
     sweep "$WORK/slurm$r"
     row "slurm --cpus-per-task 2" "$(timed "$KF" run "$WORK/slurm$r" --backend slurm --cpus-per-task 2 -q)" "$WORK/slurm$r"
+    sweep "$WORK/workers$r"
+    row "slurm --cpus-per-task 2 --workers 1" "$(timed "$KF" run "$WORK/workers$r" --backend slurm --cpus-per-task 2 --workers 1 -q)" "$WORK/workers$r"
     sweep "$WORK/group$r"
     row "slurm --cpus-per-task 2 --group $RENDERS" "$(timed "$KF" run "$WORK/group$r" --backend slurm --cpus-per-task 2 --group "$RENDERS" -q)" "$WORK/group$r"
     for f in "$WORK/pool$r"/renders/*.png; do
-      for other in slurm group; do
+      for other in slurm workers group; do
         cmp "$f" "$WORK/$other$r/renders/$(basename "$f")" || { echo "$(basename "$f") differs ($other)" >&2; exit 1; }
       done
     done
@@ -111,6 +113,8 @@ row2 "local pool -j 2 --threads 1" "$(timed "$KF" run "$WORK/pool2x" -j 2 --thre
 if ((SLURM)); then
   sweep "$WORK/slurm2x"
   row2 "slurm --cpus-per-task 1" "$(timed "$KF" run "$WORK/slurm2x" --backend slurm --cpus-per-task 1 -q)" "$WORK/slurm2x"
+  sweep "$WORK/workers2x"
+  row2 "slurm --cpus-per-task 1 --workers 2" "$(timed "$KF" run "$WORK/workers2x" --backend slurm --cpus-per-task 1 --workers 2 -q)" "$WORK/workers2x"
 fi
 "$KF" collect "$WORK/pool2x" -q
 awk -F, 'NR > 1 { s += $7; n++ } END { printf "mean render time (knit:render_time_s) %.2f s a job\n", s / n }' "$WORK/pool2x/index.csv"

@@ -43,7 +43,7 @@ json toJson(const Backend& b) {
   return {{"backend", b.name},          {"jobs", b.local.jobs},        {"threads", b.local.threads},
           {"retries", b.local.retries}, {"partition", b.slurm.partition}, {"time", b.slurm.time},
           {"mem", b.slurm.mem},         {"throttle", b.slurm.throttle}, {"cpus_per_task", b.slurm.cpusPerTask},
-          {"requeue", b.slurm.requeue}, {"group", b.slurm.group}};
+          {"requeue", b.slurm.requeue}, {"group", b.slurm.group}, {"workers", b.slurm.workers}};
 }
 
 Backend lastBackend(const fs::path& farmDir) {
@@ -63,6 +63,7 @@ Backend lastBackend(const fs::path& farmDir) {
     b.slurm.cpusPerTask = j.value("cpus_per_task", 1);
     b.slurm.requeue = j.value("requeue", false);
     b.slurm.group = j.value("group", 1);
+    b.slurm.workers = j.value("workers", 0);
   } catch (const json::exception&) {
   }
   return b;
@@ -134,6 +135,7 @@ int run(const fs::path& farmDir, const Backend& b, bool quiet) {
   const auto jobs = readManifest(farmDir);
   if (b.name != "local" && b.name != "slurm") throw InputError("--backend", b.name, "expected local or slurm");
   if (b.name == "slurm") checkSlurm(b.slurm);
+  if (b.slurm.workers > 0 && b.slurm.group > 1) throw InputError("--workers", std::to_string(b.slurm.workers), "expected either --workers or --group, not both");
   if (const long pool = runningPool(farmDir))
     throw InputError(farmDir.string(), "", "a local pool (pid " + std::to_string(pool) + ") runs this farm; wait for it or knitfarm cancel it");
 
@@ -240,6 +242,8 @@ int main(int argc, char** argv) {
     sub->add_option("--cpus-per-task", opt.slurm.cpusPerTask, "slurm: CPUs (and render threads) per task")->check(CLI::Range(1, 1024));
     sub->add_option("--group", opt.slurm.group, "slurm: jobs per array task, run one after the other (for jobs of a few seconds)")
         ->check(CLI::Range(1, 100000));
+    sub->add_option("--workers", opt.slurm.workers, "slurm: this many array tasks, each taking the next free job until none is left "
+                                                     "(instead of one task per job or --group)")->check(CLI::Range(0, 100000));
     sub->add_flag("--requeue", opt.slurm.requeue, "slurm: let Slurm requeue tasks after a node failure or preemption");
     sub->add_flag("!--no-wait", opt.wait, "slurm: submit and return instead of waiting for the tasks");
   };
@@ -303,6 +307,7 @@ int main(int argc, char** argv) {
     if (given("--cpus-per-task") || *rn) b.slurm.cpusPerTask = opt.slurm.cpusPerTask;
     if (given("--requeue") || *rn) b.slurm.requeue = opt.slurm.requeue;
     if (given("--group") || *rn) b.slurm.group = opt.slurm.group;
+    if (given("--workers") || *rn) b.slurm.workers = opt.slurm.workers;
     b.wait = opt.wait;
     return run(farmDir, b, quiet);
   });

@@ -100,13 +100,17 @@ std::vector<std::string> submitSlurm(const fs::path& farmDir, const std::vector<
 
   // The tasks of this submission: line t of its task file lists the manifest lines that
   // array task t (+ the chunk's offset) runs, `group` of them, one after the other.
-  const size_t group = size_t(std::max(1, options.group));
+  // With workers, the file has one line, the whole list, which every worker walks from its own
+  // start, taking what no other has taken.
+  const size_t group = options.workers > 0 ? indices.size() : size_t(std::max(1, options.group));
   std::ostringstream lines;
   size_t taskCount = 0;
-  for (size_t i = 0; i < indices.size(); i += group, ++taskCount) {
-    for (size_t k = i; k < std::min(indices.size(), i + group); ++k) lines << (k > i ? "," : "") << indices[k];
-    lines << '\n';
-  }
+  for (size_t i = 0; i < indices.size(); i += group, ++taskCount)
+    lines << arrayRanges(std::vector<size_t>(indices.begin() + std::ptrdiff_t(i),
+                                             indices.begin() + std::ptrdiff_t(std::min(indices.size(), i + group))))
+          << '\n';
+  const size_t workers = options.workers > 0 ? std::min(indices.size(), size_t(options.workers)) : 0;
+  if (workers) taskCount = workers;
   const std::string stamp = std::to_string(std::time(nullptr)) + "-" + std::to_string(::getpid());
   const fs::path taskFile = dir / "slurm" / ("tasks-" + stamp + ".txt");
   writeFileAtomically(taskFile, lines.str());
@@ -115,13 +119,17 @@ std::vector<std::string> submitSlurm(const fs::path& farmDir, const std::vector<
   const fs::path script = dir / "slurm" / "task.sh";
   std::ostringstream sh;
   sh << "#!/bin/bash\n"
-     << "# A Slurm array task runs the jobs of jobs.jsonl on line (task id + offset) of its task file\n"
+     << "# A Slurm array task runs the jobs of jobs.jsonl on line (task id + offset) of its task file;\n"
+     << "# with workers, every task walks line 1 and takes the jobs no other has taken\n"
      << "# (written by knitfarm run --backend slurm).\n"
      << "set -euo pipefail\n"
-     << "jobs=$(sed -n \"$((SLURM_ARRAY_TASK_ID + KNITFARM_OFFSET + 1))p\" \"$KNITFARM_TASKS\")\n"
-     << "exec " << quoted((selfDirectory() / "knitfarm-task").string()) << ' ' << quoted(dir.string())
-     << " --index \"$jobs\" --retries " << options.retries << " --threads \"${SLURM_CPUS_PER_TASK:-" << options.cpusPerTask
-     << "}\"\n";
+     << "task=$((SLURM_ARRAY_TASK_ID + KNITFARM_OFFSET))\n"
+     << "runner=(" << quoted((selfDirectory() / "knitfarm-task").string()) << ' ' << quoted(dir.string()) << " --retries "
+     << options.retries << " --threads \"${SLURM_CPUS_PER_TASK:-" << options.cpusPerTask << "}\")\n"
+     << "if [[ ${KNITFARM_WORKERS:-0} -gt 0 ]]; then\n"
+     << "  exec \"${runner[@]}\" --index \"$(sed -n 1p \"$KNITFARM_TASKS\")\" --worker \"$task\" --workers \"$KNITFARM_WORKERS\"\n"
+     << "fi\n"
+     << "exec \"${runner[@]}\" --index \"$(sed -n \"$((task + 1))p\" \"$KNITFARM_TASKS\")\"\n";
   writeFileAtomically(script, sh.str());
   ::chmod(script.c_str(), 0755);
 
@@ -136,7 +144,8 @@ std::vector<std::string> submitSlurm(const fs::path& farmDir, const std::vector<
     std::vector<std::string> argv = {"sbatch", "--parsable", "--array=" + array, "--job-name=" + jobName(dir),
                                      "--output=" + (dir / "logs" / "slurm-%A_%a.out").string(), "--chdir=" + dir.string(),
                                      "--cpus-per-task=" + std::to_string(options.cpusPerTask),
-                                     "--export=ALL,KNITFARM_OFFSET=" + std::to_string(offset) + ",KNITFARM_TASKS=" + taskFile.string()};
+                                     "--export=ALL,KNITFARM_OFFSET=" + std::to_string(offset) + ",KNITFARM_TASKS=" + taskFile.string() +
+                                         ",KNITFARM_WORKERS=" + std::to_string(workers)};
     if (!options.partition.empty()) argv.push_back("--partition=" + options.partition);
     if (!options.time.empty()) argv.push_back("--time=" + options.time);
     if (!options.mem.empty()) argv.push_back("--mem=" + options.mem);
@@ -147,8 +156,10 @@ std::vector<std::string> submitSlurm(const fs::path& farmDir, const std::vector<
     if (c.exitCode != 0 || id.empty() || !std::all_of(id.begin(), id.end(), ::isdigit))
       throw std::runtime_error("sbatch refused the array " + array + ": " + firstLine(c.err.empty() ? c.out : c.err));
     ids.push_back(id);
-    std::vector<size_t> jobs(indices.begin() + std::ptrdiff_t(offset * group),
-                             indices.begin() + std::ptrdiff_t(std::min(indices.size(), (offset + n) * group)));
+    const std::vector<size_t> jobs =
+        workers ? indices
+                : std::vector<size_t>(indices.begin() + std::ptrdiff_t(offset * group),
+                                      indices.begin() + std::ptrdiff_t(std::min(indices.size(), (offset + n) * group)));
     submissions += json({{"array", id}, {"offset", offset}, {"tasks", n}, {"jobs", arrayRanges(jobs)},
                          {"task_file", taskFile.filename().string()}, {"submitted", std::time(nullptr)}}).dump() + "\n";
   }

@@ -19,6 +19,7 @@ struct SlurmOptions {
   bool requeue = false;    ///< --requeue: Slurm may requeue a task after a node failure or preemption
   int retries = 2;         ///< passed to each task
   int group = 1;           ///< jobs per array task, run one after the other (for short jobs)
+  int workers = 0;         ///< > 0: this many array tasks that each take the next free job until none is left
 };
 
 /// Checks that sbatch, squeue and a controller answer, and that the partition exists; throws
@@ -28,8 +29,8 @@ void checkSlurm(const SlurmOptions& options);
 /// "0-3,5,7-9" for sorted indices (an --array list).
 std::string arrayRanges(const std::vector<size_t>& sorted);
 
-/// Submits the jobs with these manifest indices, `group` to an array task; returns the array
-/// job ids. Writes FARMDIR/slurm/task.sh and the submission's task file (a line of manifest
+/// Submits the jobs with these manifest indices, `group` to an array task, or as `workers`
+/// array tasks that share them out (knitfarm-task --worker); returns the array job ids. Writes FARMDIR/slurm/task.sh and the submission's task file (a line of manifest
 /// indices per array task), and appends each array to FARMDIR/slurm/submissions.jsonl.
 std::vector<std::string> submitSlurm(const std::filesystem::path& farmDir, const std::vector<size_t>& indices,
                                      const SlurmOptions& options);

@@ -5,6 +5,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <ctime>
@@ -33,7 +34,23 @@ void appendLine(const fs::path& file, const std::string& line) {
 }  // namespace
 
 int runTask(const fs::path& farmDir, size_t index, const TaskOptions& options) {
+  return runTask(farmDir, readManifest(farmDir), index, options);
+}
+
+int runWorker(const fs::path& farmDir, const std::vector<size_t>& indices, size_t start, const TaskOptions& options) {
   const std::vector<Job> jobs = readManifest(farmDir);
+  TaskOptions o = options;
+  o.quietWhenBusy = true;
+  int worst = 0;
+  for (size_t k = 0; k < indices.size(); ++k) {
+    const int rc = runTask(farmDir, jobs, indices[(start + k) % indices.size()], o);
+    if (rc > 128) return rc;  // stopped: the rest waits for a resume
+    worst = std::max(worst, rc);
+  }
+  return worst;
+}
+
+int runTask(const fs::path& farmDir, const std::vector<Job>& jobs, size_t index, const TaskOptions& options) {
   if (index >= jobs.size())
     throw InputError((farmDir / kManifestName).string(), "--index",
                      "expected a job index below " + std::to_string(jobs.size()) + ", got " + std::to_string(index));
@@ -50,7 +67,7 @@ int runTask(const fs::path& farmDir, size_t index, const TaskOptions& options) {
     }
   } lock{::open(lockPath.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644)};
   if (lock.fd < 0 || ::flock(lock.fd, LOCK_EX | LOCK_NB) != 0) {
-    std::fprintf(stderr, "knitfarm: job %s is being run by another runner; leaving it\n", job.id.c_str());
+    if (!options.quietWhenBusy) std::fprintf(stderr, "knitfarm: job %s is being run by another runner; leaving it\n", job.id.c_str());
     return 0;
   }
 

@@ -105,4 +105,15 @@ grep -q "0 done, 0 running, 1 failed, 2 pending" <<<"$status" || fail "status af
 grep -q "^failed  0000 .*cancelled (SIGTERM)" <<<"$status" || fail "job 0000 does not show the cancel: $status"
 [[ -z $(find "$WORK/cancel" -name '.*tmp*') ]] || fail "cancel left temporaries"
 
+# --workers 2: two array tasks share the four jobs, each job runs once.
+"$KNITFARM" sweep "$BASE" --vary /integrator/seed=3,4,5,6 -o "$WORK/workers" -q
+"$KNITFARM" run "$WORK/workers" --backend slurm --workers 2 -q
+sed 's/.*"array":"\([0-9]*\)".*/\1/' "$WORK/workers/slurm/submissions.jsonl" >>"$WORK/arrays"
+"$KNITFARM" status "$WORK/workers" | grep -q "4 done, 0 running, 0 failed, 0 pending" || fail "workers: not every job done"
+for id in 0000 0001 0002 0003; do
+  grep -q '"attempts":1' "$WORK/workers/state/$id.json" || fail "workers: job $id ran more than once"
+done
+runners=$(grep -ho 'Slurm [0-9]*_[0-9]*' "$WORK"/workers/logs/*.log | sort -u | wc -l)
+[[ $runners == 2 ]] || fail "workers: the jobs were run by $runners array tasks, expected 2"
+
 echo "PASS: 2 of 4 Slurm tasks killed (scancel, kill -9), resumed, 8 outputs equal to the local pool's"
