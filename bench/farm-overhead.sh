@@ -56,17 +56,18 @@ for n in $TRIVIAL; do
   "$KF" status "$WORK/local$n" | grep -q "$n done" || { echo "local $n: not all done" >&2; exit 1; }
   awk -v n="$n" -v a="$t0" -v b="$t1" 'BEGIN { printf "local,%d,0,%.2f,%.4f\n", n, b - a, (b - a) / n }'
   if ((SLURM)); then
-    for group in 1 10; do
-      trivial_farm "$WORK/slurm$n-$group" "$n"
+    for mode in "--group 1" "--group 10" "--workers 2"; do
+      farm=$WORK/slurm$n-${mode// /}
+      trivial_farm "$farm" "$n"
       # submit_s: the whole `knitfarm run --no-wait` (checks, the done scan, sbatch); then the
       # wall time until the queue is empty.
-      t0=$(now); "$KF" run "$WORK/slurm$n-$group" --backend slurm --group "$group" --no-wait -q; t1=$(now)
+      t0=$(now); "$KF" run "$farm" --backend slurm $mode --no-wait -q; t1=$(now)
       while out=$(squeue -h -o %i) && [[ -n $out ]]; do sleep 0.1; done
       t2=$(now)
       submit=$(awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.2f", b - a }')
-      "$KF" status "$WORK/slurm$n-$group" | grep -q "$n done" || { echo "slurm $n: not all done" >&2; exit 1; }
-      awk -v n="$n" -v g="$group" -v a="$t0" -v s="$submit" -v c="$t2" \
-        'BEGIN { printf "slurm --group %d,%d,%.2f,%.2f,%.4f\n", g, n, s, c - a, (c - a) / n }'
+      "$KF" status "$farm" | grep -q "$n done" || { echo "slurm $n $mode: not all done" >&2; exit 1; }
+      awk -v n="$n" -v m="$mode" -v a="$t0" -v s="$submit" -v c="$t2" \
+        'BEGIN { printf "slurm %s,%d,%.2f,%.2f,%.4f\n", m, n, s, c - a, (c - a) / n }'
     done
   fi
 done
