@@ -460,3 +460,68 @@ TEST(Scan, ATypeMayHaveSeveralTemplatesAndItsMapIsTheirMaximum) {
   for (int i = 0; i < 11; ++i)
     for (int j = 0; j < 11; ++j) EXPECT_EQ(two.repeat.corrected.at(i, j), patch.at(i + 1, j + 1) == Stitch::Purl);
 }
+
+TEST(Scan, EveryStageStopsWhenAskedTo) {
+  cv::Mat img = cv::imread(kPhoto);
+  ASSERT_FALSE(img.empty());
+  cv::Mat f;
+  img.convertTo(f, CV_32FC3, 1.0 / 255);
+  // Template matching asks between windows (and between blocks of BBS's distances).
+  for (MatchMethod m : {MatchMethod::BBSg, MatchMethod::BBS, MatchMethod::SAD}) {
+    MatchOptions o;
+    o.method = m;
+    // BBS: yes between the first blocks of distances, no at the first window; SAD: no at once.
+    const int answers = m == MatchMethod::SAD ? 1 : 2;
+    int asked = 0;
+    o.progress = [&](double) { return ++asked < answers; };
+    EXPECT_THROW(likelihoodMap(f, kTemplates[0].rect, o), Cancelled) << matchMethodName(m);
+    EXPECT_EQ(asked, answers) << matchMethodName(m);
+  }
+  EXPECT_THROW(estimateAlignment(f, 30, {}, [] { return false; }), Cancelled);
+  // The ILPs: before each, and from GLPK's branch-and-bound callback while it runs.
+  // A map of noise, every pixel a variable: branch and bound has work to do.
+  cv::Mat noise(50, 60, CV_32F);
+  cv::randu(noise, 0, 1);
+  GridOptions g;
+  g.reduceCandidates = false;
+  int asked = 0;
+  g.keepGoing = [&] { return ++asked < 2; };
+  IlpStats st;
+  EXPECT_THROW(selectPoints(noise, cv::Rect(0, 0, noise.cols, noise.rows), StitchExtent{10, 8, 0.2, 0.2}, {}, 30, g, &st), Cancelled);
+  EXPECT_EQ(asked, 2);  // the first before the ILP, the second inside GLPK
+  std::vector<cv::Point2d> c;
+  const cv::Mat m = plantedMap(6, 8, 20, 16, {14, 12}, c, 2);
+  g.keepGoing = [] { return false; };
+  EXPECT_THROW(countAlongStrip(m, cv::Rect(0, 0, m.cols, m.rows), 0, 20, 36, 20, 6, 24, g), Cancelled);
+  // The whole scan, stopped in each of its stages in turn.
+  for (const char* stage : {"align", "match", "grid size", "grid"}) {
+    ScanOptions o;
+    o.progress = [&](const std::string& s, double) { return s != stage; };
+    EXPECT_THROW(scanPhoto(img, "photo.png", kTemplates, o), Cancelled) << stage;
+  }
+}
+
+TEST(Scan, APhotoWithoutStitchStructureOrWithIdenticalTemplatesFailsWithTheReason) {
+  // A flat grey photo was read as an 8 x 8 stockinette.
+  const cv::Mat flat(160, 160, CV_8UC3, cv::Scalar(128, 128, 128));
+  const std::vector<TemplateSpec> two = {{"knit", cv::Rect(10, 10, 40, 40)}, {"purl", cv::Rect(60, 10, 40, 40)}};
+  ScanResult r = scanPhoto(flat, "flat.png", two, ScanOptions{});
+  EXPECT_FALSE(r.ok());
+  EXPECT_NE(r.failure.find("the photo is flat"), std::string::npos) << r.failure;
+  // The same rectangle for both types gave an all-knit chart.
+  const cv::Mat photo = cv::imread(kPhoto);
+  r = scanPhoto(photo, "photo.png", {{"knit", kTemplates[0].rect}, {"purl", kTemplates[0].rect}}, ScanOptions{});
+  EXPECT_NE(r.failure.find("the templates of knit and purl show the same pixels"), std::string::npos) << r.failure;
+  // Two rectangles one period apart on a periodic texture show the same pixels too.
+  cv::Mat periodic(200, 200, CV_8UC3);
+  for (int y = 0; y < periodic.rows; ++y)
+    for (int x = 0; x < periodic.cols; ++x) {
+      const uint8_t v = uint8_t(128 + 100 * std::sin(2 * M_PI * (x % 40) / 40) * std::cos(2 * M_PI * (y % 40) / 40));
+      periodic.at<cv::Vec3b>(y, x) = cv::Vec3b(v, v, v);
+    }
+  ScanOptions noAlign;
+  noAlign.align = false;
+  r = scanPhoto(periodic, "periodic.png", {{"knit", cv::Rect(20, 20, 40, 40)}, {"purl", cv::Rect(60, 20, 40, 40)}}, noAlign);
+  EXPECT_NE(r.failure.find("show the same pixels"), std::string::npos) << r.failure;
+  EXPECT_TRUE(r.maps.empty());  // refused before any matching
+}

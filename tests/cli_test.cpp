@@ -9,13 +9,18 @@
 
 #include <array>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <string>
 #include <thread>
 #include <tuple>
 #include <vector>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "render/image_io.h"
 #include "render/scene.h"
@@ -608,4 +613,281 @@ TEST_F(Cli, KnitscanRejectsTemplateNumbersOutOfRange) {
     EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
   }
   EXPECT_FALSE(fs::exists(dir / "scan"));
+}
+
+// Exact numbers: every integer in its own type with a range, every float finite and in range;
+// a refusal names the key or option and the range, on one line, with exit 2.
+TEST_F(Cli, NumbersAreReadExactlyOrRefusedWithTheKeyAndTheRange) {
+  const std::string out = " -q -o " + (dir / "out.exr").string();
+  // 4294967360 = 2^32 + 64 rendered a 64 x 64 image.
+  expectRejected(replaced("\"resolution\": [64, 64]", "\"resolution\": [4294967360, 64]"),
+                 "/camera/resolution/0: expected a width in [1, 16384], got 4294967360");
+  expectRejected(replaced("\"stitches\": [6, 4]", "\"stitches\": [6, 18446744073709551615]"),
+                 "/objects/0/stitches/1: expected rows in [1, 400], got 18446744073709551615");
+  expectRejected(replaced("\"seed\": 5", "\"seed\": -1"), "/integrator/seed: expected an integer in [0, 18446744073709551615], got -1");
+  const fs::path s = write("tiny.json", tiny());
+  // Command-line integers: CLI11 clamped 64-bit values, read "010" as octal and "0x10" as hex,
+  // and wrapped -1 into an unsigned seed.
+  const std::vector<std::tuple<std::string, const char*, std::string>> cases = {
+      {s.string() + " --seed 99999999999999999999" + out, KNITRENDER_EXE,
+       "knitrender: --seed: expected an integer in [0, 18446744073709551615], got 99999999999999999999"},
+      {s.string() + " --seed -1" + out, KNITRENDER_EXE, "knitrender: --seed: expected an integer in [0, 18446744073709551615], got -1"},
+      {s.string() + " --spp 0x10" + out, KNITRENDER_EXE, "knitrender: --spp: expected an integer in [1, 1048576], got '0x10'"},
+      {s.string() + " --threads 4294967297" + out, KNITRENDER_EXE, "knitrender: --threads: expected an integer in [1, 1024], got 4294967297"},
+      {"sample --seed -1 -n 1 -o " + (dir / "sets").string(), KNITYARN_EXE,
+       "knityarn: --seed: expected an integer in [0, 18446744073709551615], got -1"},
+      {"sample --seed 18446744073709551616 -n 1 -o " + (dir / "sets").string(), KNITYARN_EXE,
+       "knityarn: --seed: expected an integer in [0, 18446744073709551615], got 18446744073709551616"},
+      {"sample -n 0x10 -o " + (dir / "sets").string(), KNITYARN_EXE, "knityarn: -n: expected an integer in [1, 1000000], got '0x10'"},
+      {"named seed --size 99999999999 4 -o " + (dir / "p.txt").string(), KNITPATTERN_EXE,
+       "knitpattern: --size: expected an integer in [1, 10000], got 99999999999"},
+      {"named seed --size 10000 10000 -o " + (dir / "p.txt").string(), KNITPATTERN_EXE,
+       "p.txt: --size: expected at most 16777216 stitches in all, got 10000 x 10000"},
+      {std::string(TEST_DATA_DIR) + "/knitscan/photo.png --templates knit:240,225,40,32 purl:120,225,40,32 --scale nan -o " +
+           (dir / "scan").string(), KNITSCAN_EXE, "knitscan: --scale: expected a finite number in [0.05, 4], got 'nan'"},
+      {std::string(TEST_DATA_DIR) + "/knitscan/photo.png --templates knit:240,225,40,32 purl:120,225,40,32 --ilp-time-limit inf -o " +
+           (dir / "scan").string(), KNITSCAN_EXE, "knitscan: --ilp-time-limit: expected a finite number in [0.1, 3600], got 'inf'"},
+      {"generate -o " + (dir / "bench").string() + " --seed -1", KNITBENCH_EXE,
+       "knitbench: --seed: expected an integer in [0, 18446744073709551615], got -1"},
+  };
+  for (const auto& [args, exe, want] : cases) {
+    Result r = run(args, exe);
+    EXPECT_EQ(r.code, 2) << args << "\n" << r.output;
+    EXPECT_NE(r.output.find(want), std::string::npos) << args << "\n" << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << args << "\n" << r.output;
+  }
+  // --length nan gave a two-vertex yarn; inf and values past the scene's 10 m are refused too.
+  const fs::path yarn = write("yarn.json", "{\"fibers_per_ply\": 4, \"seed\": 3}");
+  for (const char* length : {"nan", "inf", "-inf", "1e6", "0"}) {
+    Result r = run("generate " + yarn.string() + " --length " + length + " -o " + (dir / "y.bcc").string(), KNITYARN_EXE);
+    EXPECT_EQ(r.code, 2) << length << "\n" << r.output;
+    EXPECT_NE(r.output.find("knityarn: --length: expected a finite number in (0, 10000], got '" + std::string(length) + "'"),
+              std::string::npos) << r.output;
+  }
+  // A pattern casting on a billion stitches was accepted.
+  const fs::path pattern = write("p.instructions.txt", "Cast on 1000000000 sts.\nRow 1 (RS): k to end.\n");
+  expectOneLineRefusal(run("convert " + pattern.string() + " " + (dir / "p.txt").string(), KNITPATTERN_EXE), "cast on",
+                       pattern.string() + ": line 1, column 9", "expected a number of stitches to cast on in [1, 10000], got 1000000000");
+  EXPECT_FALSE(fs::exists(dir / "out.exr"));
+  EXPECT_FALSE(fs::exists(dir / "sets"));
+  EXPECT_FALSE(fs::exists(dir / "p.txt"));
+  EXPECT_FALSE(fs::exists(dir / "y.bcc"));
+  EXPECT_FALSE(fs::exists(dir / "scan"));
+  EXPECT_FALSE(fs::exists(dir / "bench"));
+  // Values at the ends of their ranges are taken as written: the full 64-bit seed (clamped to
+  // 2^63 - 1 before) and a decimal 010 (octal 8 before).
+  Result ok = run(s.string() + " -q --spp 010 --seed 18446744073709551615 -o " + (dir / "t.exr").string());
+  ASSERT_EQ(ok.code, 0) << ok.output;
+  EXPECT_EQ(knit::readImageAttribute(dir / "t.exr", "knit:seed"), "18446744073709551615");
+  EXPECT_EQ(knit::readImageAttribute(dir / "t.exr", "knit:spp"), "10");
+}
+
+namespace {
+/// Starts `cmd` through sh (exec'd, so the pid is the tool's), its output to /dev/null.
+pid_t spawn(const std::string& cmd) {
+  pid_t pid = fork();
+  if (pid == 0) {
+    execl("/bin/sh", "sh", "-c", ("exec " + cmd + " >/dev/null 2>&1").c_str(), (char*)nullptr);
+    _exit(127);
+  }
+  return pid;
+}
+/// The exit code of `pid` once it ends within `seconds` (-1 if killed by a signal), or -2
+/// when it did not (it is then killed); `took` gets the seconds waited.
+int waitExit(pid_t pid, double seconds, double* took = nullptr) {
+  const auto t0 = std::chrono::steady_clock::now();
+  int status = 0;
+  for (;;) {
+    if (waitpid(pid, &status, WNOHANG) == pid) break;
+    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (t > seconds) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      if (took) *took = t;
+      return -2;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  if (took) *took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+/// Waits up to `seconds` for `f` to exist.
+bool appears(const fs::path& f, double seconds) {
+  const auto t0 = std::chrono::steady_clock::now();
+  while (!fs::exists(f)) {
+    if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > seconds) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return true;
+}
+/// A pid that is no process now: a child that has exited and been reaped.
+pid_t deadPid() {
+  pid_t pid = fork();
+  if (pid == 0) _exit(0);
+  waitpid(pid, nullptr, 0);
+  return pid;
+}
+void makeOld(const fs::path& f) { fs::last_write_time(f, fs::file_time_type::clock::now() - std::chrono::minutes(5)); }
+}  // namespace
+
+TEST_F(Cli, StaleTemporariesOfDeadProcessesAreRemovedByTheNextRun) {
+  // A SIGKILL-ed render leaves its temporaries; the next render of the same outputs removes
+  // those of processes that are gone (and older than a minute), and only those.
+  const fs::path s = write("tiny.json", tiny());
+  const std::string dead = std::to_string(deadPid());
+  const std::string live = std::to_string(::getpid());
+  const std::vector<std::string> stale = {".t.tmp" + dead + ".exr", ".t.tmp" + dead + ".png"};
+  const std::vector<std::string> kept = {
+      ".t.tmp" + live + ".exr",     // a live process's
+      ".t.tmp" + dead + ".vdb",     // of an output this run does not write
+      ".u.tmp" + dead + ".exr",     // of another target
+      ".t.tmpx" + dead + ".exr",    // not a PID
+      ".t.tmp" + dead + "9.exr.bak" // not the pattern
+  };
+  for (const auto& n : stale) makeOld(write(n, "partial"));
+  for (const auto& n : kept) makeOld(write(n, "partial"));
+  const fs::path recent = write(".t.tmp" + std::to_string(deadPid()) + ".exr", "written a moment ago");  // dead, but not a minute old
+  Result r = run(s.string() + " -q --spp 1 -o " + (dir / "t.exr").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const auto& n : stale) EXPECT_FALSE(fs::exists(dir / n)) << n;
+  for (const auto& n : kept) EXPECT_TRUE(fs::exists(dir / n)) << n;
+  EXPECT_TRUE(fs::exists(recent));
+  EXPECT_TRUE(fs::exists(dir / "t.exr"));
+
+  // A killed export's temporary folder goes the same way.
+  fs::create_directories(dir / (".m.tmp" + dead) / "inner");
+  write(".m.tmp" + dead + "/S.vol", "partial");
+  makeOld(dir / (".m.tmp" + dead));
+  const fs::path sggx = write("sggx.json", replaced("\"voxel_size_mm\": 0.25", "\"voxel_size_mm\": 0.25, \"phase_function\": \"sggx\""));
+  Result m = run(sggx.string() + " -q --spp 1 -o " + (dir / "t.exr").string() + " --export-mitsuba " + (dir / "m").string());
+  ASSERT_EQ(m.code, 0) << m.output;
+  EXPECT_FALSE(fs::exists(dir / (".m.tmp" + dead)));
+  for (const char* f : {"sigma_t.vol", "S.vol", "scene.json"}) EXPECT_TRUE(fs::exists(dir / "m" / f)) << f;
+}
+
+TEST_F(Cli, AnInterruptedOrRefusedMitsubaExportLeavesNothing) {
+  // Refused up front (no fiber microflake in Mitsuba 3): it left an empty folder.
+  const fs::path s = write("tiny.json", tiny());
+  Result r = run(s.string() + " -q --spp 1 -o " + (dir / "t.exr").string() + " --export-mitsuba " + (dir / "m").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--export-mitsuba: Mitsuba 3 has no fiber microflake phase function"), std::string::npos) << r.output;
+  EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+  EXPECT_EQ(listing(dir), std::vector<std::string>{"tiny.json"});
+  // SIGINT during the render, after the export: its volumes were left in DIR.
+  const fs::path sggx = write("sggx.json", replaced("\"voxel_size_mm\": 0.25", "\"voxel_size_mm\": 0.25, \"phase_function\": \"sggx\""));
+  const pid_t pid = spawn(std::string(KNITRENDER_EXE) + " " + sggx.string() + " -q --spp 100000 -o " + (dir / "t.exr").string() +
+                          " --export-mitsuba " + (dir / "m").string());
+  const fs::path staged = dir / (".m.tmp" + std::to_string(pid)) / "scene.json", direct = dir / "m" / "scene.json";
+  const auto t0 = std::chrono::steady_clock::now();
+  while (!fs::exists(staged) && !fs::exists(direct) && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60))
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  kill(pid, SIGINT);
+  EXPECT_EQ(waitExit(pid, 30), 130);
+  EXPECT_EQ(listing(dir), (std::vector<std::string>{"sggx.json", "tiny.json"}));
+}
+
+TEST_F(Cli, UnwritableOutputsAreRefusedUpFrontNamingTheUsersPath) {
+  // They failed after the render, with exit 1, naming the temporary file.
+  const fs::path s = write("tiny.json", tiny());
+  const std::string q = s.string() + " -q --spp 1";
+  ASSERT_EQ(::symlink("loop", (dir / "loop").c_str()), 0);             // a folder that loops
+  ASSERT_EQ(::symlink("l2.exr", (dir / "l1.exr").c_str()), 0);         // an output that loops
+  ASSERT_EQ(::symlink("l1.exr", (dir / "l2.exr").c_str()), 0);
+  write("file", "");
+  const fs::path sggx = write("sggx.json", replaced("\"voxel_size_mm\": 0.25", "\"voxel_size_mm\": 0.25, \"phase_function\": \"sggx\""));
+  const std::string longName = std::string(300, 'a') + ".exr";
+  const std::string photo = std::string(TEST_DATA_DIR) + "/knitscan/photo.png --templates knit:240,225,40,32 purl:120,225,40,32 -q";
+  const std::vector<std::tuple<std::string, const char*, std::string>> cases = {
+      {q + " -o /proc/x.exr", KNITRENDER_EXE, "/proc/x.exr: -o: expected a writable folder, cannot create a file in '/proc'"},
+      {q + " -o " + (dir / "loop" / "x.exr").string(), KNITRENDER_EXE,
+       (dir / "loop" / "x.exr").string() + ": -o: expected a folder to write into, cannot reach"},
+      {q + " -o " + (dir / "l1.exr").string(), KNITRENDER_EXE, "l1.exr: -o: expected a file or a link to one, got a symbolic link that loops"},
+      {q + " -o " + (dir / longName).string(), KNITRENDER_EXE, longName + ": -o: expected a file name of at most 255 bytes, got 304"},
+      {q + " -o " + (dir / "file" / "x.exr").string(), KNITRENDER_EXE, "x.exr: -o: expected a folder to write into"},
+      {sggx.string() + " -q --spp 1 -o " + (dir / "t.exr").string() + " --export-mitsuba " + (dir / "file").string(), KNITRENDER_EXE,
+       "file: --export-mitsuba: expected an output folder, got a file"},
+      {"generate " + s.string() + " -o " + (dir / "loop" / "y.bcc").string(), KNITYARN_EXE, "y.bcc: -o: expected a folder to write into"},
+      {"named seed -o " + (dir / "loop" / "p.txt").string(), KNITPATTERN_EXE, "p.txt: output: expected a folder to write into"},
+      {photo + " -o /proc/scan", KNITSCAN_EXE, "/proc/scan: -o: expected a writable folder"},
+      {photo + " -o " + (dir / "file").string(), KNITSCAN_EXE, "file: -o: expected an output folder, got a file"},
+  };
+  for (const auto& [args, exe, want] : cases) {
+    Result r = run(args, exe);
+    EXPECT_EQ(r.code, 2) << args << "\n" << r.output;
+    EXPECT_NE(r.output.find(want), std::string::npos) << args << "\n" << r.output;
+    EXPECT_EQ(r.output.find(".tmp"), std::string::npos) << args << "\n" << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << args << "\n" << r.output;
+  }
+  // (Links that loop: the names alone, without following them.)
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  EXPECT_EQ(names, (std::vector<std::string>{"file", "l1.exr", "l2.exr", "loop", "sggx.json", "tiny.json"}));
+  // A name that fits but whose temporary would not (".NAME.tmpPID.exr" is longer) is written:
+  // the temporary's stem is shortened.
+  const std::string fits = std::string(250, 'b') + ".exr";
+  Result r = run(q + " -o " + (dir / fits).string());
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(dir / fits));
+  EXPECT_TRUE(fs::exists(dir / (std::string(250, 'b') + ".png")));
+}
+
+namespace {
+/// A 160 x 160 photo made by `pixel(x, y)` (grey level), written as PNG.
+template <class F>
+fs::path syntheticPhoto(const fs::path& file, F pixel) {
+  cv::Mat m(160, 160, CV_8UC3);
+  for (int y = 0; y < m.rows; ++y)
+    for (int x = 0; x < m.cols; ++x) {
+      const uint8_t v = uint8_t(std::clamp(pixel(x, y), 0.0, 255.0));
+      m.at<cv::Vec3b>(y, x) = cv::Vec3b(v, v, v);
+    }
+  cv::imwrite(file.string(), m);
+  return file;
+}
+}  // namespace
+
+TEST_F(Cli, KnitscanSaysNoToAPhotoWithoutStitchStructure) {
+  const fs::path out = dir / "scan";
+  auto scan = [&](const fs::path& photo, const std::string& templates) {
+    return run(photo.string() + " --templates " + templates + " -q -o " + out.string(), KNITSCAN_EXE);
+  };
+  // A flat grey photo was "found" to be an 8 x 8 stockinette (exit 0).
+  const fs::path flat = syntheticPhoto(dir / "flat.png", [](int, int) { return 128.0; });
+  Result r = scan(flat, "knit:10,10,40,40 purl:60,10,40,40");
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("flat.png: the photo is flat (a standard deviation of 0.00 grey levels)"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out / "pattern.json"));
+  // Identical knit and purl templates gave an all-K chart: the same rectangle, and two
+  // rectangles a period apart on a periodic texture.
+  r = run(std::string(TEST_DATA_DIR) + "/knitscan/photo.png --templates knit:240,225,40,32 purl:240,225,40,32 -q -o " + out.string(),
+          KNITSCAN_EXE);
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("the templates of knit and purl show the same pixels (240,225,40,32 and 240,225,40,32)"), std::string::npos)
+      << r.output;
+  const fs::path periodic = syntheticPhoto(dir / "periodic.png", [](int x, int y) {
+    return 128 + 100 * std::sin(2 * M_PI * (x % 40) / 40) * std::cos(2 * M_PI * (y % 40) / 40);
+  });
+  r = run(periodic.string() + " --templates knit:20,20,40,40 purl:60,20,40,40 --no-align -q -o " + out.string(), KNITSCAN_EXE);
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("show the same pixels"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out / "pattern.json"));
+  EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+}
+
+TEST_F(Cli, KnitscanStopsWithinASecondOnSigintOrSigtermAndLeavesNothing) {
+  // At --scale 2 the matching alone takes tens of seconds; knitscan ignored both signals.
+  for (int sig : {SIGINT, SIGTERM}) {
+    const fs::path out = dir / "scan";
+    const pid_t pid = spawn(std::string(KNITSCAN_EXE) + " " + TEST_DATA_DIR + "/knitscan/photo.png --templates knit:240,225,40,32 " +
+                            "purl:120,225,40,32 --scale 2 -q -o " + out.string());
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    kill(pid, sig);
+    double took = 0;
+    EXPECT_EQ(waitExit(pid, 10, &took), 130) << strsignal(sig);
+    EXPECT_LT(took, 1.5) << strsignal(sig);
+    EXPECT_FALSE(fs::exists(out)) << strsignal(sig);
+    EXPECT_EQ(listing(dir), std::vector<std::string>{}) << strsignal(sig);
+  }
 }

@@ -229,3 +229,43 @@ TEST(StitchMesh, ViewQueryKeepsTheStitchesACameraSees) {
   auto none = visibleStitches(m, s, 0.68, ViewFrustum::perspective(centre + Eigen::Vector3d(0, 0, 30), centre + Eigen::Vector3d(0, 0, 60), {0, 1, 0}, 40, 1), 0);
   EXPECT_TRUE(none.empty());
 }
+
+TEST(PatternForms, NumbersInWrittenInstructionsAreRangeChecked) {
+  // "Cast on 1000000000 sts." was accepted (and a row of it allocated a GB); digits beyond an
+  // int threw std::out_of_range from std::stoi.
+  EXPECT_EQ(errorOf("Cast on 1000000000 sts.\nRow 1 (RS): k to end.\n"),
+            "p.txt: line 1, column 9: expected a number of stitches to cast on in [1, 10000], got 1000000000");
+  EXPECT_EQ(errorOf("Cast on 0 sts.\n"), "p.txt: line 1, column 9: expected a number of stitches to cast on in [1, 10000], got 0");
+  EXPECT_EQ(errorOf("Cast on 4 sts.\nRow 1 (RS): k99999999999999999999.\n"),
+            "p.txt: line 2, column 14: expected a count of stitches in [1, 4], got 99999999999999999999");
+  EXPECT_EQ(errorOf("Cast on 4 sts.\nRow 99999999999999999999 (RS): k4.\n"), "p.txt: line 2, column 25: expected row 1");
+  EXPECT_EQ(errorOf("Cast on 4 sts.\nRow 1 (RS): k2, p2, k2.\n"), "p.txt: line 2, column 21: more than the 4 sts of the row");
+  EXPECT_EQ(errorOf("Cast on 6 sts.\nRow 1 (RS): *k1, p1; rep from * to last 99999999999 sts, k2.\n"),
+            "p.txt: line 2, column 41: expected a number of stitches in [1, 6], got 99999999999");
+  EXPECT_EQ(errorOf("Cast on 10000 sts.\nRow 1 (RS): k to end.\n"), "no error");
+  // A pattern of more rows than a pattern may have stops at the first one too many.
+  std::string rows = "Cast on 5000 sts.\n";
+  for (int r = 1; r <= 3356; ++r) rows += "Row " + std::to_string(r) + (r % 2 ? " (RS)" : " (WS)") + ": k to end.\n";
+  EXPECT_EQ(errorOf(rows), "p.txt: line 3357, column 1: more rows than a pattern may have: at most 10000 rows and 16777216 stitches in all");
+}
+
+TEST(PatternForms, RepeatAndChartSizesAreReadExactly) {
+  auto err = [](const std::string& text) {
+    try {
+      patternFromJson(text, "p.json");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  // 4294967297 wrapped to 1 and was accepted as a repeat of one stitch.
+  EXPECT_EQ(err(R"({"chart": ["KK", "KK"], "repeat": [4294967297, 1]})"), "p.json: /repeat/0: expected a repeat width in [1, 2], got 4294967297");
+  EXPECT_EQ(err(R"({"chart": ["KK", "KK"], "repeat": [1, 18446744073709551615]})"),
+            "p.json: /repeat/1: expected a repeat height in [1, 2], got 18446744073709551615");
+  EXPECT_EQ(err(R"({"chart": ["KK", "KK"], "repeat": [1, 1]})"), "no error");
+  EXPECT_THROW(patternFromChart(std::vector<std::string>(2, std::string(10001, 'K'))), std::invalid_argument);
+  // A header repeat whose digits overflow an int is ignored, as one that does not fit.
+  const Pattern p = patternFromChartText("# knit chart, 4 sts x 2 rows, flat, repeat 99999999999 sts x 1 rows\n  KKPP 2\n  KKPP 1\n", "c.txt");
+  EXPECT_EQ(p.repeatWidth(), 4);
+  EXPECT_EQ(p.repeatHeight(), 1);
+}

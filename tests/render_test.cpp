@@ -345,3 +345,35 @@ TEST(TextFile, ReadsOnlyRegularFilesWithinTheLimit) {
   EXPECT_EQ(textPosition("ab\ncd", 3), "line 2, column 1");
   EXPECT_EQ(textPosition("ab\ncd", 99), "line 2, column 3");
 }
+
+TEST(Scene, IntegersAreReadExactlyNeverWrappedOrClamped) {
+  auto err = [](const std::string& text) {
+    try {
+      parseScene(text, "s.json");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const std::string head = R"({"lights": [{"type": "environment"}], )";
+  const std::string patch = R"("objects": [{"type": "knit_patch"}]})";
+  // 4294967360 = 2^32 + 64 rendered 64 pixels wide.
+  EXPECT_EQ(err(head + R"("camera": {"resolution": [4294967360, 64]}, )" + patch),
+            "s.json: /camera/resolution/0: expected a width in [1, 16384], got 4294967360");
+  EXPECT_EQ(err(head + R"("camera": {"resolution": [64, 18446744073709551615]}, )" + patch),
+            "s.json: /camera/resolution/1: expected a height in [1, 16384], got 18446744073709551615");
+  EXPECT_EQ(err(head + R"("objects": [{"type": "knit_patch", "stitches": [4294967302, 4]}]})"),
+            "s.json: /objects/0/stitches/0: expected columns in [1, 400], got 4294967302");
+  EXPECT_EQ(err(head + R"("integrator": {"spp": 4294967297}, )" + patch),
+            "s.json: /integrator/spp: expected an integer in [1, 1048576], got 4294967297");
+  EXPECT_EQ(err(head + R"("integrator": {"seed": -1}, )" + patch),
+            "s.json: /integrator/seed: expected an integer in [0, 18446744073709551615], got -1");
+  EXPECT_EQ(err(head + R"("integrator": {"seed": 18446744073709551615}, )" + patch), "no error");
+  // Floats: finite by JSON's grammar, and bounded so that the camera's arithmetic stays finite.
+  EXPECT_EQ(err(head + R"("camera": {"position": [1e300, 0, 100]}, )" + patch),
+            "s.json: /camera/position/0: expected a number in [-1e+06, 1e+06], got 1e+300");
+  EXPECT_EQ(err(R"({"lights": [{"type": "environment", "radiance": [1e300, 1, 1]}], )" + patch),
+            "s.json: /lights/0/radiance/0: expected a number in [0, 1e+06], got 1e+300");
+  EXPECT_EQ(parseScene(head + R"("integrator": {"seed": 18446744073709551615}, )" + patch, "s.json").integrator.seed,
+            18446744073709551615ull);
+}

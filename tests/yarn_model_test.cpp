@@ -326,3 +326,22 @@ TEST(YarnFiles, ObjHasOnePolylinePerFiber) {
   EXPECT_EQ(l, f.size());
   fs::remove(file);
 }
+
+TEST(YarnFiles, IntegersAreReadExactlyInTheirOwnTypeAndNamedWithTheirRange) {
+  auto err = [](const std::string& text) {
+    try {
+      nlohmann::json j = nlohmann::json::parse(text);
+      JsonObject o(j, "/yarn", "s.json");
+      readYarnParams(o, nullptr);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  // 2^64 - 1 was read through long long and reported as -1.
+  EXPECT_EQ(err(R"({"ply_count": 18446744073709551615})"), "s.json: /yarn/ply_count: expected an integer in [1, 64], got 18446744073709551615");
+  EXPECT_EQ(err(R"({"fibers_per_ply": 4294967297})"), "s.json: /yarn/fibers_per_ply: expected an integer in [1, 5000], got 4294967297");
+  EXPECT_EQ(err(R"({"seed": -1})"), "s.json: /yarn/seed: expected an integer in [0, 18446744073709551615], got -1");
+  EXPECT_EQ(err(R"({"seed": 1.5})"), "s.json: /yarn/seed: expected an integer, got a number");
+  EXPECT_EQ(err(R"({"seed": 18446744073709551615})"), "no error");
+}

@@ -27,6 +27,7 @@
 #include "cli_main.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/output_paths.h"
 #include "core/random.h"
 #include "core/text_file.h"
 #include "evaluation/chart.h"
@@ -631,12 +632,12 @@ int main(int argc, char** argv) {
   uint64_t seed = 1;
   gen->add_option("-o,--output", genOut, "output directory")->required();
   gen->add_option("--preset", preset, "full (up to 800 px, repeats up to 12x12) or ci (a few small photos)")->capture_default_str();
-  gen->add_option("--count", count, "number of photos")->capture_default_str()->check(CLI::Range(1, 100000));
-  gen->add_option("--seed", seed, "seed of the set")->capture_default_str();
-  gen->add_option("--spp", spp, "samples per pixel (default: the preset's)")->check(CLI::Range(1, 1 << 20));
+  gen->add_option("--count", count, "number of photos")->capture_default_str()->transform(integerIn(1, 100000));
+  gen->add_option("--seed", seed, "seed of the set")->capture_default_str()->transform(integerIn<uint64_t>(0, UINT64_MAX));
+  gen->add_option("--spp", spp, "samples per pixel (default: the preset's)")->transform(integerIn(1, 1 << 20));
   int only = -1;
   bool manifest = false;
-  gen->add_option("--only", only, "generate case I of the set alone (what a farm job runs)")->check(CLI::NonNegativeNumber);
+  gen->add_option("--only", only, "generate case I of the set alone (what a farm job runs)")->transform(integerIn(0, 100000 - 1));
   gen->add_flag("--manifest", manifest, "write the case scenes and a knitfarm job list (jobs.jsonl) instead of rendering");
 
   auto* ev = app.add_subcommand("evaluate", "scan every photo of a set with each configuration and measure it");
@@ -646,8 +647,9 @@ int main(int argc, char** argv) {
   ev->add_option("--configs", configList, "comma-separated configurations (bbsg, bbs, ncc, sad, bbsg-u0.2, bbsg-u0.3, "
                                            "bbsg-u0.3-no-widen, bbsg-no-anchor, bbsg-no-regularize, bbsg-greedy, bbsg-k5, "
                                            "bbsg-full-map, bbsg-gap5, bbsg-scale0.75, bbsg-scale0.5)")->capture_default_str();
-  ev->add_option("--ilp-time-limit", ilpTime, "GLPK time limit per ILP (s)")->capture_default_str()->check(CLI::PositiveNumber);
-  ev->add_option("--check-eg", checkEG, "exit 1 if the first configuration's mean e_G (lost grid = 1) exceeds this");
+  ev->add_option("--ilp-time-limit", ilpTime, "GLPK time limit per ILP (s)")->capture_default_str()->check(numberIn(0, 3600, true));
+  ev->add_option("--check-eg", checkEG, "exit 1 if the first configuration's mean e_G (lost grid = 1) exceeds this")
+      ->check(numberIn(0, 1));
 
   auto* sw = app.add_subcommand("sweep", "chart each method's e_G against one perturbation at a time");
   std::string swOut, perturbList = "noise,blur,rotation,template_size,underexposure,overexposure,occlusion,irregularity",
@@ -655,11 +657,11 @@ int main(int argc, char** argv) {
   int bases = 3;
   uint64_t swSeed = 7;
   sw->add_option("-o,--output", swOut, "output directory")->required();
-  sw->add_option("--bases", bases, "base photos per level")->capture_default_str()->check(CLI::Range(1, 100));
-  sw->add_option("--seed", swSeed, "seed of the base photos")->capture_default_str();
+  sw->add_option("--bases", bases, "base photos per level")->capture_default_str()->transform(integerIn(1, 100));
+  sw->add_option("--seed", swSeed, "seed of the base photos")->capture_default_str()->transform(integerIn<uint64_t>(0, UINT64_MAX));
   sw->add_option("--perturbations", perturbList, "comma-separated perturbations")->capture_default_str();
   sw->add_option("--methods", methodList, "comma-separated configurations")->capture_default_str();
-  sw->add_option("--ilp-time-limit", ilpTime, "GLPK time limit per ILP (s)")->capture_default_str()->check(CLI::PositiveNumber);
+  sw->add_option("--ilp-time-limit", ilpTime, "GLPK time limit per ILP (s)")->capture_default_str()->check(numberIn(0, 3600, true));
 
   auto* ch = app.add_subcommand("chart", "redraw the charts of an evaluate or sweep directory from its CSV files");
   std::string chDir;
@@ -669,6 +671,9 @@ int main(int argc, char** argv) {
   if (auto code = parseCommandLine(app, argc, argv)) return *code;
   ProgressBar::installInterruptHandler();
   return runReportingErrors("knitbench", [&]() -> int {
+    // An output folder must take new files before any photo is rendered.
+    if (*gen) checkOutputFolderFillable({"-o", genOut});
+    if (*sw) checkOutputFolderFillable({"-o", swOut});
     if (*gen) return generate(genOut, preset, count, seed, spp, quiet, only, manifest);
     if (*ev) return evaluate(evDir, configList, ilpTime, checkEG, quiet);
     if (*ch) {

@@ -26,14 +26,13 @@ int main(int argc, char** argv) {
   auto* named = app.add_subcommand("named", "write a named pattern tiled to a size");
   named->add_option("name", name, "stockinette, reverse_stockinette, garter, rib1x1, rib2x2, seed, moss, basketweave, checkerboard, diamond")
       ->required();
-  named->add_option("--size", size, "columns and rows (default: one repeat)")->expected(2);
+  named->add_option("--size", size, "columns and rows (default: one repeat)")->expected(2)->transform(integerIn(1, kMaxPatternSide));
   named->add_flag("--round", round, "worked in the round");
   named->add_option("-o,--output", out, "output file, as for convert")->required();
   if (auto rc = parseCommandLine(app, argc, argv)) return *rc;
   return runReportingErrors("knitpattern", [&] {
     if (*conv) checkOutputs({{"the input pattern", in}}, {{"output", out}});
-    fs::path parent = fs::path(out).parent_path();
-    if (!parent.empty() && !fs::is_directory(parent)) throw InputError(out, "", "directory '" + parent.string() + "' does not exist");
+    checkOutputWritable({"output", out});
     Pattern p;
     std::string title;
     if (*conv) {
@@ -47,7 +46,9 @@ int main(int argc, char** argv) {
         throw InputError(name, "", e.what());
       }
       if (!size.empty()) {
-        if (size[0] < 1 || size[1] < 1) throw InputError(out, "--size", "expected positive columns and rows");
+        if (double(size[0]) * size[1] > double(kMaxPatternCells))
+          throw InputError(out, "--size", "expected at most " + std::to_string(kMaxPatternCells) + " stitches in all, got " +
+                                              std::to_string(size[0]) + " x " + std::to_string(size[1]));
         p = p.tiled(size[1], size[0]);
       }
       p.inTheRound = round;

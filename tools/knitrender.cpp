@@ -23,25 +23,19 @@
 namespace fs = std::filesystem;
 using namespace knit;
 
-namespace {
-void requireWritableDir(const fs::path& out, const char* what) {
-  fs::path dir = out.parent_path().empty() ? fs::path(".") : out.parent_path();
-  if (!fs::is_directory(dir)) throw InputError(out.string(), "", std::string(what) + ": directory '" + dir.string() + "' does not exist");
-}
-}  // namespace
-
 int main(int argc, char** argv) {
   CLI::App app{"knitrender: physically based rendering of a knitted patch from a scene file"};
   std::string scenePath, outPath, pngPath, vdbPath;
   int spp = 0, threads = 0;
-  int64_t seed = -1;
+  uint64_t seed = 0;
   bool quiet = false;
   app.add_option("scene", scenePath, "scene file (JSON, see docs/scene-format.md)")->required();
   app.add_option("-o,--output", outPath, "output EXR (default: the scene's name with .exr, in the current directory)");
   app.add_option("--png", pngPath, "tone-mapped PNG (default: the output path with .png)");
-  app.add_option("--spp", spp, "samples per pixel (overrides integrator.spp)")->check(CLI::Range(1, 1 << 20));
-  app.add_option("--threads", threads, "render threads (default: all cores)")->check(CLI::Range(1, 1024));
-  app.add_option("--seed", seed, "random seed (overrides integrator.seed)")->check(CLI::NonNegativeNumber);
+  app.add_option("--spp", spp, "samples per pixel (overrides integrator.spp)")->transform(integerIn(1, 1 << 20));
+  app.add_option("--threads", threads, "render threads (default: all cores)")->transform(integerIn(1, 1024));
+  CLI::Option* seedOption = app.add_option("--seed", seed, "random seed (overrides integrator.seed)")
+                                ->transform(integerIn<uint64_t>(0, UINT64_MAX));
   app.add_option("--save-vdb", vdbPath, "also write the voxel grids (density, orientation) as OpenVDB");
   std::string varPath, mitsubaDir;
   app.add_option("--export-mitsuba", mitsubaDir, "also write the medium as Mitsuba 3 volumes and scene.json into DIR (bench/mitsuba_compare.py)");
@@ -74,14 +68,17 @@ int main(int argc, char** argv) {
     for (const auto& f : scene.files) inputs.push_back({"a file the scene reads", f});
     checkOutputs(inputs, outputs);
     for (const auto& w : scene.warnings) std::fprintf(stderr, "knitrender: warning: %s\n", w.c_str());
-    if (seed >= 0) scene.integrator.seed = uint64_t(seed);
+    if (seedOption->count()) scene.integrator.seed = seed;
     if (spp > 0) scene.integrator.spp = spp;
-    requireWritableDir(outPath, "output");
-    requireWritableDir(pngPath, "png");
-    if (!vdbPath.empty()) requireWritableDir(vdbPath, "save-vdb");
     if (curvesFlag && (!vdbPath.empty() || !mitsubaDir.empty()))
       throw InputError(scenePath, "--curves", "explicit curves have no voxel grids to save or export; drop --save-vdb and --export-mitsuba");
-    if (!varPath.empty()) requireWritableDir(varPath, "variance");
+    if (!mitsubaDir.empty())
+      if (const std::string why = mitsubaExportRefusal(scene); !why.empty()) throw InputError(scenePath, "--export-mitsuba", why);
+    // Every output can be created where it is to go (its folder exists and takes new files,
+    // the name fits, no link loops), so that a long render is never lost to its path.
+    for (const auto& o : std::vector<RolePath>{{"-o", outPath}, {"--png", pngPath}, {"--variance", varPath}, {"--save-vdb", vdbPath}})
+      checkOutputWritable(o);
+    checkOutputFolderWritable({"--export-mitsuba", mitsubaDir}, true);
 
     auto progress = [&](const std::string& stage, double f) { return bar.update(stage, f); };
     auto t0 = std::chrono::steady_clock::now();
@@ -95,9 +92,13 @@ int main(int argc, char** argv) {
     double buildSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     bar.finish();
 
+    // The export goes into a temporary folder beside DIR, which becomes DIR with the other
+    // outputs at the end; an interrupted or failed render removes it.
+    std::unique_ptr<AtomicDir> mitsuba;
     if (!mitsubaDir.empty()) {
+      mitsuba = std::make_unique<AtomicDir>(mitsubaDir);
       try {
-        exportMitsuba(scene, *volume, mitsubaDir);
+        exportMitsuba(scene, *volume, mitsuba->tempPath());
       } catch (const std::invalid_argument& e) {
         throw InputError(scenePath, "--export-mitsuba", e.what());
       }
@@ -125,26 +126,29 @@ int main(int argc, char** argv) {
     };
     // Write everything to temporaries first, then rename, so no half file is ever visible.
     AtomicFile exr(outPath), png(pngPath);
-    writeExr(exr.tempPath(), film, meta);
+    exr.write([&](const fs::path& temp) { writeExr(temp, film, meta); });
     // The PNG carries what identifies the image but not the time, so equal renders give equal bytes.
     std::map<std::string, std::string> pngMeta = meta;
     pngMeta.erase("knit:render_time_s");
-    writePng(png.tempPath(), film, scene.film.exposureEv, pngMeta);
+    png.write([&](const fs::path& temp) { writePng(temp, film, scene.film.exposureEv, pngMeta); });
     std::unique_ptr<AtomicFile> vdb;
     if (!vdbPath.empty()) {
       vdb = std::make_unique<AtomicFile>(vdbPath);
-      volume->save(vdb->tempPath(), {{"scene", fs::path(scenePath).filename().string()}, {"scene_hash", hash}});
+      vdb->write([&](const fs::path& temp) {
+        volume->save(temp, {{"scene", fs::path(scenePath).filename().string()}, {"scene_hash", hash}});
+      });
     }
     std::unique_ptr<AtomicFile> var;
     if (!varPath.empty()) {
       var = std::make_unique<AtomicFile>(varPath);
-      writeExr(var->tempPath(), varianceFilm, meta);
+      var->write([&](const fs::path& temp) { writeExr(temp, varianceFilm, meta); });
     }
     if (ProgressBar::interrupted()) throw Cancelled{};
     exr.commit();
     if (var) var->commit();
     png.commit();
     if (vdb) vdb->commit();
+    if (mitsuba) mitsuba->commit();
 
     if (!quiet && curves) {
       std::fprintf(stderr,

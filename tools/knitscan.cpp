@@ -100,12 +100,12 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"bbsg", "bbs", "ncc", "sad"}));
   app.add_option("--grid", grid, "stitch grid: ilp (default, GLPK) or greedy")->check(CLI::IsMember({"ilp", "greedy"}));
   app.add_option("-o,--output", outDir, "output directory (default knitscan-out)");
-  app.add_option("--scale", scale, "resize the photo by this factor first")->check(CLI::Range(0.05, 4.0));
-  app.add_option("--ilp-gap", gap, "GLPK relative MIP gap (default 1e-3)")->check(CLI::Range(0.0, 1.0));
-  app.add_option("--ilp-time-limit", timeLimit, "GLPK time limit per ILP in seconds (default 30)")->check(CLI::Range(0.1, 3600.0));
-  app.add_option("--threads", threads, "matching threads (default: all cores)")->check(CLI::Range(1, 1024));
-  app.add_option("--blur", blur, "Gaussian smoothing in pixels before BBS features (default 3)")->check(CLI::Range(0.0, 10.0));
-  app.add_option("--lambda-g", lambdaG, "gradient weight of BBSg, Eq. 4 (default 100)")->check(CLI::Range(0.0, 1e6));
+  app.add_option("--scale", scale, "resize the photo by this factor first")->check(numberIn(0.05, 4.0));
+  app.add_option("--ilp-gap", gap, "GLPK relative MIP gap (default 1e-3)")->check(numberIn(0.0, 1.0));
+  app.add_option("--ilp-time-limit", timeLimit, "GLPK time limit per ILP in seconds (default 30)")->check(numberIn(0.1, 3600.0));
+  app.add_option("--threads", threads, "matching threads (default: all cores)")->transform(integerIn(1, 1024));
+  app.add_option("--blur", blur, "Gaussian smoothing in pixels before BBS features (default 3)")->check(numberIn(0.0, 10.0));
+  app.add_option("--lambda-g", lambdaG, "gradient weight of BBSg, Eq. 4 (default 100)")->check(numberIn(0.0, 1e6));
   app.add_flag("--no-align", noAlign, "skip the rotation of Sec. 4.1");
   app.add_flag("--debug", debug, "on failure, still write the likelihood maps and the partial grid");
   app.add_flag("-q,--quiet", quiet, "no progress output");
@@ -122,7 +122,6 @@ int main(int argc, char** argv) {
     if (!fs::exists(photo)) throw InputError(photo, "", "the photo does not exist");
     const cv::Mat img = cv::imread(photo, cv::IMREAD_COLOR);
     if (img.empty()) throw InputError(photo, "", "a readable image (PNG, JPEG, TIFF, ...); it is unreadable or corrupt");
-    if (fs::exists(outDir) && !fs::is_directory(outDir)) throw InputError(outDir, "", "an output directory, not a file");
     // The fixed names written into DIR must not be the photo or the templates file.
     std::vector<std::string> types;
     for (const auto& t : specs)
@@ -130,6 +129,9 @@ int main(int argc, char** argv) {
     std::vector<RolePath> outputs;
     for (const auto& f : scanOutputFiles(outDir, types)) outputs.push_back({"-o", f});
     checkOutputs({{"the photo", photo}, {"the templates file", templatesFile}}, outputs);
+    // DIR (an existing folder or a new one) must take the temporary folder its files are
+    // written into: they appear in DIR together at the end, and an interrupt leaves nothing.
+    checkOutputFolderWritable({"-o", outDir}, true);
 
     ScanOptions o;
     o.match.method = matchMethodFromName(method);
@@ -145,7 +147,12 @@ int main(int argc, char** argv) {
     const ScanResult r = scanPhoto(img, photo, specs, o);
     bar.finish();
     for (const auto& w : r.warnings) std::fprintf(stderr, "knitscan: warning: %s\n", w.c_str());
-    writeScanOutputs(outDir, photo, r, o, debug);
+    {
+      AtomicDir out(outDir);
+      writeScanOutputs(out.tempPath(), photo, r, o, debug);
+      if (ProgressBar::interrupted()) throw Cancelled{};
+      out.commit();
+    }
     if (!r.ok()) {
       std::fprintf(stderr, "knitscan: %s: %s%s\n", photo.c_str(), r.failure.c_str(),
                    debug ? " (maps and report written for inspection)" : " (rerun with --debug for the maps)");

@@ -30,15 +30,16 @@ int main(int argc, char** argv) {
   gen->add_option("yarn", yarnPath, "yarn parameter file (JSON, docs/yarn-format.md)")->required();
   gen->add_option("-o,--output", outPath, "fiber file: .bcc (binary curves) or .obj (polylines)")->required();
   gen->add_option("--length", length, "yarn length in mm (default 24, what a 2000x600 yarn photo shows)")
-      ->check(CLI::PositiveNumber);
+      ->check(numberIn(0, 10000, true));
   gen->add_flag("--raw", raw, "without flyaways");
 
   uint64_t seed = 1;
   int count = 1;
   std::string dir;
   auto* smp = app.add_subcommand("sample", "write parameter sets drawn by the Appendix 5.B sampler");
-  smp->add_option("--seed", seed, "seed of the first set; set i uses a seed derived from it");
-  smp->add_option("-n", count, "number of sets")->check(CLI::Range(1, 1000000));
+  smp->add_option("--seed", seed, "seed of the first set; set i uses a seed derived from it")
+      ->transform(integerIn<uint64_t>(0, UINT64_MAX));
+  smp->add_option("-n", count, "number of sets")->transform(integerIn(1, 1000000));
   smp->add_option("-o,--output", dir, "directory for yarn_0000.json, ... (created if missing)")->required();
 
   auto* chk = app.add_subcommand("check", "validate a yarn parameter file");
@@ -50,8 +51,7 @@ int main(int argc, char** argv) {
       checkOutputs({{"the yarn parameter file", yarnPath}}, {{"-o", outPath}});
       std::string ext = fs::path(outPath).extension().string();
       if (ext != ".bcc" && ext != ".obj") throw InputError(outPath, "", "expected an output path ending in .bcc or .obj");
-      fs::path parent = fs::path(outPath).parent_path();
-      if (!parent.empty() && !fs::is_directory(parent)) throw InputError(outPath, "", "directory '" + parent.string() + "' does not exist");
+      checkOutputWritable({"-o", outPath});
       std::vector<std::string> warnings;
       YarnParams p = loadYarnFile(yarnPath, &warnings);
       for (const auto& w : warnings) std::fprintf(stderr, "knityarn: warning: %s\n", w.c_str());
@@ -66,6 +66,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "%s: %zu fibers (%d loop and %d hair flyaways), %zu vertices, %.1f ms; wrote %s\n",
                    yarnPath.c_str(), fibers.size(), st.loops, st.hairs, vertices, secs * 1e3, outPath.c_str());
     } else if (*smp) {
+      checkOutputFolderFillable({"-o", dir});
       fs::create_directories(dir);
       for (int i = 0; i < count; ++i) {
         YarnParams p = sampleYarnParams(deriveSeed(seed, uint64_t(i)));

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <vector>
 
+#include "core/progress.h"
+
 namespace knit {
 
 namespace {
@@ -32,7 +34,10 @@ double bandPower(const cv::Mat& profile, double lo, double hi) {
 }
 }  // namespace
 
-Alignment estimateAlignment(const cv::Mat& image, double maxAngleDeg, cv::Size2d stitch) {
+Alignment estimateAlignment(const cv::Mat& image, double maxAngleDeg, cv::Size2d stitch, const std::function<bool()>& keepGoing) {
+  auto check = [&] {
+    if (keepGoing && !keepGoing()) throw Cancelled{};
+  };
   cv::Mat gray, gx, gy;
   if (image.channels() == 3)
     cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
@@ -105,6 +110,7 @@ Alignment estimateAlignment(const cv::Mat& image, double maxAngleDeg, cv::Size2d
   std::vector<double> angles;
   std::vector<Profiles> prof;
   for (double t = -std::floor(maxAngleDeg); t <= maxAngleDeg + 1e-9; t += 1.0) {
+    check();
     angles.push_back(t);
     prof.push_back(profiles(-t));
   }
@@ -149,6 +155,7 @@ Alignment estimateAlignment(const cv::Mat& image, double maxAngleDeg, cv::Size2d
     const double c0 = bestDeg, reach = banded ? 1.5 : 1.0;
     double best = -1;
     for (double t = c0 - reach; t <= c0 + reach + 1e-9; t += 0.1) {
+      check();
       const Profiles p = profiles(-t);
       const double v = useCols ? p.colVar : p.rowVar;
       if (v > best) best = v, bestDeg = t;

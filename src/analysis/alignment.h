@@ -5,6 +5,8 @@
 
 #include <opencv2/core.hpp>
 
+#include <functional>
+
 namespace knit {
 
 struct Alignment {
@@ -24,7 +26,10 @@ struct Alignment {
 /// estimate is used. With the stitch size known (from the templates), a profile's measure is its
 /// power at the stitch periods only (0.7 to 1.45 stitch widths for the column means, heights
 /// for the row means), so that a chart's larger motifs (diagonals, blocks) do not decide.
-Alignment estimateAlignment(const cv::Mat& image, double maxAngleDeg = 30, cv::Size2d stitch = {});
+/// `keepGoing`, when set, is asked before each rotation tried; false stops the search
+/// (knit::Cancelled is thrown).
+Alignment estimateAlignment(const cv::Mat& image, double maxAngleDeg = 30, cv::Size2d stitch = {},
+                            const std::function<bool()>& keepGoing = {});
 
 /// The photo rotated by the alignment and cropped to its upright rectangle. An alignment of
 /// less than minAngleDeg is applied as the identity (no resampling).

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <functional>
 #include <map>
 
 #include "core/error.h"
@@ -48,9 +50,18 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
     res.stageSeconds.emplace_back(name, std::chrono::duration<double>(now - stageStart).count());
     stageStart = now;
   };
+  // The stage and fraction last reported: what the long steps inside a stage (a rotation
+  // tried, a window matched, GLPK's branch and bound) report again when they ask whether to
+  // go on, so that an interrupt is honoured within a fraction of a second in every stage.
+  std::string stageName;
+  double stageFraction = 0;
   auto progress = [&](const std::string& stage, double f) {
+    stageName = stage, stageFraction = f;
     if (o.progress && !o.progress(stage, f)) throw Cancelled{};
   };
+  const std::function<bool()> keepGoing = [&] { return !o.progress || o.progress(stageName, stageFraction); };
+  GridOptions gridOptions = o.grid;
+  gridOptions.keepGoing = keepGoing;
 
   // Sec. 4.2: a template per stitch type, inside the photo and large enough. A type may have
   // more than one (a stitch of it among other types looks unlike one among its own); its map
@@ -90,7 +101,7 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
   if (o.align) {
     cv::Size2d stitch(0, 0);
     for (const auto& r : rects) stitch.width += r.width / double(rects.size()), stitch.height += r.height / double(rects.size());
-    res.alignment = estimateAlignment(img, 30, stitch);
+    res.alignment = estimateAlignment(img, 30, stitch, keepGoing);
     res.aligned = applyAlignment(img, res.alignment);
   } else {
     res.alignment.size = img.size();
@@ -112,6 +123,32 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
   }
   endStage("align");
 
+  // A photo without stitch structure (flat, one colour) or templates that show the same
+  // pixels give maps that cannot tell the types apart: a grid found on them would be noise and
+  // every stitch would read as the first type. Refused with the reason (knitscan exits 3).
+  {
+    cv::Scalar mean, dev;
+    cv::meanStdDev(res.aligned, mean, dev);
+    const double spread = 255 * std::max({dev[0], dev[1], dev[2]});
+    if (spread < 1.0) {
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "%.2f", spread);
+      res.failure = std::string("the photo is flat (a standard deviation of ") + buf +
+                    " grey levels): it shows no stitch structure to find a grid in";
+      return res;
+    }
+    for (size_t a = 0; a < res.templates.size(); ++a)
+      for (size_t b = a + 1; b < res.templates.size(); ++b) {
+        if (res.templateTypes[a] == res.templateTypes[b] || res.templates[a].size() != res.templates[b].size()) continue;
+        if (cv::norm(res.aligned(res.templates[a]), res.aligned(res.templates[b]), cv::NORM_INF) * 255 <= 0.5) {
+          res.failure = "the templates of " + res.types[size_t(res.templateTypes[a])] + " and " +
+                        res.types[size_t(res.templateTypes[b])] + " show the same pixels (" + rectText(specs[a].rect) + " and " +
+                        rectText(specs[b].rect) + "): the stitch types cannot be told apart";
+          return res;
+        }
+      }
+  }
+
   // Sec. 4.3: likelihood maps per type (the maximum over its templates), merged into the
   // maximum-likelihood and label maps. The grid (Sec. 4.4) is placed on each type's first
   // template alone (its strips, its map, its anchor): the further templates are for reading
@@ -121,7 +158,9 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
   std::vector<cv::Rect> gridTemplates;
   for (size_t i = 0; i < res.templates.size(); ++i) {
     progress("match", double(i) / res.templates.size());
-    const cv::Mat m = likelihoodMap(res.aligned, res.templates[i], o.match);
+    MatchOptions mo = o.match;
+    mo.progress = [&](double f) { return !o.progress || o.progress("match", (i + f) / res.templates.size()); };
+    const cv::Mat m = likelihoodMap(res.aligned, res.templates[i], mo);
     cv::Mat& typeMap = res.maps[size_t(res.templateTypes[i])];
     if (typeMap.empty()) {
       typeMap = m;
@@ -137,6 +176,22 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
   const MergedLikelihood gridMerged = gridTemplates.size() == res.templates.size() ? res.merged : mergeLikelihoods(firstMaps);
   progress("match", 1);
   endStage("match");
+  // Maps that do not differ between two types, or that are flat, hold no stitch structure.
+  for (size_t a = 0; a < res.maps.size(); ++a)
+    for (size_t b = a + 1; b < res.maps.size(); ++b)
+      if (cv::norm(res.maps[a], res.maps[b], cv::NORM_INF) < 1e-6) {
+        res.failure = "the likelihood maps of " + res.types[a] + " and " + res.types[b] +
+                      " are the same: their templates cannot tell the stitch types apart";
+        return res;
+      }
+  {
+    double lo = 0, hi = 0;
+    cv::minMaxLoc(res.merged.score, &lo, &hi);
+    if (hi - lo < 1e-6) {
+      res.failure = "the likelihood maps are flat: the photo shows no stitch structure matching the templates";
+      return res;
+    }
+  }
 
   // Sec. 4.4.2: columns and rows from strips through each template, on the downsized map.
   const double d = o.grid.downsize;
@@ -167,9 +222,9 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
     const double cy = (t.y + 0.5 * t.height) * d, cx = (t.x + 0.5 * t.width) * d;
     const double hh = (0.5 + u) * t.height * d, hw = (0.5 + u) * t.width * d;
     hStrips.push_back(countAlongStrip(small, valid, 0, int(std::floor(cy - hh)), int(std::ceil(cy + hh)), avgW * d,
-                                      int(valid.width / (maxW * d)), int(std::ceil(2 * valid.width / (minW * d))) + 1, o.grid));
+                                      int(valid.width / (maxW * d)), int(std::ceil(2 * valid.width / (minW * d))) + 1, gridOptions));
     vStrips.push_back(countAlongStrip(small, valid, 1, int(std::floor(cx - hw)), int(std::ceil(cx + hw)), avgH * d,
-                                      int(valid.height / (maxH * d)), int(std::ceil(2 * valid.height / (minH * d))) + 1, o.grid));
+                                      int(valid.height / (maxH * d)), int(std::ceil(2 * valid.height / (minH * d))) + 1, gridOptions));
   }
   std::vector<const StripSolution*> hAgree, vAgree;
   const StripCount *hWin, *vWin;
@@ -227,9 +282,9 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
   // When no count is feasible at a floor below 0.4 (a setting, not the default), the whole
   // search is repeated once with the size uncertainty floored at 0.4 (wider P_max, narrower
   // P_min and cells).
-  std::vector<GridOptions> floors{o.grid};
+  std::vector<GridOptions> floors{gridOptions};
   if (o.widenUncertainty && !o.greedyGrid && o.grid.minUncertainty < 0.4) {
-    GridOptions w = o.grid;
+    GridOptions w = gridOptions;
     w.minUncertainty = 0.4;
     w.maxUncertainty = std::max(0.45, w.maxUncertainty);
     floors.push_back(w);

@@ -10,6 +10,8 @@
 #include <numeric>
 #include <unordered_set>
 
+#include "core/progress.h"
+
 namespace knit {
 
 namespace {
@@ -128,6 +130,7 @@ std::vector<cv::Point> selectPoints(const cv::Mat& score, const cv::Rect& valid,
     if (stats) *stats = st;
   };
   CV_Assert(score.type() == CV_32F);
+  if (o.keepGoing && !o.keepGoing()) throw Cancelled{};
   Candidates c = findCandidates(score, valid, e, o);
   const int wMin = std::max(1, int(std::floor(e.wMin()))), hMin = std::max(1, int(std::floor(e.hMin())));
   const int wMax = std::max(1, int(std::ceil(e.wMax()))), hMax = std::max(1, int(std::ceil(e.hMax())));
@@ -246,8 +249,27 @@ std::vector<cv::Point> selectPoints(const cv::Mat& score, const cv::Rect& valid,
   st.constraints = m;
   st.nonzeros = int(ia.size()) - 1;
 
+  // An interrupt ends the search from GLPK's callback, which branch-and-bound calls at every
+  // node; the question itself is asked at most every 50 ms.
+  struct Stop {
+    const std::function<bool()>* keepGoing;
+    Clock::time_point last;
+    bool stopped = false;
+  } stop{&o.keepGoing, Clock::now() - std::chrono::hours(1)};
   glp_iocp parm;
   glp_init_iocp(&parm);
+  if (o.keepGoing) {
+    parm.cb_func = [](glp_tree* tree, void* info) {
+      Stop& s = *static_cast<Stop*>(info);
+      const auto now = Clock::now();
+      if (!s.stopped && now - s.last >= std::chrono::milliseconds(50)) {
+        s.last = now;
+        s.stopped = !(*s.keepGoing)();
+      }
+      if (s.stopped) glp_ios_terminate(tree);
+    };
+    parm.cb_info = &stop;
+  }
   parm.msg_lev = GLP_MSG_OFF;
   parm.presolve = GLP_ON;
   parm.mip_gap = o.mipGap;
@@ -268,6 +290,7 @@ std::vector<cv::Point> selectPoints(const cv::Mat& score, const cv::Rect& valid,
     }
   }
   glp_delete_prob(lp);
+  if (stop.stopped || ret == GLP_ESTOP) throw Cancelled{};
   if (status == GLP_OPT && ret == 0)
     finish("optimal");
   else if ((status == GLP_FEAS || status == GLP_OPT) && ret == GLP_EMIPGAP)
@@ -300,6 +323,7 @@ StripCount countAlongStrip(const cv::Mat& score, const cv::Rect& valid, int axis
   StitchExtent e{extent, 1, o.stripTolerance, 0};
   const cv::Rect lineValid(v.x, 0, v.width, 1);
   for (int n = std::max(1, nMin); n <= nMax; ++n) {
+    if (o.keepGoing && !o.keepGoing()) throw Cancelled{};
     IlpStats st;
     const std::vector<cv::Point> pts = selectPoints(line, lineValid, e, {}, n, o, &st);
     if (!st.solved()) continue;

@@ -6,6 +6,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <functional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -38,6 +39,10 @@ struct GridOptions {
   double elasticPenalty = 0;   ///< > 0: an "at least one" row of Eq. 7-8 may go unmet at this
                                ///< cost (a likelihood is at most 1); 0: every row is hard
   int candidateRadius = 0;     ///< local-maximum neighbourhood radius in map pixels (0: min(w_min, h_min) / 6)
+  /// Asked from the thread that solves, before each ILP and from GLPK's branch-and-bound
+  /// callback (about every 50 ms); returning false ends the search at once: selectPoints and
+  /// countAlongStrip then throw knit::Cancelled. Empty: never stop early.
+  std::function<bool()> keepGoing;
 };
 
 /// One ILP's outcome.

@@ -3,10 +3,15 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <mutex>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 #include <thread>
+
+#include "core/progress.h"
 
 namespace knit {
 
@@ -34,6 +39,36 @@ int threadCount(int requested) {
   if (requested > 0) return requested;
   return std::max(1u, std::thread::hardware_concurrency());
 }
+
+/// Asks MatchOptions::progress whether to go on: from any thread, one at a time (a thread that
+/// finds another asking goes on), each thread at most every 50 ms. Once told to stop, every
+/// later ask says stop; finish() then throws knit::Cancelled.
+class StopPoll {
+ public:
+  explicit StopPoll(const std::function<bool(double)>& progress) : progress_(progress) {}
+  /// `last`: the calling thread's time of its last ask.
+  bool goOn(double fraction, std::chrono::steady_clock::time_point& last) {
+    if (stop_.load(std::memory_order_relaxed)) return false;
+    if (!progress_) return true;
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last < std::chrono::milliseconds(50)) return true;
+    last = now;
+    std::unique_lock<std::mutex> lock(m_, std::try_to_lock);
+    if (!lock.owns_lock()) return true;
+    if (stop_) return false;  // told by another thread while this one waited
+    if (!progress_(std::clamp(fraction, 0.0, 1.0))) stop_ = true;
+    return !stop_;
+  }
+  bool stopped() const { return stop_; }
+  void finish() const {
+    if (stop_) throw Cancelled{};
+  }
+
+ private:
+  const std::function<bool(double)>& progress_;
+  std::mutex m_;
+  std::atomic<bool> stop_{false};
+};
 
 /// Runs body(begin, end) over [0, n) split into contiguous chunks, one per thread.
 template <class F>
@@ -104,10 +139,19 @@ cv::Mat patchFeatures(const cv::Mat& img, const cv::Mat& gx, const cv::Mat& gy, 
   return f;
 }
 
-/// Squared Euclidean distances between the rows of A and of B: |a|^2 + |b|^2 - 2 a.b.
-cv::Mat squaredDistances(const cv::Mat& A, const cv::Mat& B) {
-  cv::Mat d;
-  cv::gemm(A, B, -2.0, cv::noArray(), 0, d, cv::GEMM_2_T);
+/// Squared Euclidean distances between the rows of A and of B: |a|^2 + |b|^2 - 2 a.b; with a
+/// poll, in blocks of rows between which it is asked whether to go on (`share`: the part of
+/// the whole map this is).
+cv::Mat squaredDistances(const cv::Mat& A, const cv::Mat& B, StopPoll* poll = nullptr, double share = 0) {
+  cv::Mat d(A.rows, B.rows, CV_32F);
+  const int block = poll ? 4096 : std::max(1, A.rows);
+  auto last = std::chrono::steady_clock::now() - std::chrono::hours(1);
+  for (int r0 = 0; r0 < A.rows; r0 += block) {
+    if (poll && !poll->goOn(share * r0 / A.rows, last)) return d;
+    const int r1 = std::min(A.rows, r0 + block);
+    cv::Mat part = d.rowRange(r0, r1);
+    cv::gemm(A.rowRange(r0, r1), B, -2.0, cv::noArray(), 0, part, cv::GEMM_2_T);
+  }
   cv::Mat a2, b2;
   cv::reduce(A.mul(A), a2, 1, cv::REDUCE_SUM);
   cv::reduce(B.mul(B), b2, 1, cv::REDUCE_SUM);
@@ -170,7 +214,9 @@ cv::Mat bbsMap(const cv::Mat& image, const cv::Rect& templ, const MatchOptions& 
   // Caching (Dekel et al. 2015, Sec. 4): the appearance distance of an image patch to each
   // template patch is computed once and shared by every window that contains the patch; the
   // position term depends only on the patches' places in window and template.
-  const cv::Mat A = squaredDistances(imgF, tplF);  // (npx * npy) x M
+  StopPoll poll(o.progress);
+  const cv::Mat A = squaredDistances(imgF, tplF, &poll, 0.2);  // (npx * npy) x M
+  poll.finish();
   // Positions in pixels / 256, as Dekel et al.'s implementation scales them against RGB in [0, 1].
   std::vector<float> L(size_t(N) * M);
   for (int p = 0; p < N; ++p)
@@ -180,18 +226,23 @@ cv::Mat bbsMap(const cv::Mat& image, const cv::Rect& templ, const MatchOptions& 
     }
   const int nwx = npx - tpx + 1, nwy = npy - tpy + 1;
   cv::Mat grid(nwy, nwx, CV_32F);
+  std::atomic<int> rowsDone{0};
   parallelFor(nwy, threadCount(o.threads), [&](int v0, int v1) {
     std::vector<const float*> rows(N);
     std::vector<float> scratch(3 * size_t(M));
     std::vector<int> colArg(M), rowArg(N);
-    for (int v = v0; v < v1; ++v)
+    auto last = std::chrono::steady_clock::now() - std::chrono::hours(1);
+    for (int v = v0; v < v1; ++v, ++rowsDone)
       for (int u = 0; u < nwx; ++u) {
+        // A window of a large template takes a millisecond or more: ask between windows.
+        if (!poll.goOn(0.2 + 0.8 * (rowsDone + double(u) / nwx) / nwy, last)) return;
         for (int p = 0; p < N; ++p) rows[p] = A.ptr<float>((v + p / tpx) * npx + u + p % tpx);
         grid.at<float>(v, u) =
             float(countBestBuddies(rows.data(), L.data(), N, M, scratch.data(), colArg.data(), rowArg.data())) /
             float(std::min(N, M));
       }
   });
+  poll.finish();
   return spreadGrid(grid, k, t.width / 2, t.height / 2, image.size());
 }
 
@@ -201,9 +252,13 @@ cv::Mat sadMap(const cv::Mat& image, const cv::Rect& templ, const MatchOptions& 
   const cv::Mat tpl = image(t).clone();
   const int nwx = (image.cols - t.width) / k + 1, nwy = (image.rows - t.height) / k + 1;
   cv::Mat grid(nwy, nwx, CV_32F);
+  StopPoll poll(o.progress);
+  std::atomic<int> rowsDone{0};
   parallelFor(nwy, threadCount(o.threads), [&](int v0, int v1) {
-    for (int v = v0; v < v1; ++v)
+    auto last = std::chrono::steady_clock::now() - std::chrono::hours(1);
+    for (int v = v0; v < v1; ++v, ++rowsDone)
       for (int u = 0; u < nwx; ++u) {
+        if (!poll.goOn((rowsDone + double(u) / nwx) / nwy, last)) return;
         double sum = 0;
         for (int y = 0; y < t.height; ++y) {
           const float* a = image.ptr<float>(v * k + y) + 3 * u * k;
@@ -215,6 +270,7 @@ cv::Mat sadMap(const cv::Mat& image, const cv::Rect& templ, const MatchOptions& 
         grid.at<float>(v, u) = float(1.0 - sum / (3.0 * t.width * t.height));
       }
   });
+  poll.finish();
   return spreadGrid(grid, k, t.width / 2, t.height / 2, image.size());
 }
 

@@ -11,6 +11,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,10 @@ struct MatchOptions {
   float blurSigma = 3.f;   ///< Gaussian pre-smoothing (pixels) before BBS features: fiber-scale
                            ///< texture and sensor noise would otherwise decide the nearest neighbours
   int threads = 0;         ///< 0: all cores
+  /// Asked while a map is computed, from its threads one at a time, about every 50 ms, with
+  /// the fraction of the map done; returning false stops the work (likelihoodMap then throws
+  /// knit::Cancelled), so an interrupt is honoured within a fraction of a second.
+  std::function<bool(double fraction)> progress;
 };
 
 /// Similarity of the template `templ` (a rectangle of `image`) with the window of the same size
@@ -37,7 +42,7 @@ struct MatchOptions {
 /// best-buddy pairs), NCC clamped to [0, 1], SAD as 1 - mean absolute difference. Windows are
 /// evaluated on the grid of k-pixel steps (BBS, SAD) or at every pixel (NCC) and bilinearly
 /// interpolated; pixels whose window leaves the image are 0. The template is trimmed to a
-/// multiple of k.
+/// multiple of k. Throws knit::Cancelled when options.progress asks it to stop.
 cv::Mat likelihoodMap(const cv::Mat& image, const cv::Rect& templ, const MatchOptions& options);
 
 /// BBS of two point sets (Eq. 1-3): rows are points, columns their features, squared Euclidean

@@ -1,6 +1,8 @@
 #include "core/json_object.h"
 
 #include <algorithm>
+#include <climits>
+#include <limits>
 #include <exception>
 #include <sstream>
 
@@ -171,6 +173,35 @@ const char* jsonTypeName(const json& v) {
   }
 }
 
+namespace {
+[[noreturn]] void integerOutOfRange(const json& v, const std::string& file, const std::string& where, const std::string& lo,
+                                    const std::string& hi, const std::string& what) {
+  throw InputError(file, where, "expected " + what + " in [" + lo + ", " + hi + "], got " +
+                                    (v.is_number_integer() ? v.dump() : std::string(jsonTypeName(v))));
+}
+}  // namespace
+
+long long jsonInteger(const json& v, const std::string& file, const std::string& where, long long lo, long long hi,
+                      const std::string& what) {
+  if (!v.is_number_integer()) throw InputError(file, where, "expected " + what + ", got " + jsonTypeName(v));
+  // nlohmann keeps non-negative integers as unsigned 64-bit values; get<long long>() of one
+  // beyond LLONG_MAX would wrap to a negative number.
+  const bool fits = v.is_number_unsigned() ? v.get<unsigned long long>() <= (unsigned long long)LLONG_MAX : true;
+  const long long x = fits ? v.get<long long>() : 0;
+  if (!fits || x < lo || x > hi) integerOutOfRange(v, file, where, std::to_string(lo), std::to_string(hi), what);
+  return x;
+}
+
+uint64_t jsonUnsigned(const json& v, const std::string& file, const std::string& where, uint64_t lo, uint64_t hi,
+                      const std::string& what) {
+  if (!v.is_number_integer()) throw InputError(file, where, "expected " + what + ", got " + jsonTypeName(v));
+  if (!v.is_number_unsigned() && v.get<long long>() < 0)
+    integerOutOfRange(v, file, where, std::to_string(lo), std::to_string(hi), what);
+  const uint64_t x = v.get<uint64_t>();
+  if (x < lo || x > hi) integerOutOfRange(v, file, where, std::to_string(lo), std::to_string(hi), what);
+  return x;
+}
+
 JsonObject::JsonObject(const json& j, std::string ptr, std::string file) : j_(j), ptr_(std::move(ptr)), file_(std::move(file)) {
   if (!j_.is_object()) fail(ptr_.empty() ? "/" : ptr_, std::string("expected an object, got ") + jsonTypeName(j_));
 }
@@ -206,20 +237,12 @@ double JsonObject::num(const std::string& key, double def, double lo, double hi,
 
 int JsonObject::integer(const std::string& key, int def, int lo, int hi) {
   if (!has(key)) return def;
-  const json& v = j_.at(key);
-  if (!v.is_number_integer()) fail(path(key), std::string("expected an integer, got ") + jsonTypeName(v));
-  long long x = v.get<long long>();
-  if (x < lo || x > hi)
-    fail(path(key), "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + std::to_string(x));
-  return int(x);
+  return int(jsonInteger(j_.at(key), file_, path(key), lo, hi));
 }
 
 uint64_t JsonObject::u64(const std::string& key, uint64_t def) {
   if (!has(key)) return def;
-  const json& v = j_.at(key);
-  if (!v.is_number_unsigned() && !(v.is_number_integer() && v.get<long long>() >= 0))
-    fail(path(key), "expected a non-negative integer, got " + v.dump());
-  return v.get<uint64_t>();
+  return jsonUnsigned(j_.at(key), file_, path(key));
 }
 
 std::string JsonObject::str(const std::string& key, const std::string& def, const std::vector<std::string>& choices) {
@@ -235,21 +258,21 @@ std::string JsonObject::str(const std::string& key, const std::string& def, cons
   return s;
 }
 
-Eigen::Vector3d JsonObject::vec3(const std::string& key, const Eigen::Vector3d& def) {
+Eigen::Vector3d JsonObject::vec3(const std::string& key, const Eigen::Vector3d& def, double bound) {
   if (!has(key)) return def;
   const json& v = j_.at(key);
   if (!v.is_array() || v.size() != 3) fail(path(key), "expected an array of 3 numbers");
   Eigen::Vector3d out;
   for (int i = 0; i < 3; ++i) {
     if (!v[i].is_number()) fail(path(key) + "/" + std::to_string(i), std::string("expected a number, got ") + jsonTypeName(v[i]));
-    out[i] = v[i].get<double>();
+    out[i] = checkRange(path(key) + "/" + std::to_string(i), v[i].get<double>(), -bound, bound, false, false);
   }
   return out;
 }
 
 Eigen::Array3f JsonObject::rgb(const std::string& key, const Eigen::Array3f& def, double hi) {
   if (!has(key)) return def;
-  Eigen::Vector3d v = vec3(key, def.cast<double>().matrix());
+  Eigen::Vector3d v = vec3(key, def.cast<double>().matrix(), std::numeric_limits<double>::max());
   for (int i = 0; i < 3; ++i) checkRange(path(key) + "/" + std::to_string(i), v[i], 0, hi, false, false);
   return v.cast<float>().array();
 }

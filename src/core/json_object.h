@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <string>
@@ -22,6 +23,17 @@ constexpr int kMaxJsonDepth = 256;
 /// (with the repeated key's JSON pointer).
 nlohmann::json parseJson(const std::string& text, const std::string& file);
 
+/// The integer JSON value `v` at `where` of `file` if it lies in [lo, hi], read exactly in its
+/// own type: an unsigned value beyond the range of long long is out of range, never wrapped.
+/// Throws knit::InputError naming the place and the range ("expected an integer in [1, 16384],
+/// got 4294967360"; `what` replaces "an integer", e.g. "a width") otherwise, and for a value
+/// that is not an integer.
+long long jsonInteger(const nlohmann::json& v, const std::string& file, const std::string& where, long long lo, long long hi,
+                      const std::string& what = "an integer");
+/// The same for an unsigned 64-bit integer (seeds) in [lo, hi].
+uint64_t jsonUnsigned(const nlohmann::json& v, const std::string& file, const std::string& where, uint64_t lo = 0,
+                      uint64_t hi = UINT64_MAX, const std::string& what = "an integer");
+
 class JsonObject {
  public:
   using json = nlohmann::json;
@@ -39,9 +51,11 @@ class JsonObject {
 
   double num(const std::string& key, double def, double lo, double hi, bool loOpen = false, bool hiOpen = false);
   int integer(const std::string& key, int def, int lo, int hi);
+  /// Any integer in [0, 2^64 - 1] (seeds).
   uint64_t u64(const std::string& key, uint64_t def);
   std::string str(const std::string& key, const std::string& def, const std::vector<std::string>& choices = {});
-  Eigen::Vector3d vec3(const std::string& key, const Eigen::Vector3d& def);
+  /// Three numbers, each in [-bound, bound] (so that arithmetic on them stays finite).
+  Eigen::Vector3d vec3(const std::string& key, const Eigen::Vector3d& def, double bound = 1e6);
   Eigen::Array3f rgb(const std::string& key, const Eigen::Array3f& def, double hi);
   bool boolean(const std::string& key, bool def);
   double checkRange(const std::string& where, double x, double lo, double hi, bool loOpen, bool hiOpen) const;

@@ -31,4 +31,22 @@ void checkOutputs(const std::vector<RolePath>& inputs, const std::vector<RolePat
 /// ending in .png". An empty path is skipped.
 void checkOutputExtension(const RolePath& output, std::initializer_list<const char*> extensions);
 
+/// Throws knit::InputError naming the output and its option ("/proc/x.exr: -o: expected a
+/// writable folder, cannot create a file in '/proc' (No such file or directory)") when the file
+/// cannot be written where it is to go: its folder is missing, not a folder, loops through
+/// symbolic links or refuses a new file (found by creating and removing the temporary that
+/// AtomicFile will write), the name is longer than the file system allows, or the path is an
+/// existing folder or a symbolic link that loops. Checked before any work, so a long render
+/// is never lost to a path it could not have written. An empty path is skipped.
+void checkOutputWritable(const RolePath& output);
+
+/// The same for an output folder (`--export-mitsuba DIR`, knitscan's `-o DIR`), written through
+/// an AtomicDir: the folder may exist (as a folder) or not; the folder it goes into (created if
+/// `createParents` and missing) must take the temporary folder beside it.
+void checkOutputFolderWritable(const RolePath& output, bool createParents = false);
+
+/// The same for an output folder that a tool fills file by file (knityarn sample, knitbench):
+/// an existing one must take a new file, a missing one must be creatable.
+void checkOutputFolderFillable(const RolePath& output);
+
 }  // namespace knit

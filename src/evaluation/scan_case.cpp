@@ -485,20 +485,32 @@ CaseTruth readTruth(const std::filesystem::path& dir) {
   const json j = parseJson(readTextFile(file, "truth.json of knitbench generate"), file);
   CaseTruth t;
   try {
-    t.size = cv::Size(j.at("width").get<int>(), j.at("height").get<int>());
+    // Integers read exactly, each in the range knitbench writes (no wrap modulo 2^32).
+    auto integer = [&](const json& v, const std::string& where, long long lo, long long hi) {
+      return int(jsonInteger(v, file, where, lo, hi));
+    };
+    constexpr int kMaxSide = 16384;  // knitrender's largest image
+    t.size = cv::Size(integer(j.at("width"), "/width", 1, kMaxSide), integer(j.at("height"), "/height", 1, kMaxSide));
     t.stitchPx = cv::Size2d(j.at("stitch_px").at(0).get<double>(), j.at("stitch_px").at(1).get<double>());
     t.gridAngleDeg = j.at("grid_angle_deg").get<double>();
-    t.repeatRows = j.at("repeat").at("rows").get<int>();
-    t.repeatCols = j.at("repeat").at("cols").get<int>();
+    t.repeatRows = integer(j.at("repeat").at("rows"), "/repeat/rows", 1, kMaxPatternSide);
+    t.repeatCols = integer(j.at("repeat").at("cols"), "/repeat/cols", 1, kMaxPatternSide);
     auto rect = [&](const char* k) {
       const json& r = j.at("templates").at(k);
-      return cv::Rect(r.at(0).get<int>(), r.at(1).get<int>(), r.at(2).get<int>(), r.at(3).get<int>());
+      const std::string at = std::string("/templates/") + k + "/";
+      return cv::Rect(integer(r.at(0), at + "0", 0, kMaxSide), integer(r.at(1), at + "1", 0, kMaxSide),
+                      integer(r.at(2), at + "2", 1, kMaxSide), integer(r.at(3), at + "3", 1, kMaxSide));
     };
     t.knitTemplate = rect("knit");
     t.purlTemplate = rect("purl");
-    for (const json& s : j.at("stitches_row_col_type_x_y"))
-      t.stitches.push_back({s.at(0).get<int>(), s.at(1).get<int>(), s.at(2).get<std::string>() == "P" ? Stitch::Purl : Stitch::Knit,
+    const json& stitches = j.at("stitches_row_col_type_x_y");
+    for (size_t i = 0; i < stitches.size(); ++i) {
+      const json& s = stitches.at(i);
+      const std::string at = "/stitches_row_col_type_x_y/" + std::to_string(i) + "/";
+      t.stitches.push_back({integer(s.at(0), at + "0", 0, kMaxPatternSide - 1), integer(s.at(1), at + "1", 0, kMaxPatternSide - 1),
+                            s.at(2).get<std::string>() == "P" ? Stitch::Purl : Stitch::Knit,
                             cv::Point2d(s.at(3).get<double>(), s.at(4).get<double>())});
+    }
   } catch (const json::exception& e) {
     throw InputError(file, "", std::string("expected the keys of knitbench's truth.json: ") + e.what());
   }

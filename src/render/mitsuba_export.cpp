@@ -36,9 +36,23 @@ nlohmann::json rgb(const Rgb& c) { return {c.x(), c.y(), c.z()}; }
 
 }  // namespace
 
+std::string mitsubaExportRefusal(const Scene& sc) {
+  const FiberObject& obj = sc.object;
+  if (obj.kind == FiberObject::Kind::KnitPatch && !obj.stripes.empty())
+    return "the export writes one albedo for the whole medium; this scene's stripes give it an albedo grid";
+  if (obj.phaseFunction == FiberObject::PhaseFunction::SggxDiffuse)
+    return "Mitsuba 3's sggx phase function has no diffuse flakes: export with phase_function sggx or isotropic";
+  if (obj.phaseFunction == FiberObject::PhaseFunction::FiberMicroflake)
+    return "Mitsuba 3 has no fiber microflake phase function: export with phase_function sggx or isotropic";
+  if (obj.phaseFunction == FiberObject::PhaseFunction::Sggx && obj.isotropicExtinction)
+    return "Mitsuba 3 scales an SGGX medium's extinction by the projected area: export sggx with extinction fiber";
+  return "";
+}
+
 void exportMitsuba(const Scene& sc, const FiberVolume& volume, const std::filesystem::path& dir) {
   if (volume.hasAlbedo())
     throw std::invalid_argument("the export writes one albedo for the whole medium; this scene's stripes give it an albedo grid");
+  if (const std::string why = mitsubaExportRefusal(sc); !why.empty()) throw std::invalid_argument(why);
   std::filesystem::create_directories(dir);
   const double h = volume.voxelSize();
   Eigen::Vector3f lo, hi;
@@ -46,13 +60,7 @@ void exportMitsuba(const Scene& sc, const FiberVolume& volume, const std::filesy
   const int nx = int(std::lround((hi.x() - lo.x()) / h)), ny = int(std::lround((hi.y() - lo.y()) / h)),
             nz = int(std::lround((hi.z() - lo.z()) / h));
   const FiberObject& obj = sc.object;
-  if (obj.phaseFunction == FiberObject::PhaseFunction::SggxDiffuse)
-    throw std::invalid_argument("Mitsuba 3's sggx phase function has no diffuse flakes: export with phase_function sggx or isotropic");
   const bool sggx = obj.phaseFunction == FiberObject::PhaseFunction::Sggx;
-  if (obj.phaseFunction == FiberObject::PhaseFunction::FiberMicroflake)
-    throw std::invalid_argument("Mitsuba 3 has no fiber microflake phase function: export with phase_function sggx or isotropic");
-  if (sggx && obj.isotropicExtinction)
-    throw std::invalid_argument("Mitsuba 3 scales an SGGX medium's extinction by the projected area: export sggx with extinction fiber");
   const float k = fiberExtinctionScale(obj.yarn, obj.densityScale);
   // Mitsuba multiplies sigma_t by the SGGX projected area sqrt(w^T S w) itself, so for SGGX
   // the grid holds k rho / pi (knitrender's k rho sqrt(w^T S w) / pi); for isotropic
@@ -97,7 +105,7 @@ void exportMitsuba(const Scene& sc, const FiberVolume& volume, const std::filesy
                  {"resolution", {nx, ny, nz}}, {"voxel_size_mm", h}};
   j["phase"] = sc.object.phaseFunction == FiberObject::PhaseFunction::Isotropic ? "isotropic" : "sggx";
   j["integrator"] = {{"spp", sc.integrator.spp}, {"max_depth", sc.integrator.maxDepth}, {"rr_depth", sc.integrator.rrDepth}};
-  std::ofstream(dir / "scene.json") << j.dump(2) << "\n";
+  writeFileAtomically(dir / "scene.json", j.dump(2) + "\n");
 }
 
 std::vector<std::filesystem::path> mitsubaExportFiles(const std::filesystem::path& dir) {

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <filesystem>
+#include <string>
 #include <vector>
 
 #include "render/scene.h"
@@ -18,6 +19,10 @@ namespace knit {
 /// voxels' bounding box, and DIR/scene.json with what a Mitsuba scene needs: camera, lights,
 /// ground, the grids' bounding box, albedo and integrator settings.
 void exportMitsuba(const Scene& scene, const FiberVolume& volume, const std::filesystem::path& dir);
+
+/// Why exportMitsuba would refuse this scene (an albedo grid from stripes, or a phase function
+/// Mitsuba 3 does not have), or "" when it can be exported: checked before any work.
+std::string mitsubaExportRefusal(const Scene& scene);
 
 /// The files exportMitsuba writes into `dir`.
 std::vector<std::filesystem::path> mitsubaExportFiles(const std::filesystem::path& dir);

@@ -16,7 +16,9 @@ namespace {
 using json = nlohmann::json;
 using Obj = JsonObject;
 
-constexpr double kInf = 1e300;
+// The largest length (mm: a kilometre) and radiance a scene may give, so that the camera's,
+// the lights' and the ground's arithmetic stays finite (1e300 was accepted, and overflowed).
+constexpr double kLarge = 1e6;
 
 Pattern readPattern(const json& v, const std::string& where, const std::filesystem::path& sceneFile,
                     std::string& name, std::vector<std::filesystem::path>& filesRead) {
@@ -105,10 +107,8 @@ void readPatch(Obj o, Scene& sc) {
     const json& s = o.raw("stitches");
     if (!s.is_array() || s.size() != 2 || !s[0].is_number_integer() || !s[1].is_number_integer())
       o.fail(o.path("stitches"), "expected [columns, rows] as two integers");
-    p.cols = s[0].get<int>();
-    p.rows = s[1].get<int>();
-    if (p.cols < 1 || p.cols > 400) o.fail(o.path("stitches") + "/0", "expected columns in [1, 400], got " + std::to_string(p.cols));
-    if (p.rows < 1 || p.rows > 400) o.fail(o.path("stitches") + "/1", "expected rows in [1, 400], got " + std::to_string(p.rows));
+    p.cols = int(jsonInteger(s[0], sc.file.string(), o.path("stitches") + "/0", 1, 400, "columns"));
+    p.rows = int(jsonInteger(s[1], sc.file.string(), o.path("stitches") + "/1", 1, 400, "rows"));
   }
   p.stitchWidthMm = o.num("stitch_width_mm", p.stitchWidthMm, 0, 100, true);
   p.stitchHeightMm = o.num("stitch_height_mm", p.stitchHeightMm, 0, 100, true);
@@ -145,7 +145,7 @@ void readPatch(Obj o, Scene& sc) {
 void readGround(Obj o, Scene& sc) {
   o.str("type", "ground");
   sc.ground.enabled = true;
-  sc.ground.heightMm = o.num("height_mm", sc.ground.heightMm, -kInf, kInf);
+  sc.ground.heightMm = o.num("height_mm", sc.ground.heightMm, -kLarge, kLarge);
   sc.ground.albedo = o.rgb("albedo", sc.ground.albedo, 1.0);
 }
 
@@ -158,15 +158,15 @@ LightSpec readLight(Obj o) {
     l.direction = o.vec3("direction", l.direction);
     if (l.direction.norm() < 1e-9) o.fail(o.path("direction"), "expected a non-zero direction toward the sun");
     l.direction.normalize();
-    l.color = o.rgb("irradiance", l.color, kInf);
+    l.color = o.rgb("irradiance", l.color, kLarge);
   } else if (type == "environment") {
     l.type = LightSpec::Type::Environment;
-    l.color = o.rgb("radiance", l.color, kInf);
+    l.color = o.rgb("radiance", l.color, kLarge);
   } else {
     l.type = LightSpec::Type::Sphere;
     l.position = o.vec3("position", l.position);
-    l.radius = o.num("radius_mm", l.radius, 0, kInf, true);
-    l.color = o.rgb("radiance", l.color, kInf);
+    l.radius = o.num("radius_mm", l.radius, 0, kLarge, true);
+    l.color = o.rgb("radiance", l.color, kLarge);
   }
   return l;
 }
@@ -214,10 +214,9 @@ Scene parseScene(const std::string& text, const std::filesystem::path& file) {
       const json& r = c.raw("resolution");
       if (!r.is_array() || r.size() != 2 || !r[0].is_number_integer() || !r[1].is_number_integer())
         c.fail("/camera/resolution", "expected [width, height] as two integers");
-      sc.camera.width = r[0].get<int>();
-      sc.camera.height = r[1].get<int>();
-      if (sc.camera.width < 1 || sc.camera.width > 16384) c.fail("/camera/resolution/0", "expected a width in [1, 16384], got " + std::to_string(sc.camera.width));
-      if (sc.camera.height < 1 || sc.camera.height > 16384) c.fail("/camera/resolution/1", "expected a height in [1, 16384], got " + std::to_string(sc.camera.height));
+      // Read exactly: 4294967360 is out of range, not 64 modulo 2^32.
+      sc.camera.width = int(jsonInteger(r[0], fname, "/camera/resolution/0", 1, 16384, "a width"));
+      sc.camera.height = int(jsonInteger(r[1], fname, "/camera/resolution/1", 1, 16384, "a height"));
     }
     Eigen::Vector3d fwd = sc.camera.target - sc.camera.position;
     if (fwd.norm() < 1e-9) c.fail("/camera/target", "expected a target different from the position");

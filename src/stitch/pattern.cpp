@@ -91,6 +91,11 @@ Pattern patternFromChart(const std::vector<std::string>& rowsBottomFirst) {
   p.rows = int(rowsBottomFirst.size());
   p.cols = int(rowsBottomFirst[0].size());
   if (p.cols == 0) throw std::invalid_argument("row 1: empty row");
+  if (rowsBottomFirst.size() > size_t(kMaxPatternSide) || rowsBottomFirst[0].size() > size_t(kMaxPatternSide) ||
+      double(rowsBottomFirst.size()) * double(rowsBottomFirst[0].size()) > double(kMaxPatternCells))
+    throw std::invalid_argument(std::to_string(rowsBottomFirst[0].size()) + " sts x " + std::to_string(rowsBottomFirst.size()) +
+                                " rows, expected at most " + std::to_string(kMaxPatternSide) + " of each and " +
+                                std::to_string(kMaxPatternCells) + " stitches in all");
   for (int i = 0; i < p.rows; ++i) {
     const std::string& r = rowsBottomFirst[i];
     if (int(r.size()) != p.cols)

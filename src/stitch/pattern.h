@@ -11,6 +11,11 @@ namespace knit {
 
 enum class Stitch : uint8_t { Knit, Purl };
 
+/// The largest pattern any form is read in: at most this many stitches a row and rows ...
+constexpr int kMaxPatternSide = 10000;
+/// ... and at most this many stitches in all (4096 x 4096).
+constexpr long long kMaxPatternCells = 1LL << 24;
+
 struct Pattern {
   int rows = 0, cols = 0;
   std::vector<Stitch> cells;  ///< row-major, row 0 at the bottom
@@ -45,7 +50,8 @@ const std::vector<std::string>& patternNames();
 Pattern namedPattern(const std::string& name);
 
 /// A pattern from chart rows of 'K'/'P' (case-insensitive), bottom row first. Throws
-/// std::invalid_argument naming the row and column of a bad character or a ragged row.
+/// std::invalid_argument naming the row and column of a bad character or a ragged row, and for
+/// a chart larger than kMaxPatternSide or kMaxPatternCells.
 Pattern patternFromChart(const std::vector<std::string>& rowsBottomFirst);
 
 }  // namespace knit

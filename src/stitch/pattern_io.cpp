@@ -1,6 +1,8 @@
 #include "stitch/pattern_io.h"
 
 #include <algorithm>
+#include <charconv>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 
@@ -78,23 +80,38 @@ struct Cursor {
   void expect(const std::string& word) {
     if (!accept(word)) fail("expected '" + word + "', got '" + line.substr(pos, 12) + "'");
   }
-  int number() {
+  /// A decimal number in [lo, hi] (lo == hi: that number), read exactly: digits beyond any integer type are out of
+  /// range too (std::stoi threw std::out_of_range on them).
+  long long number(const std::string& what, long long lo, long long hi) {
     skipSpace();
     size_t start = pos;
     while (pos < line.size() && std::isdigit((unsigned char)line[pos])) ++pos;
     if (start == pos) fail("expected a number, got '" + line.substr(pos, 12) + "'");
-    return std::stoi(line.substr(start, pos - start));
+    const std::string digits = line.substr(start, pos - start);
+    long long v = 0;
+    const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), v);
+    if (ec != std::errc() || end != digits.data() + digits.size() || v < lo || v > hi) {
+      if (lo == hi) fail("expected " + what + " " + std::to_string(lo));
+      pos = start;
+      fail("expected " + what + " in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + digits);
+    }
+    return v;
   }
-  /// "k2, p2, k1": stitches until a ';' or '.' or the end of the list.
-  std::string items() {
+  /// "k2, p2, k1": stitches until a ';' or '.' or the end of the list; at most `cols`
+  /// stitches in all (the row's length), so a count never allocates more than a row.
+  std::string items(int cols, const char* of = "of the row") {
     std::string seq;
     for (;;) {
       skipSpace();
       if (pos >= line.size() || (line[pos] != 'k' && line[pos] != 'p'))
         fail("expected k or p followed by a count, got '" + line.substr(pos, 12) + "'");
+      const size_t itemStart = pos;
       char st = line[pos++];
-      int n = number();
-      if (n < 1) fail("expected a count of at least 1");
+      const int n = int(number("a count of stitches", 1, cols));
+      if (seq.size() + size_t(n) > size_t(cols)) {
+        pos = itemStart;
+        fail("more than the " + std::to_string(cols) + " sts " + of);
+      }
       seq.append(size_t(n), st);
       skipSpace();
       if (pos < line.size() && line[pos] == ',') {
@@ -113,7 +130,7 @@ std::string parseBody(Cursor& c, int cols) {
   if (c.accept("k to end") || c.accept("knit")) seq.assign(size_t(cols), 'k');
   else if (c.accept("p to end") || c.accept("purl")) seq.assign(size_t(cols), 'p');
   else if (c.accept("*")) {
-    std::string rep = c.items();
+    std::string rep = c.items(cols);
     c.expect(";");
     c.expect("rep from * to");
     if (c.accept("end")) {
@@ -122,10 +139,10 @@ std::string parseBody(Cursor& c, int cols) {
       for (int i = 0; i < cols; ++i) seq += rep[size_t(i) % rep.size()];
     } else {
       c.expect("last");
-      int n = c.number();
+      const int n = int(c.number("a number of stitches", 1, cols));
       if (!c.accept("sts") && !c.accept("st")) c.fail("expected 'st' or 'sts'");
       c.expect(",");
-      std::string tail = c.items();
+      std::string tail = c.items(n, "after the repeat");
       if (int(tail.size()) != n) c.fail("expected " + std::to_string(n) + " sts after the repeat, got " + std::to_string(tail.size()));
       int body = cols - n;
       if (body < 0 || body % int(rep.size()) != 0)
@@ -134,7 +151,7 @@ std::string parseBody(Cursor& c, int cols) {
       seq += tail;
     }
   } else {
-    seq = c.items();
+    seq = c.items(cols);
   }
   c.expect(".");
   c.skipSpace();
@@ -177,10 +194,8 @@ Pattern patternFromJson(const std::string& text, const std::string& file) {
     const json& r = o.raw("repeat");
     if (!r.is_array() || r.size() != 2 || !r[0].is_number_integer() || !r[1].is_number_integer())
       o.fail("/repeat", "expected [columns, rows] of the repeat");
-    p.repeatCols = r[0].get<int>();
-    p.repeatRows = r[1].get<int>();
-    if (p.repeatCols < 1 || p.repeatCols > p.cols) o.fail("/repeat/0", "expected a repeat width in [1, " + std::to_string(p.cols) + "]");
-    if (p.repeatRows < 1 || p.repeatRows > p.rows) o.fail("/repeat/1", "expected a repeat height in [1, " + std::to_string(p.rows) + "]");
+    p.repeatCols = int(jsonInteger(r[0], file, "/repeat/0", 1, p.cols, "a repeat width"));
+    p.repeatRows = int(jsonInteger(r[1], file, "/repeat/1", 1, p.rows, "a repeat height"));
     if (!(p.tiled(p.rows, p.cols) == p)) o.fail("/repeat", "the chart does not repeat with this repeat");
   }
   p.inTheRound = o.str("construction", "flat", {"flat", "round"}) == "round";
@@ -243,10 +258,27 @@ Pattern patternFromChartText(const std::string& text, const std::string& file) {
   p.findSmallestRepeat();
   size_t at = text.find("repeat ");
   if (at != std::string::npos) {
-    int w = 0, h = 0;
-    if (std::sscanf(text.c_str() + at, "repeat %d sts x %d rows", &w, &h) == 2 && w >= 1 && h >= 1 && w <= p.cols && h <= p.rows) {
-      p.repeatCols = w;
-      p.repeatRows = h;
+    // Read exactly (sscanf's %d overflowed on long digit strings); a header repeat that does
+    // not fit the chart is ignored, as before.
+    long long w = 0, h = 0;
+    char sts[5] = "", x = 0, rowsWord[5] = "";
+    const char* q = text.c_str() + at + 7;
+    auto digits = [&](long long& v) {
+      const char* end = q;
+      while (std::isdigit((unsigned char)*end)) ++end;
+      const auto [stop, ec] = std::from_chars(q, end, v);
+      const bool ok = end != q && ec == std::errc() && stop == end;
+      q = end;
+      return ok;
+    };
+    if (digits(w) && std::sscanf(q, " %3s %c", sts, &x) == 2 && std::string(sts) == "sts" && x == 'x') {
+      q = std::strchr(q, 'x') + 1;
+      while (*q == ' ') ++q;
+      if (digits(h) && std::sscanf(q, " %4s", rowsWord) == 1 && std::string(rowsWord) == "rows" && w >= 1 && h >= 1 && w <= p.cols &&
+          h <= p.rows) {
+        p.repeatCols = int(w);
+        p.repeatRows = int(h);
+      }
     }
   }
   return p;
@@ -295,22 +327,24 @@ Pattern patternFromInstructions(const std::string& text, const std::string& file
     Cursor c{line, 0, lineNo, file};
     if (cols < 0) {
       c.expect("Cast on");
-      cols = c.number();
-      if (cols < 1) c.fail("expected at least 1 stitch");
+      cols = int(c.number("a number of stitches to cast on", 1, kMaxPatternSide));
       c.expect("sts");
       round = c.accept("and join in the round");
       c.expect(".");
       continue;
     }
     const int expected = int(rows.size()) + 1;
+    if (expected > kMaxPatternSide || double(expected) * cols > double(kMaxPatternCells))
+      c.fail("more rows than a pattern may have: at most " + std::to_string(kMaxPatternSide) + " rows and " +
+             std::to_string(kMaxPatternCells) + " stitches in all");
     bool rightSide;
     if (round) {
       c.expect("Rnd");
-      if (c.number() != expected) c.fail("expected round " + std::to_string(expected));
+      c.number("round", expected, expected);
       rightSide = true;
     } else {
       c.expect("Row");
-      if (c.number() != expected) c.fail("expected row " + std::to_string(expected));
+      c.number("row", expected, expected);
       if (c.accept("(RS)")) rightSide = true;
       else if (c.accept("(WS)")) rightSide = false;
       else c.fail("expected (RS) or (WS)");
