@@ -41,6 +41,16 @@ std::string errorOf(const std::string& text) {
   }
   return "no error";
 }
+
+// The message of the InputError that patternFromJson(text, "p.json") throws ("no error" if none).
+std::string patternJsonError(const std::string& text) {
+  try {
+    patternFromJson(text, "p.json");
+  } catch (const InputError& e) {
+    return std::string(e.what());
+  }
+  return std::string("no error");
+}
 }  // namespace
 
 TEST(PatternForms, EveryTextFormRoundTrips) {
@@ -85,14 +95,7 @@ TEST(PatternForms, MalformedRowsNameLineAndColumn) {
 }
 
 TEST(PatternForms, JsonWithRepeatedKeysDeepNestingOrBadNumbersIsRefusedWithItsPlace) {
-  auto err = [](const std::string& text) {
-    try {
-      patternFromJson(text, "p.json");
-    } catch (const InputError& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
+  const auto err = patternJsonError;
   EXPECT_EQ(err(R"({"chart": ["KP"], "construction": "flat", "construction": "round"})"),
             "p.json: /construction: duplicate key, expected each key once per object");
   EXPECT_EQ(err("{\"chart\": " + std::string(100000, '[')).rfind("p.json: line 1, column 266: nesting deeper than 256", 0), 0u);
@@ -250,14 +253,7 @@ TEST(PatternForms, NumbersInWrittenInstructionsAreRangeChecked) {
 }
 
 TEST(PatternForms, RepeatAndChartSizesAreReadExactly) {
-  auto err = [](const std::string& text) {
-    try {
-      patternFromJson(text, "p.json");
-    } catch (const InputError& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
+  const auto err = patternJsonError;
   // 4294967297 wrapped to 1 and was accepted as a repeat of one stitch.
   EXPECT_EQ(err(R"({"chart": ["KK", "KK"], "repeat": [4294967297, 1]})"), "p.json: /repeat/0: expected a repeat width in [1, 2], got 4294967297");
   EXPECT_EQ(err(R"({"chart": ["KK", "KK"], "repeat": [1, 18446744073709551615]})"),

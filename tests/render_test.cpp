@@ -19,6 +19,16 @@ namespace {
 Eigen::Vector3f sphericalDir(double theta, double phi) {
   return Eigen::Vector3f(float(std::sin(theta) * std::cos(phi)), float(std::sin(theta) * std::sin(phi)), float(std::cos(theta)));
 }
+
+// The message of the InputError that parseScene(text, "s.json") throws ("no error" if none).
+std::string sceneError(const std::string& text) {
+  try {
+    parseScene(text, "s.json");
+  } catch (const InputError& e) {
+    return std::string(e.what());
+  }
+  return std::string("no error");
+}
 }  // namespace
 
 TEST(Microflake, DistributionIntegratesToOne) {
@@ -215,14 +225,7 @@ TEST(Sggx, ThinFiberMatchesTheFiberMicroflakesProjectedArea) {
 }
 
 TEST(Scene, ErrorsNameTheJsonPointer) {
-  auto err = [](const std::string& text) {
-    try {
-      parseScene(text, "s.json");
-    } catch (const InputError& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
+  const auto err = sceneError;
   const std::string lights = R"("lights": [{"type": "environment"}])";
   EXPECT_EQ(err(R"({)" + lights + R"(, "objects": [{"type": "knit_patch", "yarn": {"ply_count": "three"}}]})"),
             "s.json: /objects/0/yarn/ply_count: expected an integer, got a string");
@@ -347,14 +350,7 @@ TEST(TextFile, ReadsOnlyRegularFilesWithinTheLimit) {
 }
 
 TEST(Scene, IntegersAreReadExactlyNeverWrappedOrClamped) {
-  auto err = [](const std::string& text) {
-    try {
-      parseScene(text, "s.json");
-    } catch (const InputError& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
+  const auto err = sceneError;
   const std::string head = R"({"lights": [{"type": "environment"}], )";
   const std::string patch = R"("objects": [{"type": "knit_patch"}]})";
   // 4294967360 = 2^32 + 64 rendered 64 pixels wide.
