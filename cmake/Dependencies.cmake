@@ -37,29 +37,33 @@ knit_require(CGAL libcgal-dev)
 find_package(Ceres CONFIG QUIET)
 knit_require(Ceres libceres-dev)
 
-find_path(GLPK_INCLUDE_DIR glpk.h)
-find_library(GLPK_LIBRARY glpk)
-if(GLPK_INCLUDE_DIR AND GLPK_LIBRARY)
-  set(GLPK_FOUND TRUE)
-  add_library(glpk::glpk UNKNOWN IMPORTED)
-  set_target_properties(glpk::glpk PROPERTIES
-    IMPORTED_LOCATION "${GLPK_LIBRARY}"
-    INTERFACE_INCLUDE_DIRECTORIES "${GLPK_INCLUDE_DIR}")
-endif()
+# A library without a CMake config: its header and library found (under HINTS only, when
+# given), an imported target made of them, and <name>_FOUND set.
+function(knit_imported_library name target header library)
+  cmake_parse_arguments(ARG "" "" "HINTS" ${ARGN})
+  if(ARG_HINTS)
+    find_path(${name}_INCLUDE_DIR ${header} HINTS ${ARG_HINTS} PATH_SUFFIXES include NO_DEFAULT_PATH)
+    find_library(${name}_LIBRARY NAMES ${library} HINTS ${ARG_HINTS} PATH_SUFFIXES lib NO_DEFAULT_PATH)
+  else()
+    find_path(${name}_INCLUDE_DIR ${header})
+    find_library(${name}_LIBRARY ${library})
+  endif()
+  if(${name}_INCLUDE_DIR AND ${name}_LIBRARY)
+    set(${name}_FOUND TRUE PARENT_SCOPE)
+    add_library(${target} UNKNOWN IMPORTED GLOBAL)
+    set_target_properties(${target} PROPERTIES
+      IMPORTED_LOCATION "${${name}_LIBRARY}"
+      INTERFACE_INCLUDE_DIRECTORIES "${${name}_INCLUDE_DIR}")
+  endif()
+endfunction()
+
+knit_imported_library(GLPK glpk::glpk glpk.h glpk)
 knit_require(GLPK libglpk-dev)
 
 # ONNX Runtime's C API (not packaged in bookworm): scripts/install-onnxruntime.sh puts the
 # PyPI wheel's library and trixie's header into /opt/onnxruntime.
 set(ONNXRUNTIME_ROOT "/opt/onnxruntime" CACHE PATH "ONNX Runtime prefix (include/, lib/)")
-find_path(ONNXRUNTIME_INCLUDE_DIR onnxruntime_c_api.h HINTS ${ONNXRUNTIME_ROOT}/include NO_DEFAULT_PATH)
-find_library(ONNXRUNTIME_LIBRARY NAMES onnxruntime HINTS ${ONNXRUNTIME_ROOT}/lib NO_DEFAULT_PATH)
-if(ONNXRUNTIME_INCLUDE_DIR AND ONNXRUNTIME_LIBRARY)
-  set(onnxruntime_FOUND TRUE)
-  add_library(onnxruntime::onnxruntime SHARED IMPORTED)
-  set_target_properties(onnxruntime::onnxruntime PROPERTIES
-    IMPORTED_LOCATION "${ONNXRUNTIME_LIBRARY}"
-    INTERFACE_INCLUDE_DIRECTORIES "${ONNXRUNTIME_INCLUDE_DIR}")
-endif()
+knit_imported_library(onnxruntime onnxruntime::onnxruntime onnxruntime_c_api.h onnxruntime HINTS ${ONNXRUNTIME_ROOT})
 if(NOT onnxruntime_FOUND)
   message(FATAL_ERROR "knitwear: ONNX Runtime not found in ${ONNXRUNTIME_ROOT}; run scripts/install-onnxruntime.sh (scripts/setup.sh does)")
 endif()

@@ -183,7 +183,7 @@ int generate(const std::string& outDir, const std::string& presetName, int count
   fs::create_directories(outDir);
   ProgressBar bar(quiet);
   const auto start = Clock::now();
-  const int first = only >= 0 ? only : 0, last = only >= 0 ? only + 1 : count, todo = last - first;
+  const int first = only >= 0 ? only : 0, last = only >= 0 ? only + 1 : count, selected = last - first;
   for (int i = first; i < last; ++i) {
     const fs::path dir = fs::path(outDir) / caseName(i);
     ScanCase c = drawCase(preset, seed, i);
@@ -205,7 +205,7 @@ int generate(const std::string& outDir, const std::string& presetName, int count
     auto progress = [&](const std::string& stage, double f) {
       // One stage for the whole set, so that the ETA is the set's (each case is build + render).
       const double part = stage == "render" ? 0.5 + 0.5 * std::clamp(f, 0.0, 1.0) : 0.5 * std::clamp(f, 0.0, 1.0);
-      return bar.update("generate " + std::to_string(todo) + " cases", (i - first + part) / todo);
+      return bar.update("generate " + std::to_string(selected) + " cases", (i - first + part) / selected);
     };
     try {
       writeFileAtomically(dir / "scene.json", c.sceneJson);
@@ -226,7 +226,7 @@ int generate(const std::string& outDir, const std::string& presetName, int count
     }
   }
   bar.finish();
-  if (!quiet) std::fprintf(stderr, "knitbench: %d cases in %s (%.0f s)\n", todo, outDir.c_str(), since(start));
+  if (!quiet) std::fprintf(stderr, "knitbench: %d cases in %s (%.0f s)\n", selected, outDir.c_str(), since(start));
   return 0;
 }
 

@@ -69,13 +69,6 @@ Backend lastBackend(const fs::path& farmDir) {
   return b;
 }
 
-std::string formatSeconds(double s) {
-  char buf[32];
-  const int t = int(s + 0.5);
-  if (t >= 3600) std::snprintf(buf, sizeof buf, "%dh%02dm", t / 3600, (t / 60) % 60);
-  else std::snprintf(buf, sizeof buf, "%d:%02d", t / 60, t % 60);
-  return buf;
-}
 
 double unixNow() { return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count(); }
 
@@ -108,13 +101,13 @@ int status(const fs::path& farmDir) {
   if (done > 0 && done < jobs.size()) {
     // Mean time of the finished jobs, the remaining ones run as many at once as run now.
     const double mean = doneSeconds / double(done);
-    eta = formatSeconds(mean * double(jobs.size() - done) / double(std::max<size_t>(1, running)));
+    eta = formatDuration(mean * double(jobs.size() - done) / double(std::max<size_t>(1, running)));
   } else if (done == jobs.size()) {
     eta = "0:00";
   }
   const double elapsed = first > 0 ? (running ? unixNow() : last) - first : 0;
   std::printf("[%s%s] %3d%%  elapsed %s  eta %s", std::string(filled, '#').c_str(), std::string(width - filled, '.').c_str(),
-              int(fraction * 100), formatSeconds(elapsed).c_str(), eta.c_str());
+              int(fraction * 100), formatDuration(elapsed).c_str(), eta.c_str());
   if (done) std::printf("  (%.1f s a job over %zu done)", doneSeconds / double(done), done);
   std::printf("\n");
   for (size_t i = 0; i < jobs.size(); ++i) {
@@ -122,7 +115,7 @@ int status(const fs::path& farmDir) {
     if (v.state == JobState::Running)
       std::printf("running %s on %s%s (attempt %d, %s)\n", jobs[i].id.c_str(), v.record.host.c_str(),
                   v.record.slurmJob.empty() ? "" : (" as Slurm " + v.record.slurmJob).c_str(), v.record.attempts,
-                  formatSeconds(unixNow() - v.record.started).c_str());
+                  formatDuration(unixNow() - v.record.started).c_str());
     if (v.state == JobState::Failed)
       std::printf("failed  %s (attempts %d, exit %d): %s\n", jobs[i].id.c_str(), v.record.attempts, v.record.exitCode,
                   (v.note.empty() ? v.record.lastLog : v.note).c_str());
@@ -141,18 +134,18 @@ int run(const fs::path& farmDir, const Backend& b, bool quiet) {
 
   // What is to run: not done, and not running or queued now (a rerun never duplicates).
   const auto views = currentViews(farmDir, jobs);
-  std::vector<size_t> todo;
+  std::vector<size_t> toRun;
   size_t busy = 0;
   for (size_t i = 0; i < jobs.size(); ++i) {
     if (views[i].state == JobState::Running) ++busy;
-    else if (views[i].state != JobState::Done) todo.push_back(i);
+    else if (views[i].state != JobState::Done) toRun.push_back(i);
   }
   const auto arrays = submittedArrays(farmDir);
-  if (const auto active = activeSlurmTasks(farmDir, arrays); active && !active->empty() && !todo.empty())
+  if (const auto active = activeSlurmTasks(farmDir, arrays); active && !active->empty() && !toRun.empty())
     throw InputError(farmDir.string(), "", std::to_string(active->size()) +
                                                " Slurm tasks of this farm are still queued; wait for them or knitfarm cancel first");
   writeFileAtomically(farmDir / "backend.json", toJson(b).dump(2) + "\n");
-  if (todo.empty()) {
+  if (toRun.empty()) {
     if (!quiet) std::fprintf(stderr, "knitfarm: nothing to run: %zu of %zu jobs done%s\n", jobs.size() - busy, jobs.size(),
                              busy ? (", " + std::to_string(busy) + " running").c_str() : "");
     return 0;
@@ -160,25 +153,25 @@ int run(const fs::path& farmDir, const Backend& b, bool quiet) {
 
   ProgressBar bar(quiet);
   const auto t0 = std::chrono::steady_clock::now();
-  const std::string stage = std::to_string(todo.size()) + " jobs";
+  const std::string stage = std::to_string(toRun.size()) + " jobs";
   if (b.name == "local") {
-    const size_t failed = runLocal(farmDir, todo, b.local, [&](size_t finished, size_t) {
-      bar.update(stage, double(finished) / double(todo.size()));
+    const size_t failed = runLocal(farmDir, toRun, b.local, [&](size_t finished, size_t) {
+      bar.update(stage, double(finished) / double(toRun.size()));
     });
     bar.finish();
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (!quiet) std::fprintf(stderr, "knitfarm: %zu jobs in %.1f s on the local pool (%d at once), %zu failed\n", todo.size(), s,
+    if (!quiet) std::fprintf(stderr, "knitfarm: %zu jobs in %.1f s on the local pool (%d at once), %zu failed\n", toRun.size(), s,
                              b.local.jobs, failed);
     if (failed) std::fprintf(stderr, "knitfarm: %zu jobs failed: knitfarm status %s names them\n", failed, farmDir.string().c_str());
     return failed ? 1 : 0;
   }
 
   const double submitted = unixNow();
-  const auto ids = submitSlurm(farmDir, todo, b.slurm);
+  const auto ids = submitSlurm(farmDir, toRun, b.slurm);
   const double submitS = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::string idList;
   for (const auto& id : ids) idList += (idList.empty() ? "" : ",") + id;
-  if (!quiet) std::fprintf(stderr, "knitfarm: submitted %zu jobs as Slurm array %s in %.2f s\n", todo.size(), idList.c_str(), submitS);
+  if (!quiet) std::fprintf(stderr, "knitfarm: submitted %zu jobs as Slurm array %s in %.2f s\n", toRun.size(), idList.c_str(), submitS);
   if (!b.wait) return 0;
 
   // Wait until no task of these arrays is queued, drawing the progress of the submitted jobs;
@@ -189,12 +182,12 @@ int run(const fs::path& farmDir, const Backend& b, bool quiet) {
     silent = active ? 0 : silent + 1;  // polls 0.5 s apart
     if (silent > 120) throw std::runtime_error("squeue has not answered for 60 s; the tasks may still run (knitfarm status)");
     size_t finished = 0;
-    for (size_t i : todo) {
+    for (size_t i : toRun) {
       // Only attempts of this submission count (a record may be a failure from before).
       const auto r = readRecord(farmDir, jobs[i]);
       finished += (r.status == "done" || r.status == "failed") && r.started >= submitted - 1;
     }
-    if (!bar.update(stage, double(finished) / double(todo.size()))) {
+    if (!bar.update(stage, double(finished) / double(toRun.size()))) {
       bar.finish();
       std::fprintf(stderr, "knitfarm: stopped waiting; the Slurm tasks go on (knitfarm status / cancel %s)\n", farmDir.string().c_str());
       return 130;
@@ -206,9 +199,9 @@ int run(const fs::path& farmDir, const Backend& b, bool quiet) {
   // Jobs whose runner was killed have no final record: count them from the outputs.
   const auto after = jobsNotDone(farmDir, jobs);
   size_t notDone = 0;
-  for (size_t i : todo) notDone += std::find(after.begin(), after.end(), i) != after.end();
+  for (size_t i : toRun) notDone += std::find(after.begin(), after.end(), i) != after.end();
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (!quiet) std::fprintf(stderr, "knitfarm: %zu jobs in %.1f s through Slurm, %zu not done\n", todo.size(), s, notDone);
+  if (!quiet) std::fprintf(stderr, "knitfarm: %zu jobs in %.1f s through Slurm, %zu not done\n", toRun.size(), s, notDone);
   if (notDone) std::fprintf(stderr, "knitfarm: %zu jobs not done: knitfarm status %s names them, knitfarm resume reruns them\n", notDone, farmDir.string().c_str());
   return notDone ? 1 : 0;
 }

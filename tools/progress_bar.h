@@ -7,6 +7,9 @@
 
 namespace knit {
 
+/// "1:05" or "2h03m": a duration as the progress lines show it.
+std::string formatDuration(double seconds);
+
 class ProgressBar {
  public:
   explicit ProgressBar(bool quiet);

@@ -86,7 +86,7 @@ fs::path AtomicFile::temporaryFor(const fs::path& target) {
   return target.parent_path() / (temporaryPrefix(target) + std::to_string(::getpid()) + target.extension().string());
 }
 
-int AtomicFile::removeStaleTemporaries(const fs::path& target, bool directories) {
+int AtomicFile::removeStaleTemporaries(const fs::path& target, bool directories, bool heldExclusively) {
   const fs::path dir = target.parent_path().empty() ? fs::path(".") : target.parent_path();
   const std::string prefix = temporaryPrefix(target), ext = target.extension().string();
   std::error_code ec;
@@ -99,10 +99,10 @@ int AtomicFile::removeStaleTemporaries(const fs::path& target, bool directories)
       continue;
     const std::string pid = name.substr(prefix.size(), name.size() - prefix.size() - ext.size());
     if (pid.empty() || pid.size() > kMaxPidDigits || pid.find_first_not_of("0123456789") != std::string::npos) continue;
-    if (std::stoll(pid) == ::getpid() || !deadHere(std::stoll(pid))) continue;
+    if (std::stoll(pid) == ::getpid() || (!heldExclusively && !deadHere(std::stoll(pid)))) continue;
     struct stat st;
     if (::lstat(it->path().c_str(), &st) != 0) continue;
-    if (ageSeconds(st) < kStaleTemporarySeconds) continue;
+    if (!heldExclusively && ageSeconds(st) < kStaleTemporarySeconds) continue;
     std::error_code rc;
     if (S_ISREG(st.st_mode) && !directories) removed += fs::remove(it->path(), rc) ? 1 : 0;
     else if (S_ISDIR(st.st_mode) && directories) removed += fs::remove_all(it->path(), rc) > 0 ? 1 : 0;

@@ -49,8 +49,12 @@ class AtomicFile {
   /// The temporary this process uses for `target`.
   static std::filesystem::path temporaryFor(const std::filesystem::path& target);
   /// Removes the stale temporaries of `target` (see the file comment): regular files, or
-  /// directories with what they hold when `directories`. Returns how many were removed.
-  static int removeStaleTemporaries(const std::filesystem::path& target, bool directories = false);
+  /// directories with what they hold when `directories`. A caller that holds `target`
+  /// exclusively (knitfarm's runner, under the job's lock) passes `heldExclusively`: then
+  /// every other process's temporary of it is stale, whatever its age or host. Returns how
+  /// many were removed.
+  static int removeStaleTemporaries(const std::filesystem::path& target, bool directories = false,
+                                    bool heldExclusively = false);
 
   /// Removes every uncommitted temporary file (and AtomicDir folder) of this process (safe in
   /// a signal handler's aftermath: called from the main thread when an interrupt was seen).

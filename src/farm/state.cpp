@@ -89,21 +89,7 @@ bool outputsDone(const fs::path& farmDir, const Job& job, std::string* why) {
 
 int removeStaleTemporaries(const fs::path& farmDir, const Job& job) {
   int removed = 0;
-  for (const auto& out : job.outputs) {
-    const fs::path target = farmDir / out;
-    const fs::path dir = target.parent_path();
-    if (!fs::is_directory(dir)) continue;
-    const std::string prefix = "." + target.stem().string() + ".tmp", ext = target.extension().string();
-    for (const auto& e : fs::directory_iterator(dir)) {
-      const std::string name = e.path().filename().string();
-      if (name.size() <= prefix.size() + ext.size() || name.compare(0, prefix.size(), prefix) != 0) continue;
-      if (name.compare(name.size() - ext.size(), ext.size(), ext) != 0) continue;
-      const std::string pid = name.substr(prefix.size(), name.size() - prefix.size() - ext.size());
-      if (pid.empty() || !std::all_of(pid.begin(), pid.end(), ::isdigit)) continue;
-      std::error_code ec;
-      if (fs::remove(e.path(), ec)) ++removed;
-    }
-  }
+  for (const auto& out : job.outputs) removed += AtomicFile::removeStaleTemporaries(farmDir / out, false, true);
   return removed;
 }
 

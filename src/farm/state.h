@@ -36,7 +36,8 @@ void writeRecord(const std::filesystem::path& farmDir, const Job& job, const Job
 bool outputsDone(const std::filesystem::path& farmDir, const Job& job, std::string* why = nullptr);
 
 /// Removes the temporaries that an atomic writer (core/atomic_file.h: ".STEM.tmpPID.EXT")
-/// killed before its rename left beside the job's outputs. Returns how many it removed.
+/// killed before its rename left beside the job's outputs, whatever their age or host: the
+/// caller holds the job's lock. Returns how many it removed.
 int removeStaleTemporaries(const std::filesystem::path& farmDir, const Job& job);
 
 /// The last non-empty line of a text file ("" if none), read from its end.
