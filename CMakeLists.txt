@@ -25,6 +25,7 @@ add_subdirectory(src/analysis)
 add_subdirectory(src/evaluation)
 add_subdirectory(src/farm)
 add_subdirectory(src/neural)
+add_subdirectory(src/inference)
 add_subdirectory(tools)
 
 if(KNIT_BUILD_TESTS)

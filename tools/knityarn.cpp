@@ -2,6 +2,8 @@
 //   knityarn generate YARN.json -o FIBERS.bcc|.obj [--length MM] [--raw]
 //   knityarn sample --seed S -n N -o DIR        (Appendix 5.B parameter sets)
 //   knityarn check YARN.json                    (errors and Table 5.B.1 warnings)
+//   knityarn dataset -o DIR [--preset full|ci] [--seed S] [--train N --val N --unlabeled N]
+//            [--scale F] [--spp N]                (the Sec. 5.4.5 database as a knitfarm job list)
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
@@ -11,6 +13,7 @@
 #include "core/error.h"
 #include "core/output_paths.h"
 #include "core/random.h"
+#include "inference/yarn_dataset.h"
 #include "yarn/flyaways.h"
 #include "yarn/generator.h"
 #include "yarn/sampler.h"
@@ -45,6 +48,23 @@ int main(int argc, char** argv) {
   auto* chk = app.add_subcommand("check", "validate a yarn parameter file");
   chk->add_option("yarn", yarnPath, "yarn parameter file")->required();
 
+  std::string preset = "full";
+  YarnDatasetPreset counts;
+  counts.train = counts.val = counts.unlabeled = -1;
+  counts.scale = 0;
+  counts.spp = 0;
+  uint64_t dataSeed = 1;
+  auto* ds = app.add_subcommand("dataset", "write the synthetic yarn database (Sec. 5.4.5) as scenes, labels and a knitfarm job list");
+  ds->add_option("-o,--output", dir, "dataset directory (render it with knitfarm run DIR)")->required();
+  ds->add_option("--preset", preset, "full (about an hour on 2 cores) or ci (a few tiny images)");
+  ds->add_option("--seed", dataSeed, "seed of the draws")->transform(integerIn<uint64_t>(0, UINT64_MAX));
+  ds->add_option("--train", counts.train, "labelled training yarns (voxel renders)")->transform(integerIn(0, 1000000));
+  ds->add_option("--val", counts.val, "labelled validation yarns (voxel and curve renders)")->transform(integerIn(0, 1000000));
+  ds->add_option("--unlabeled", counts.unlabeled, "unlabelled yarns of the other domain (curve renders)")
+      ->transform(integerIn(0, 1000000));
+  ds->add_option("--scale", counts.scale, "resolution as a fraction of the seed's 2000x600")->check(numberIn(0.05, 1, true));
+  ds->add_option("--spp", counts.spp, "samples per pixel")->transform(integerIn(1, 65536));
+
   if (auto rc = parseCommandLine(app, argc, argv)) return *rc;
   return runReportingErrors("knityarn", [&] {
     if (*gen) {
@@ -75,6 +95,20 @@ int main(int argc, char** argv) {
         saveYarnFile(fs::path(dir) / name, p);
       }
       std::fprintf(stderr, "wrote %d parameter sets to %s\n", count, dir.c_str());
+    } else if (*ds) {
+      if (preset != "full" && preset != "ci") throw InputError("--preset", preset, "full or ci");
+      YarnDatasetPreset p = preset == "ci" ? YarnDatasetPreset::ci() : YarnDatasetPreset::full();
+      if (counts.train >= 0) p.train = counts.train;
+      if (counts.val >= 0) p.val = counts.val;
+      if (counts.unlabeled >= 0) p.unlabeled = counts.unlabeled;
+      if (counts.scale > 0) p.scale = counts.scale;
+      if (counts.spp > 0) p.spp = counts.spp;
+      if (p.train + p.val + p.unlabeled == 0) throw InputError("--train", "0", "expected at least one yarn in some split");
+      checkOutputWritable({"-o", dir});
+      const YarnDatasetSummary s = writeYarnDataset(dir, p, dataSeed);
+      std::fprintf(stderr, "knityarn: %d train, %d val, %d unlabeled yarns at %dx%d, %d spp: %d render jobs in %s/jobs.jsonl "
+                   "(render them with knitfarm run %s)\n", p.train, p.val, p.unlabeled, s.width, s.height, p.spp, s.jobs,
+                   dir.c_str(), dir.c_str());
     } else if (*chk) {
       std::vector<std::string> warnings;
       loadYarnFile(yarnPath, &warnings);
