@@ -6,7 +6,8 @@ add_executable(knitrender knitrender.cpp)
 target_link_libraries(knitrender PRIVATE knit_render knit_cli CLI11::CLI11)
 
 add_executable(knityarn knityarn.cpp)
-target_link_libraries(knityarn PRIVATE knit_yarn knit_inference CLI11::CLI11)
+target_link_libraries(knityarn PRIVATE knit_yarn knit_inference knit_cli CLI11::CLI11)
+target_compile_definitions(knityarn PRIVATE KNIT_DEFAULT_YARN_MODELS="${PROJECT_SOURCE_DIR}/models/yarn")
 
 add_executable(knitpattern knitpattern.cpp)
 target_link_libraries(knitpattern PRIVATE knit_stitch CLI11::CLI11)

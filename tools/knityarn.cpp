@@ -4,16 +4,22 @@
 //   knityarn check YARN.json                    (errors and Table 5.B.1 warnings)
 //   knityarn dataset -o DIR [--preset full|ci] [--seed S] [--train N --val N --unlabeled N]
 //            [--scale F] [--spp N]                (the Sec. 5.4.5 database as a knitfarm job list)
+//   knityarn infer PHOTO [--models DIR] -o YARN.json [--render SIDE.png] [--raw NET]
+//            [--no-per-parameter] [--mm-per-pixel S] [--outputs NET.json]   (Sec. 5.5-5.6)
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 
 #include "cli_main.h"
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/output_paths.h"
 #include "core/random.h"
 #include "inference/yarn_dataset.h"
+#include "inference/yarn_inference.h"
+#include "progress_bar.h"
 #include "yarn/flyaways.h"
 #include "yarn/generator.h"
 #include "yarn/sampler.h"
@@ -65,6 +71,29 @@ int main(int argc, char** argv) {
   ds->add_option("--scale", counts.scale, "resolution as a fraction of the seed's 2000x600")->check(numberIn(0.05, 1, true));
   ds->add_option("--spp", counts.spp, "samples per pixel")->transform(integerIn(1, 65536));
 
+  std::string photo, modelsDir = KNIT_DEFAULT_YARN_MODELS, sidePath, outputsPath;
+  YarnInferenceOptions inferOpt;
+  bool noPerParameter = false, quiet = false;
+  int renderSpp = 16, threads = 0;
+  std::vector<double> albedo = {0.6, 0.6, 0.6};
+  double roughness = 0.25;
+  auto* inf = app.add_subcommand("infer", "infer the yarn's parameters from a photo with the exported networks (Sec. 5.5)");
+  inf->add_option("photo", photo, "photo of a straight yarn, running horizontally through the middle")->required();
+  inf->add_option("--models", modelsDir, "directory of NAME.onnx + NAME.json networks (default: the project's models/yarn)");
+  inf->add_option("-o,--output", yarnPath, "inferred yarn parameter file (JSON, docs/yarn-format.md)")->required();
+  inf->add_option("--render", sidePath, "also write the photo above a render of the inferred yarn (PNG)");
+  inf->add_option("--raw", inferOpt.raw, "network for the raw yarn: reg, reg_latent or reg_ae (default reg)");
+  inf->add_flag("--no-per-parameter", noPerParameter, "ignore the per-parameter networks (the raw network's values only)");
+  inf->add_option("--mm-per-pixel", inferOpt.photoMmPerPixel, "the photo's scale, if not the networks' (it is resampled)")
+      ->check(numberIn(0, 100, true));
+  inf->add_option("--outputs", outputsPath, "also write every network's raw outputs (JSON)");
+  inf->add_option("--spp", renderSpp, "samples per pixel of --render")->transform(integerIn(1, 65536));
+  inf->add_option("--albedo", albedo, "fiber albedo of --render (R G B; reflectance is not inferred)")
+      ->expected(3)->check(numberIn(0, 1));
+  inf->add_option("--roughness", roughness, "fiber roughness of --render")->check(numberIn(0, 1, true));
+  inf->add_option("--threads", threads, "threads (default: all cores)")->transform(integerIn(1, 1024));
+  inf->add_flag("-q,--quiet", quiet, "no progress output");
+
   if (auto rc = parseCommandLine(app, argc, argv)) return *rc;
   return runReportingErrors("knityarn", [&] {
     if (*gen) {
@@ -109,6 +138,39 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "knityarn: %d train, %d val, %d unlabeled yarns at %dx%d, %d spp: %d render jobs in %s/jobs.jsonl "
                    "(render them with knitfarm run %s)\n", p.train, p.val, p.unlabeled, s.width, s.height, p.spp, s.jobs,
                    dir.c_str(), dir.c_str());
+    } else if (*inf) {
+      checkOutputs({{"the photo", photo}}, {{"-o", yarnPath}, {"--render", sidePath}, {"--outputs", outputsPath}});
+      checkOutputExtension({"-o", yarnPath}, {".json"});
+      checkOutputExtension({"--render", sidePath}, {".png"});
+      checkOutputExtension({"--outputs", outputsPath}, {".json"});
+      for (const auto& o : std::vector<RolePath>{{"-o", yarnPath}, {"--render", sidePath}, {"--outputs", outputsPath}})
+        checkOutputWritable(o);
+      inferOpt.perParameter = !noPerParameter;
+      inferOpt.threads = threads;
+      const auto nets = loadYarnNetworks(modelsDir);
+      const YarnInference r = inferYarn(photo, nets, inferOpt);
+      if (!sidePath.empty()) {
+        ProgressBar::installInterruptHandler();
+        ProgressBar bar(quiet);
+        writeSideBySide(sidePath, r, nets[0], renderSpp, {albedo[0], albedo[1], albedo[2]}, roughness, threads,
+                        [&](const std::string& stage, double f) { return bar.update(stage, f); });
+        bar.finish();
+      }
+      if (!outputsPath.empty()) {
+        nlohmann::json j = nlohmann::json::object();
+        for (const auto& [name, v] : r.outputs) j[name] = v;
+        writeFileAtomically(outputsPath, j.dump(2) + "\n");
+      }
+      saveYarnFile(yarnPath, r.yarn);
+      if (!quiet) {
+        std::map<std::string, int> bySource;
+        for (const auto& [key, src] : r.source) ++bySource[src];
+        std::string from;
+        for (const auto& [src, n] : bySource) from += (from.empty() ? "" : ", ") + std::to_string(n) + " from " + src;
+        std::fprintf(stderr, "knityarn: %s: %d plies, alpha %.3f, alpha_ply %.3f, R_ply %.3f mm (%s) in %.2f s; wrote %s%s%s\n",
+                     photo.c_str(), r.yarn.plyCount, r.yarn.fiberPitch, r.yarn.plyPitch, r.yarn.plyTwistRadius, from.c_str(),
+                     r.seconds, yarnPath.c_str(), sidePath.empty() ? "" : " and ", sidePath.c_str());
+      }
     } else if (*chk) {
       std::vector<std::string> warnings;
       loadYarnFile(yarnPath, &warnings);

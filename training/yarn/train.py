@@ -70,6 +70,8 @@ def main():
     ap.add_argument("--width", type=int, default=16)
     ap.add_argument("--lambda-latent", type=float, default=1.0)
     ap.add_argument("--lambda-recon", type=float, default=1.0)
+    ap.add_argument("--downsample", type=int, default=1,
+                    help="average-pool the photos by this factor first (the Fig. 5.14 resolution ablation)")
     ap.add_argument("--limit", type=int, help="use only the first N images of each split (tests)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--threads", type=int, default=2)
@@ -81,14 +83,15 @@ def main():
     name = a.name or (f"param_{a.param}" if a.kind == "param" else a.kind)
     os.makedirs(a.out, exist_ok=True)
 
-    train = yarnnet.YarnSet(a.data, "train", limit=a.limit)
-    val = yarnnet.YarnSet(a.data, "val", limit=a.limit)
+    train = yarnnet.YarnSet(a.data, "train", limit=a.limit, downsample=a.downsample)
+    val = yarnnet.YarnSet(a.data, "val", limit=a.limit, downsample=a.downsample)
     meta, labels = train.meta, train.labels
     crop = tuple(meta["crop_size"])
     cols, ply = yarnnet.kind_outputs(a.kind, labels, a.param)
     real = None
     if a.kind in ("reg_latent", "reg_ae"):
-        real = yarnnet.YarnSet(a.data, "unlabeled", photo="photo_curves.png", labelled=False, limit=a.limit)
+        real = yarnnet.YarnSet(a.data, "unlabeled", photo="photo_curves.png", labelled=False, limit=a.limit,
+                              downsample=a.downsample)
     nply = yarnnet.PLY_CLASSES[1] - yarnnet.PLY_CLASSES[0] + 1
     net = yarnnet.YarnNet(len(cols) + (nply if ply else 0), a.width, decoder=a.kind == "reg_ae")
     opt = torch.optim.Adam(net.parameters(), lr=a.lr)

@@ -102,9 +102,27 @@ class YarnNet(nn.Module):
 # ---------------------------------------------------------------------------------------
 # Data: dataset.json (written by `knityarn dataset`), label.json per sample, PNG photos.
 
-def load_png(path):
-    """uint8 H x W x 3, exactly as OpenCV's imread (converted to RGB) reads it in C++."""
-    return np.asarray(Image.open(path).convert("RGB"), dtype=np.uint8)
+def load_png(path, downsample=1):
+    """uint8 H x W x 3, exactly as OpenCV's imread (converted to RGB) reads it in C++; with
+    downsample k, the mean of each k x k block rounded to the nearest integer, which is what
+    OpenCV's INTER_AREA gives for an integer factor (knityarn infer --mm-per-pixel)."""
+    img = np.array(Image.open(path).convert("RGB"), dtype=np.uint8)
+    if downsample > 1:
+        k = downsample
+        h, w = img.shape[0] // k * k, img.shape[1] // k * k
+        blocks = img[:h, :w].reshape(h // k, k, w // k, k, 3).astype(np.float64).mean(axis=(1, 3))
+        img = np.floor(blocks + 0.5).astype(np.uint8)
+    return img
+
+
+def dataset_meta(root, downsample=1):
+    """dataset.json, with sizes and scale as the networks see them after downsampling."""
+    meta = json.load(open(os.path.join(root, "dataset.json")))
+    if downsample > 1:
+        meta["image_size"] = [v // downsample for v in meta["image_size"]]
+        meta["crop_size"] = [v // downsample for v in meta["crop_size"]]
+        meta["mm_per_pixel"] = meta["mm_per_pixel"] * downsample
+    return meta
 
 
 def to_input(u8):
@@ -122,8 +140,8 @@ def center_crop(img, ch, cw):
 class YarnSet:
     """One split held in memory as uint8 images (a few hundred 500x150 photos are ~100 MB)."""
 
-    def __init__(self, root, split, photo="photo.png", labelled=True, limit=None):
-        self.meta = json.load(open(os.path.join(root, "dataset.json")))
+    def __init__(self, root, split, photo="photo.png", labelled=True, limit=None, downsample=1):
+        self.meta = dataset_meta(root, downsample)
         self.labels = self.meta["labels"]
         d = os.path.join(root, split)
         names = sorted(n for n in os.listdir(d) if os.path.exists(os.path.join(d, n, photo)))
@@ -132,7 +150,7 @@ class YarnSet:
         if not names:
             raise SystemExit(f"{d}: no rendered {photo} (render the dataset with knitfarm run {root})")
         self.names = names
-        self.images = torch.stack([torch.from_numpy(load_png(os.path.join(d, n, photo))) for n in names])
+        self.images = torch.stack([torch.from_numpy(load_png(os.path.join(d, n, photo), downsample)) for n in names])
         self.y = self.ply = self.values = None
         if labelled:
             lab = [json.load(open(os.path.join(d, n, "label.json"))) for n in names]
