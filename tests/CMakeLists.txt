@@ -87,3 +87,17 @@ gtest_discover_tests(latent_test WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR} D
 add_test(NAME latent_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/latent/cli_test.sh $<TARGET_FILE:knitlatent> ${LATENT_MODELS_DIR})
 set_tests_properties(latent_cli PROPERTIES FIXTURES_REQUIRED latent_models)
 add_dependencies(latent_test knitlatent)
+
+# Yarn inference end to end: the CI dataset rendered, every network kind trained for two epochs
+# and exported (a fixture), then knityarn infer against PyTorch, OpenCV's dnn and bad input.
+set(YARN_PIPELINE_DIR ${CMAKE_CURRENT_BINARY_DIR}/yarn_pipeline)
+add_test(NAME yarn_models COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/yarn/make_models.sh $<TARGET_FILE:knityarn> ${YARN_PIPELINE_DIR})
+set_tests_properties(yarn_models PROPERTIES FIXTURES_SETUP yarn_models TIMEOUT 600)
+add_test(NAME yarn_infer_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/yarn/pipeline_test.sh $<TARGET_FILE:knityarn> ${YARN_PIPELINE_DIR})
+set_tests_properties(yarn_infer_cli PROPERTIES FIXTURES_REQUIRED yarn_models)
+add_executable(yarn_inference_test yarn_inference_test.cpp)
+target_link_libraries(yarn_inference_test PRIVATE knit_inference knit_neural knit_render nlohmann_json::nlohmann_json
+                      opencv_dnn opencv_imgcodecs opencv_imgproc GTest::gtest_main)
+target_compile_definitions(yarn_inference_test PRIVATE YARN_PIPELINE_DIR="${YARN_PIPELINE_DIR}")
+gtest_discover_tests(yarn_inference_test WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR} DISCOVERY_TIMEOUT 60
+                     PROPERTIES FIXTURES_REQUIRED yarn_models)

@@ -92,6 +92,8 @@ std::vector<YarnNetwork> loadYarnNetworks(const fs::path& dir) {
 YarnInference inferYarn(const fs::path& photo, const std::vector<YarnNetwork>& networks, const YarnInferenceOptions& opt) {
   const auto t0 = std::chrono::steady_clock::now();
   const YarnNetwork& first = networks.at(0);
+  std::error_code ec;
+  if (!fs::is_regular_file(photo, ec)) throw InputError(photo.string(), "", "expected a photo file; there is none");
   cv::Mat bgr = cv::imread(photo.string(), cv::IMREAD_COLOR);
   if (bgr.empty()) throw InputError(photo.string(), "", "expected a photo OpenCV can read (PNG, JPEG, TIFF, ...)");
   if (opt.photoMmPerPixel > 0 && std::abs(opt.photoMmPerPixel - first.mmPerPixel) > 1e-12) {
