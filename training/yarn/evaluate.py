@@ -69,8 +69,10 @@ def main():
         cols["train mean"]["ply_count"] = float((data.ply.numpy() == ply_mode).mean())
 
         def column(net_name, override=()):
-            out, entry = per_net[net_name], nets[net_name][1]
             col = {}
+            if net_name is None:
+                return column_params(col, override)
+            out, entry = per_net[net_name], nets[net_name][1]
             for j, o in enumerate(entry["outputs"]):
                 i = keys.index(o["key"])
                 col[o["key"]] = float(np.abs(to_units(labels[i], out[:, j]) - truth[:, i]).mean())
@@ -78,6 +80,9 @@ def main():
                 p = entry["ply_logits"]
                 pred = out[:, p["offset"]:p["offset"] + p["count"]].argmax(1)
                 col["ply_count"] = float((pred == data.ply.numpy()).mean())
+            return column_params(col, override)
+
+        def column_params(col, override):
             for pn in override:
                 e = nets[pn][1]
                 k = e["outputs"][0]["key"]
@@ -88,8 +93,8 @@ def main():
         for raw, title in (("reg", "Reg"), ("reg_ae", "Reg^ae"), ("reg_latent", "Reg_latent")):
             if raw in nets:
                 cols[title] = column(raw)
-        if "reg" in nets and params:
-            cols["parameter specific"] = column("reg", params)
+        if params:
+            cols["parameter specific"] = column("reg" if "reg" in nets else None, params)
         if "flyaway" in nets:
             cols["flyaway"] = column("flyaway")
         results["columns"][dom] = cols
