@@ -82,7 +82,7 @@ int main(int argc, char** argv) {
   inf->add_option("--models", modelsDir, "directory of NAME.onnx + NAME.json networks (default: the project's models/yarn)");
   inf->add_option("-o,--output", yarnPath, "inferred yarn parameter file (JSON, docs/yarn-format.md)")->required();
   inf->add_option("--render", sidePath, "also write the photo above a render of the inferred yarn (PNG)");
-  inf->add_option("--raw", inferOpt.raw, "network for the raw yarn: reg, reg_latent or reg_ae (default reg)");
+  inf->add_option("--raw", inferOpt.raw, "network for the raw yarn: reg, reg_latent, reg_ae or reg_latent_ae (default reg)");
   inf->add_flag("--no-per-parameter", noPerParameter, "ignore the per-parameter networks (the raw network's values only)");
   inf->add_option("--mm-per-pixel", inferOpt.photoMmPerPixel, "the photo's scale, if not the networks' (it is resampled)")
       ->check(numberIn(0, 100, true));
@@ -133,7 +133,7 @@ int main(int argc, char** argv) {
       if (counts.scale > 0) p.scale = counts.scale;
       if (counts.spp > 0) p.spp = counts.spp;
       if (p.train + p.val + p.unlabeled == 0) throw InputError("--train", "0", "expected at least one yarn in some split");
-      checkOutputWritable({"-o", dir});
+      checkOutputFolderFillable({"-o", dir});
       const YarnDatasetSummary s = writeYarnDataset(dir, p, dataSeed);
       std::fprintf(stderr, "knityarn: %d train, %d val, %d unlabeled yarns at %dx%d, %d spp: %d render jobs in %s/jobs.jsonl "
                    "(render them with knitfarm run %s)\n", p.train, p.val, p.unlabeled, s.width, s.height, p.spp, s.jobs,

@@ -16,6 +16,7 @@ run() { /usr/bin/python3 "$TRAIN/train.py" --data "$OUT/dataset" --out "$OUT/mod
 run --kind reg
 run --kind reg_latent
 run --kind reg_ae
+run --kind reg_latent_ae
 run --kind flyaway
 for p in fiber_pitch_mm ply_pitch_mm ply_twist_radius_mm; do run --kind param --param $p; done
 /usr/bin/python3 "$TRAIN/evaluate.py" --data "$OUT/dataset" --models "$OUT/models" -o "$OUT/eval.json" >/dev/null

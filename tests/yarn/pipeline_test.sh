@@ -16,7 +16,7 @@ PHOTO=$OUT/dataset/val/0000/photo.png
 "$KY" infer "$PHOTO" --models "$M" -o "$WORK/yarn.json" --outputs "$WORK/cpp.json" --render "$WORK/side.png" --spp 1 -q
 "$KY" check "$WORK/yarn.json" >/dev/null || fail "knityarn check refused the inferred yarn"
 [[ -s $WORK/side.png ]] || fail "no side-by-side render"
-for raw in reg_ae reg_latent; do  # the other raw networks' outputs
+for raw in reg_ae reg_latent reg_latent_ae; do  # the other raw networks' outputs
   "$KY" infer "$PHOTO" --models "$M" --raw $raw -o "$WORK/yarn_$raw.json" --outputs "$WORK/cpp_$raw.json" -q
 done
 /usr/bin/python3 "$TRAIN/predict.py" "$M" "$PHOTO" -o "$WORK/py.json"

@@ -6,7 +6,7 @@ fiber-curve reference (the other domain).
   evaluate.py --data DATASET --models MODELS [--downsample K] -o RESULTS.json [--markdown TABLE.md]
 
 Columns: the train set's mean (what a network that learned nothing scores), Reg, Reg^ae,
-Reg_latent (whichever MODELS holds) and "parameter specific" (the per-parameter networks for
+Reg_latent, Reg_latent^ae (whichever MODELS holds) and "parameter specific" (the per-parameter networks for
 their labels, Reg's values for the others, as knityarn infer combines them). The ply count is
 reported as the share of yarns whose count is right. The flyaway network gets a table of its own.
 """
@@ -90,7 +90,8 @@ def main():
             return col
 
         params = [n for n in names if nets[n][1]["kind"] == "param"]
-        for raw, title in (("reg", "Reg"), ("reg_ae", "Reg^ae"), ("reg_latent", "Reg_latent")):
+        for raw, title in (("reg", "Reg"), ("reg_ae", "Reg^ae"), ("reg_latent", "Reg_latent"),
+                           ("reg_latent_ae", "Reg_latent^ae")):
             if raw in nets:
                 cols[title] = column(raw)
         if params:

@@ -23,7 +23,7 @@ def load_network(models, name):
     ck = torch.load(os.path.join(models, name + ".pt"))
     a = ck["args"]
     outs = len(entry["outputs"]) + (entry["ply_logits"]["count"] if entry["ply_logits"] else 0)
-    net = yarnnet.YarnNet(outs, a["width"], decoder=a["kind"] == "reg_ae")
+    net = yarnnet.YarnNet(outs, a["width"], decoder=a["kind"].endswith("_ae"))
     net.load_state_dict(ck["best"]["state"])
     net.eval()
     return net, entry

@@ -1,13 +1,14 @@
 #!/usr/bin/python3
 """Trains one network of Sec. 5.5 on a dataset written by `knityarn dataset` and exports it to ONNX.
 
-  train.py --data DIR --kind reg|reg_latent|reg_ae|param|flyaway [--param KEY] --out MODELS
+  train.py --data DIR --kind reg|reg_latent|reg_ae|reg_latent_ae|param|flyaway [--param KEY] --out MODELS
            [--name NAME] [--epochs E] [--batch B] [--lr LR] [--width W] [--limit N] [--seed S]
 
 Reg (Eq. 5.10): L1 on the labels (Table 5.B.1 interval -> [0, 1]) plus cross-entropy on the ply
 count. Reg_latent adds lambda_latent * L_latent (Eq. 5.12): the squared distance of the synthetic
 latent codes to sg(mu_SMA), the mean latent code of the unlabelled "real" images over the last 5
-batches. Reg^ae adds lambda_recon * L_recon (Eq. 5.11) on synthetic and real batches, interleaved.
+batches. Reg^ae adds lambda_recon * L_recon (Eq. 5.11) on synthetic and real batches, interleaved;
+Reg_latent^ae adds both.
 The "real" images are the curve-reference renders of the `unlabeled` split.
 
 Each epoch ends with the validation L1 (centered crops, the synthetic `val` split); the epoch with
@@ -89,11 +90,12 @@ def main():
     crop = tuple(meta["crop_size"])
     cols, ply = yarnnet.kind_outputs(a.kind, labels, a.param)
     real = None
-    if a.kind in ("reg_latent", "reg_ae"):
+    latent, recon = a.kind in ("reg_latent", "reg_latent_ae"), a.kind in ("reg_ae", "reg_latent_ae")
+    if latent or recon:
         real = yarnnet.YarnSet(a.data, "unlabeled", photo="photo_curves.png", labelled=False, limit=a.limit,
                               downsample=a.downsample)
     nply = yarnnet.PLY_CLASSES[1] - yarnnet.PLY_CLASSES[0] + 1
-    net = yarnnet.YarnNet(len(cols) + (nply if ply else 0), a.width, decoder=a.kind == "reg_ae")
+    net = yarnnet.YarnNet(len(cols) + (nply if ply else 0), a.width, decoder=recon)
     opt = torch.optim.Adam(net.parameters(), lr=a.lr)
     steps_per_epoch = max(1, len(train) // a.batch)
     total = steps_per_epoch * a.epochs
@@ -129,7 +131,7 @@ def main():
             if real is not None:
                 ridx = rng.integers(0, len(real), size=len(idx))
                 xr = real.batch(ridx, crop, rng)
-                if a.kind == "reg_latent":
+                if latent:
                     with torch.no_grad():
                         sma.append(net.encoder(xr).mean(0))
                         sma = sma[-5:]  # the last 5 batches
@@ -137,7 +139,7 @@ def main():
                     lat = ((z - mu) ** 2).mean()  # Eq. 5.12, sg(mu): no gradient
                     loss = loss + a.lambda_latent * lat
                     sums["latent"] += float(lat)
-                else:
+                if recon:
                     zr = net.encoder(xr)
                     rec = 0.0
                     for xi, zi in ((x, z), (xr, zr)):  # Eq. 5.11 on synthetic and real
@@ -193,8 +195,8 @@ def export(net, name, a, meta, labels, cols, ply, best, history, seconds, train_
                   "mm_per_pixel": meta["mm_per_pixel"], "image_size": meta["image_size"]},
         "training": {"dataset_seed": meta["seed"], "train_images": train_images, "epochs": a.epochs, "best_epoch": best["epoch"],
                      "val_l1": best["val_l1"], "batch": a.batch, "lr": a.lr, "width": a.width, "seed": a.seed,
-                     "lambda_latent": a.lambda_latent if a.kind == "reg_latent" else None,
-                     "lambda_recon": a.lambda_recon if a.kind == "reg_ae" else None,
+                     "lambda_latent": a.lambda_latent if "latent" in a.kind else None,
+                     "lambda_recon": a.lambda_recon if a.kind.endswith("_ae") else None,
                      "seconds": round(seconds, 1), "history": history},
     }
     with open(os.path.join(a.out, name + ".json.tmp"), "w") as f:

@@ -22,6 +22,7 @@ for p in fiber_pitch_mm ply_pitch_mm ply_twist_radius_mm; do train "$OUT" "param
 train "$OUT" flyaway --kind flyaway
 train "$OUT" reg_latent --kind reg_latent
 train "$OUT" reg_ae --kind reg_ae
+train "$OUT" reg_latent_ae --kind reg_latent_ae
 "$PY" "$HERE/evaluate.py" --data "$DATA" --models "$OUT" -o "$OUT/eval.json" --markdown "$OUT/eval.md" >/dev/null
 # Fig. 5.14: alpha_ply and R_ply at half and a quarter of the dataset's resolution.
 for k in 2 4; do

@@ -180,7 +180,7 @@ class YarnSet:
 # The network kinds of Sec. 5.5 / Table 5.2: which labels a network regresses.
 def kind_outputs(kind, labels, param=None):
     """(indices into the label table, whether the ply-count logits follow)."""
-    if kind in ("reg", "reg_latent", "reg_ae"):
+    if kind in ("reg", "reg_latent", "reg_ae", "reg_latent_ae"):
         return [i for i, l in enumerate(labels) if l["group"] == "raw"], True
     if kind == "flyaway":
         return [i for i, l in enumerate(labels) if l["group"] == "flyaway"], False
@@ -189,4 +189,4 @@ def kind_outputs(kind, labels, param=None):
         if param not in keys:
             raise SystemExit(f"--param {param}: expected one of {', '.join(keys)}")
         return [keys.index(param)], False
-    raise SystemExit(f"--kind {kind}: expected reg, reg_latent, reg_ae, param or flyaway")
+    raise SystemExit(f"--kind {kind}: expected reg, reg_latent, reg_ae, reg_latent_ae, param or flyaway")
