@@ -116,13 +116,16 @@ int main(int argc, char** argv) {
                    yarnPath.c_str(), fibers.size(), st.loops, st.hairs, vertices, secs * 1e3, outPath.c_str());
     } else if (*smp) {
       checkOutputFolderFillable({"-o", dir});
-      fs::create_directories(dir);
+      // All sets or none: they are written into a temporary folder that becomes DIR (or moves
+      // into it) only when the last one is written.
+      AtomicDir out(dir);
       for (int i = 0; i < count; ++i) {
         YarnParams p = sampleYarnParams(deriveSeed(seed, uint64_t(i)));
         char name[32];
         std::snprintf(name, sizeof name, "yarn_%04d.json", i);
-        saveYarnFile(fs::path(dir) / name, p);
+        saveYarnFile(out.tempPath() / name, p);
       }
+      out.commit();
       std::fprintf(stderr, "wrote %d parameter sets to %s\n", count, dir.c_str());
     } else if (*ds) {
       if (preset != "full" && preset != "ci") throw InputError("--preset", preset, "full or ci");
