@@ -101,3 +101,4 @@ target_link_libraries(yarn_inference_test PRIVATE knit_inference knit_neural kni
 target_compile_definitions(yarn_inference_test PRIVATE YARN_PIPELINE_DIR="${YARN_PIPELINE_DIR}")
 gtest_discover_tests(yarn_inference_test WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR} DISCOVERY_TIMEOUT 60
                      PROPERTIES FIXTURES_REQUIRED yarn_models)
+add_test(NAME yarn_models_committed COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/yarn/models_test.sh $<TARGET_FILE:knityarn>)
