@@ -61,44 +61,61 @@ def main():
     nets = {n: predict.load_network(a.models, n) for n in names}
     results = {"dataset": os.path.abspath(a.data), "models": os.path.abspath(a.models), "downsample": a.downsample,
                "val_yarns": len(domains["voxels"]), "columns": {}}
+    errs = {}
     for dom, data in domains.items():
         truth = data.values.numpy()
         per_net = {n: outputs(net, e, data, crop) for n, (net, e) in nets.items()}
-        cols = {"train mean": {k: float(np.abs(to_units(labels[i], np.full(len(data), mean[i])) - truth[:, i]).mean())
+        se = {}
+
+        def l1(name, key, err):
+            """Mean absolute error; its standard error over the yarns goes to se[name][key]."""
+            se.setdefault(name, {})[key] = float(err.std(ddof=1) / np.sqrt(len(err)))
+            errs.setdefault(dom, {}).setdefault(name, {})[key] = err
+            return float(err.mean())
+
+        cols = {"train mean": {k: l1("train mean", k, np.abs(to_units(labels[i], np.full(len(data), mean[i])) - truth[:, i]))
                                for i, k in enumerate(keys)}}
         cols["train mean"]["ply_count"] = float((data.ply.numpy() == ply_mode).mean())
 
-        def column(net_name, override=()):
+        def column(title, net_name, override=()):
             col = {}
             if net_name is None:
-                return column_params(col, override)
+                return column_params(title, col, override)
             out, entry = per_net[net_name], nets[net_name][1]
             for j, o in enumerate(entry["outputs"]):
                 i = keys.index(o["key"])
-                col[o["key"]] = float(np.abs(to_units(labels[i], out[:, j]) - truth[:, i]).mean())
+                col[o["key"]] = l1(title, o["key"], np.abs(to_units(labels[i], out[:, j]) - truth[:, i]))
             if entry["ply_logits"]:
                 p = entry["ply_logits"]
                 pred = out[:, p["offset"]:p["offset"] + p["count"]].argmax(1)
                 col["ply_count"] = float((pred == data.ply.numpy()).mean())
-            return column_params(col, override)
+            return column_params(title, col, override)
 
-        def column_params(col, override):
+        def column_params(title, col, override):
             for pn in override:
                 e = nets[pn][1]
                 k = e["outputs"][0]["key"]
-                col[k] = float(np.abs(to_units(labels[keys.index(k)], per_net[pn][:, 0]) - truth[:, keys.index(k)]).mean())
+                col[k] = l1(title, k, np.abs(to_units(labels[keys.index(k)], per_net[pn][:, 0]) - truth[:, keys.index(k)]))
             return col
 
         params = [n for n in names if nets[n][1]["kind"] == "param"]
         for raw, title in (("reg", "Reg"), ("reg_ae", "Reg^ae"), ("reg_latent", "Reg_latent"),
                            ("reg_latent_ae", "Reg_latent^ae")):
             if raw in nets:
-                cols[title] = column(raw)
+                cols[title] = column(title, raw)
         if params:
-            cols["parameter specific"] = column("reg" if "reg" in nets else None, params)
+            cols["parameter specific"] = column("parameter specific", "reg" if "reg" in nets else None, params)
         if "flyaway" in nets:
-            cols["flyaway"] = column("flyaway")
+            cols["flyaway"] = column("flyaway", "flyaway")
         results["columns"][dom] = cols
+        results.setdefault("standard_errors", {})[dom] = se
+    # The domain penalty per yarn (curve render's error less the voxel render's, the same yarns)
+    # with its standard error.
+    results["domain_penalty"] = {
+        name: {k: {"mean": float((e - errs["voxels"][name][k]).mean()),
+                   "se": float((e - errs["voxels"][name][k]).std(ddof=1) / np.sqrt(len(e)))}
+               for k, e in cols.items()}
+        for name, cols in errs["curves"].items()}
     with open(a.output, "w") as f:
         json.dump(results, f, indent=2)
     if a.markdown:
