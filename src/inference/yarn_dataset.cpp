@@ -19,29 +19,13 @@ using nlohmann::json;
 
 namespace knit {
 
-YarnDatasetPreset YarnDatasetPreset::full() {
-  // 25 % of the seed's resolution (Fig. 5.14 shows it still learns) at 8 spp: a render takes
-  // 0.6-22 s on 2 cores (4.5 s on average with two jobs at once; the long loop flyaways of
-  // Table 5.B.1 dominate), so 600 + 2 x 100 + 100 renders take about an hour
-  // (docs/YARN-INFERENCE.md).
-  YarnDatasetPreset p;
-  p.train = 600;
-  p.val = 100;
-  p.unlabeled = 100;
-  p.scale = 0.25;
-  p.spp = 8;
-  return p;
-}
+// 25 % of the seed's resolution (Fig. 5.14 shows it still learns) at 8 spp. A voxel render
+// takes 10.2 s on one thread on average (7.6 s median, up to 78 s: the long loop flyaways of
+// Table 5.B.1), a curve render 2.2 s, so 600 + 2 x 100 + 100 renders take about an hour on 2
+// cores with two at once (measured 64 min, docs/YARN-INFERENCE.md).
+YarnDatasetPreset YarnDatasetPreset::full() { return {600, 100, 100, 0.25, 8}; }
 
-YarnDatasetPreset YarnDatasetPreset::ci() {
-  YarnDatasetPreset p;
-  p.train = 6;
-  p.val = 3;
-  p.unlabeled = 3;
-  p.scale = 0.125;
-  p.spp = 2;
-  return p;
-}
+YarnDatasetPreset YarnDatasetPreset::ci() { return {6, 3, 3, 0.125, 2}; }
 
 namespace {
 
@@ -132,16 +116,18 @@ YarnDatasetSummary writeYarnDataset(const fs::path& dir, const YarnDatasetPreset
   std::vector<farm::Job> jobs;
   struct Split {
     const char* name;
+    uint64_t stream;  ///< the split's random stream
     int count;
     bool labelled, voxels, curves;
   };
-  const Split splits[] = {{"train", preset.train, true, true, false},
-                          {"val", preset.val, true, true, true},
-                          {"unlabeled", preset.unlabeled, false, false, true}};
-  for (size_t s = 0; s < std::size(splits); ++s) {
-    const Split& sp = splits[s];
+  // The small splits first, so that a dataset stopped part-way already holds its validation
+  // and unlabelled images and trains on the training images rendered so far.
+  const Split splits[] = {{"val", 2, preset.val, true, true, true},
+                          {"unlabeled", 3, preset.unlabeled, false, false, true},
+                          {"train", 1, preset.train, true, true, false}};
+  for (const Split& sp : splits) {
     for (int i = 0; i < sp.count; ++i) {
-      const uint64_t sampleSeed = deriveSeed(deriveSeed(seed, s + 1), uint64_t(i));
+      const uint64_t sampleSeed = deriveSeed(deriveSeed(seed, sp.stream), uint64_t(i));
       const YarnParams yarn = sampleYarnParams(deriveSeed(sampleSeed, 1));
       const uint64_t photoSeed = deriveSeed(sampleSeed, 2);
       const json scene = yarnPhotoScene(yarn, drawConditions(photoSeed), sum.width, sum.height, preset.spp, photoSeed);
