@@ -44,8 +44,7 @@ YarnNetwork readNetwork(const fs::path& file) {
       const std::string ptr = "/outputs/" + std::to_string(i);
       YarnNetwork::Output o{need(outs[i], "key", ptr).get<std::string>(), need(outs[i], "lo", ptr).get<double>(),
                             need(outs[i], "hi", ptr).get<double>(), need(outs[i], "integer", ptr).get<bool>()};
-      const auto& table = yarnLabels();
-      if (std::none_of(table.begin(), table.end(), [&](const YarnLabel& l) { return o.key == l.key; }))
+      if (!findLabel(o.key))
         throw InputError(f, ptr + "/key", "expected a label of the yarn (docs/YARN-INFERENCE.md), not \"" + o.key + "\"");
       n.outputs.push_back(o);
     }
@@ -139,9 +138,7 @@ YarnInference inferYarn(const fs::path& photo, const std::vector<YarnNetwork>& n
     return out;
   };
   auto setLabel = [&](const YarnNetwork::Output& o, float v, const std::string& source) {
-    const auto& table = yarnLabels();
-    const auto it = std::find_if(table.begin(), table.end(), [&](const YarnLabel& l) { return o.key == l.key; });
-    it->set(r.yarn, std::clamp(o.lo + double(v) * (o.hi - o.lo), o.lo, o.hi));
+    findLabel(o.key)->set(r.yarn, denormalizeLabel(o.lo, o.hi, v));
     r.source[o.key] = source;
   };
 
@@ -183,9 +180,10 @@ void writeSideBySide(const fs::path& png, const YarnInference& inf, const YarnNe
   ro.progress = progress;
   const Film film = renderScene(scene, volume, ro);
   AtomicFile out(png);
+  std::vector<unsigned char> renderRgb = displayPixels(film, scene.film.exposureEv);
+  cv::Mat render;
+  cv::cvtColor(cv::Mat(film.height, film.width, CV_8UC3, renderRgb.data()), render, cv::COLOR_RGB2BGR);
   out.write([&](const fs::path& temp) {
-    writePng(temp, film, scene.film.exposureEv);
-    cv::Mat render = cv::imread(temp.string(), cv::IMREAD_COLOR);
     cv::Mat photoRgb(inf.height, inf.width, CV_8UC3, const_cast<unsigned char*>(inf.rgb.data())), photo;
     cv::cvtColor(photoRgb, photo, cv::COLOR_RGB2BGR);
     if (photo.cols != render.cols)

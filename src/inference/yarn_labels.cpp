@@ -61,9 +61,13 @@ const std::vector<YarnLabel>& yarnLabels() {
 
 double normalizeLabel(const YarnLabel& l, double value) { return (value - l.lo) / (l.hi - l.lo); }
 
-double denormalizeLabel(const YarnLabel& l, double normalized) {
-  return std::clamp(l.lo + normalized * (l.hi - l.lo), l.lo, l.hi);
+const YarnLabel* findLabel(const std::string& key) {
+  for (const auto& l : yarnLabels())
+    if (key == l.key) return &l;
+  return nullptr;
 }
+
+double denormalizeLabel(double lo, double hi, double normalized) { return std::clamp(lo + normalized * (hi - lo), lo, hi); }
 
 const char* groupName(LabelGroup g) { return g == LabelGroup::Raw ? "raw" : "flyaway"; }
 

@@ -29,9 +29,14 @@ const std::vector<YarnLabel>& yarnLabels();
 /// The ply count is a class (Sec. 5.5.1: softmax over 2..6 plies), not a regressed label.
 constexpr int kMinPlies = 2, kMaxPlies = 6;
 
+/// The label of a yarn key, nullptr if the key is not regressed.
+const YarnLabel* findLabel(const std::string& key);
+
 double normalizeLabel(const YarnLabel& l, double value);
-/// The inverse map, with the result clamped to Table 5.B.1 (a network may overshoot [0, 1]).
-double denormalizeLabel(const YarnLabel& l, double normalized);
+/// The inverse map, with the result clamped to the interval (a network may overshoot [0, 1]);
+/// the interval is Table 5.B.1's, or as a network's description carries it.
+double denormalizeLabel(double lo, double hi, double normalized);
+inline double denormalizeLabel(const YarnLabel& l, double normalized) { return denormalizeLabel(l.lo, l.hi, normalized); }
 
 const char* groupName(LabelGroup g);
 

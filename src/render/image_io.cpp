@@ -34,13 +34,18 @@ void writeExr(const std::filesystem::path& file, const Film& film, const std::ma
   writeImage(file, spec, film.pixels.data(), OIIO::TypeDesc::FLOAT, "openexr");
 }
 
-void writePng(const std::filesystem::path& file, const Film& film, double exposureEv,
-              const std::map<std::string, std::string>& meta) {
+std::vector<unsigned char> displayPixels(const Film& film, double exposureEv) {
   std::vector<unsigned char> px(size_t(film.width) * film.height * 3);
   const float scale = float(std::pow(2.0, exposureEv));
   for (size_t i = 0; i < film.pixels.size(); ++i)
     for (int c = 0; c < 3; ++c)
       px[3 * i + c] = (unsigned char)std::lround(255.0f * displayValue(film.pixels[i][c] * scale));
+  return px;
+}
+
+void writePng(const std::filesystem::path& file, const Film& film, double exposureEv,
+              const std::map<std::string, std::string>& meta) {
+  std::vector<unsigned char> px = displayPixels(film, exposureEv);
   OIIO::ImageSpec spec(film.width, film.height, 3, OIIO::TypeDesc::UINT8);
   for (const auto& [k, v] : meta) spec.attribute(k, v);
   writeImage(file, spec, px.data(), OIIO::TypeDesc::UINT8, "png");

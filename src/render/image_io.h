@@ -17,6 +17,9 @@ void writeExr(const std::filesystem::path& file, const Film& film, const std::ma
 /// sRGB encoding.
 float displayValue(float linear);
 
+/// The film as the PNG shows it: 8-bit RGB, row-major, after exposure (stops) and displayValue.
+std::vector<unsigned char> displayPixels(const Film& film, double exposureEv);
+
 /// Writes an sRGB PNG: exposure (stops), the ACES filmic curve (Narkowicz 2015), sRGB encoding.
 /// Each metadata entry becomes a tEXt chunk (e.g. "knit:scene_hash").
 void writePng(const std::filesystem::path& file, const Film& film, double exposureEv,

@@ -11,12 +11,6 @@ trap 'rm -rf "$WORK"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 "$KY" infer "$DATA/val_0000.png" -o "$WORK/yarn.json" --outputs "$WORK/out.json" -q
 "$KY" check "$WORK/yarn.json" >/dev/null || fail "knityarn check refused the inferred yarn"
-/usr/bin/python3 - "$WORK/out.json" "$DATA/val_0000_outputs.json" <<'PY' || fail "outputs differ from the recorded ones"
-import json, sys
-got, want = (json.load(open(f)) for f in sys.argv[1:3])
-assert set(got) == set(want), (sorted(got), sorted(want))
-worst = max(abs(a - b) for k in got for a, b in zip(got[k], want[k]))
-assert all(len(got[k]) == len(want[k]) for k in got)
-assert worst <= 1e-4, worst
-PY
+/usr/bin/python3 "$(dirname "$0")/compare_outputs.py" "$DATA/val_0000_outputs.json" "$WORK/out.json" >/dev/null ||
+  fail "outputs differ from the recorded ones"
 echo "PASS: the committed networks give their recorded outputs and a valid yarn"

@@ -20,17 +20,7 @@ for raw in reg_ae reg_latent reg_latent_ae; do  # the other raw networks' output
   "$KY" infer "$PHOTO" --models "$M" --raw $raw -o "$WORK/yarn_$raw.json" --outputs "$WORK/cpp_$raw.json" -q
 done
 /usr/bin/python3 "$TRAIN/predict.py" "$M" "$PHOTO" -o "$WORK/py.json"
-/usr/bin/python3 - "$WORK/py.json" "$WORK"/cpp*.json <<'PY' || fail "C++ and PyTorch outputs differ"
-import json, sys
-py, cpp = json.load(open(sys.argv[1])), {}
-for f in sys.argv[2:]:
-    cpp.update(json.load(open(f)))
-assert set(cpp) == set(py), (sorted(cpp), sorted(py))
-worst = max(max(abs(a - b) for a, b in zip(cpp[k], py[k])) for k in cpp)
-assert all(len(cpp[k]) == len(py[k]) for k in cpp)
-print(f"max abs difference C++ (ONNX Runtime) vs PyTorch over {len(cpp)} networks: {worst:.2e}")
-assert worst <= 1e-4, worst
-PY
+/usr/bin/python3 "$(dirname "$0")/compare_outputs.py" "$WORK/py.json" "$WORK"/cpp*.json || fail "C++ (ONNX Runtime) and PyTorch outputs differ"
 # The networks' scale, for a photo given at a finer one.
 MM=$(/usr/bin/python3 -c "import json; print(json.load(open('$M/reg.json'))['input']['mm_per_pixel'])")
 
