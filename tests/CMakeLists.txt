@@ -87,6 +87,10 @@ gtest_discover_tests(latent_test WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR} D
 add_test(NAME latent_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/latent/cli_test.sh $<TARGET_FILE:knitlatent> ${LATENT_MODELS_DIR})
 set_tests_properties(latent_cli PROPERTIES FIXTURES_REQUIRED latent_models)
 add_dependencies(latent_test knitlatent)
+# Algorithm 1 of Trunz et al. 2022 end to end on knitbench's CI photos (PyTorch, knitlatent).
+add_test(NAME latent_algorithm1 COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/latent/algorithm1_test.sh $<TARGET_FILE:knitbench>
+         $<TARGET_FILE:knitlatent> ${CMAKE_CURRENT_BINARY_DIR}/latent_algorithm1)
+set_tests_properties(latent_algorithm1 PROPERTIES TIMEOUT 600)
 
 # Yarn inference end to end: the CI dataset rendered, every network kind trained for two epochs
 # and exported (a fixture), then knityarn infer against PyTorch, OpenCV's dnn and bad input.

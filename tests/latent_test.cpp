@@ -161,6 +161,81 @@ TEST(ShapleyEstimators, StopAtTheBudget) {
   EXPECT_LT(r.evaluations, 5000u + 1001u);  // at most one round past the budget
 }
 
+namespace {
+ShapleyResult signedValues(Case& c, ShapleyMethod method, double error = 0.01) {
+  ShapleyOptions o;
+  o.method = method;
+  o.contribution = Contribution::Signed;
+  o.keepPerExample = true;
+  o.relativeError = error;
+  o.seed = 11;
+  return shapleyValues(c.dec, c.z.values, c.z.rows, o);
+}
+std::vector<float> decode(Case& c, const std::vector<float>& z, size_t count) {
+  std::vector<float> out(count * c.dec.outputs);
+  c.dec.run(z.data(), count, out.data());
+  return out;
+}
+}  // namespace
+
+TEST(SignedShapley, ALinearDecodersValuesAreItsColumnsTimesTheLatent) {
+  // d(z) = A z + b with the baseline 0: every marginal contribution of i is A_ci z_i, so the
+  // game's Shapley value is exactly that, by the exact method and by permutation sampling.
+  Case c("linear_distinct");
+  const size_t n = c.z.cols, outs = c.dec.outputs;
+  std::vector<float> basis((n + 1) * n, 0.0f);
+  for (size_t i = 0; i < n; ++i) basis[(i + 1) * n + i] = 1.0f;
+  const std::vector<float> d = decode(c, basis, n + 1);  // row 0: d(0); row i + 1: d(e_i)
+  for (ShapleyMethod method : {ShapleyMethod::Exact, ShapleyMethod::Permutation}) {
+    const ShapleyResult r = signedValues(c, method);
+    ASSERT_EQ(r.perExample.size(), c.z.rows * n * outs);
+    for (size_t k = 0; k < c.z.rows; k += 7)
+      for (size_t i = 0; i < n; ++i)
+        for (size_t o = 0; o < outs; ++o) {
+          const double a = double(d[(i + 1) * outs + o]) - double(d[o]);
+          EXPECT_NEAR(r.perExample[(k * n + i) * outs + o], a * c.z.row(k)[i], 1e-4) << methodName(method);
+        }
+  }
+}
+
+TEST(SignedShapley, ValuesAddUpToTheDecodersChangeAndStayBelowTheAbsoluteOnes) {
+  // Efficiency: sum_i phi_ic(z) = d_c(z) - d_c(0), for the exact values and for every
+  // permutation estimate (each chain telescopes). Triangle inequality: the signed value of a
+  // dimension is at most its absolute one.
+  Case c("mlp");
+  const size_t n = c.z.cols, outs = c.dec.outputs, m = c.z.rows;
+  std::vector<float> zero(n, 0.0f);
+  const std::vector<float> d0 = decode(c, zero, 1), dz = decode(c, c.z.values, m);
+  const ShapleyResult absolute = c.values(ShapleyMethod::Exact, OutputNorm::L1);
+  for (ShapleyMethod method : {ShapleyMethod::Exact, ShapleyMethod::Permutation}) {
+    const ShapleyResult r = signedValues(c, method);
+    for (size_t k = 0; k < m; ++k)
+      for (size_t o = 0; o < outs; ++o) {
+        double sum = 0;
+        for (size_t i = 0; i < n; ++i) sum += r.perExample[(k * n + i) * outs + o];
+        EXPECT_NEAR(sum, double(dz[k * outs + o]) - double(d0[o]), 1e-4) << methodName(method);
+      }
+    for (size_t i = 0; i < n; ++i) EXPECT_LE(r.values[i], absolute.values[i] * (1 + 1e-6) + 1e-9) << methodName(method);
+  }
+}
+
+TEST(SignedShapley, PermutationAgreesWithTheExactValuesWithinItsBound) {
+  Case c("mlp");
+  const ShapleyResult exact = signedValues(c, ShapleyMethod::Exact);
+  const ShapleyResult est = signedValues(c, ShapleyMethod::Permutation, 0.02);
+  EXPECT_TRUE(est.converged);
+  for (size_t i = 0; i < exact.values.size(); ++i)
+    EXPECT_NEAR(est.values[i], exact.values[i], est.standardErrors[i]) << "dim " << i;  // a bound, not a standard error
+}
+
+TEST(SignedShapley, StratifiedIsRefused) {
+  Case c("mlp");
+  ShapleyOptions o;
+  o.method = ShapleyMethod::Stratified;
+  o.contribution = Contribution::Signed;
+  EXPECT_THROW(shapleyValues(c.dec, c.z.values, c.z.rows, o), std::invalid_argument);
+}
+
 TEST(ShapleyEstimators, ExactRefusesBeyondTwentyDimensions) {
   BatchDecoder d{21, 1, [](const float*, size_t count, float* out) { std::fill(out, out + count, 0.0f); }};
   ShapleyOptions o;

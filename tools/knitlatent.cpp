@@ -1,4 +1,5 @@
-// knitlatent shapley DECODER.onnx LATENTS.npy|.exr [--method exact|permutation|stratified] [-o VALUES.json]
+// knitlatent shapley DECODER.onnx LATENTS.npy|.exr [--method exact|permutation|stratified]
+//            [--contribution absolute|signed [--per-example PHI.npy]] -o VALUES.json
 // Orders the latent dimensions of an encoder-decoder by their Shapley values with the decoder
 // as the coalition function (Trunz et al. 2022, Sec. 3.3-3.4), run through the ONNX Runtime C
 // API in large batches: values, standard errors, the order, the cumulative contribution, the k
@@ -52,6 +53,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   auto* sh = app.add_subcommand("shapley", "order a decoder's latent dimensions by their Shapley values");
   std::string decoderPath, latentPath, outPath, chartPath, methodName = "permutation", normName = "l1";
+  std::string contributionName = "absolute", perExamplePath;
   size_t samples = 0;
   uint64_t seed = 1, budget = 0;
   double error = 0.01, coverage = 0.95;
@@ -64,6 +66,13 @@ int main(int argc, char** argv) {
   sh->add_option("--method", methodName, "exact (2^n coalitions, n <= 20), permutation (antithetic pairs) or stratified (by coalition size)")
       ->capture_default_str();
   sh->add_option("--norm", normName, "the output's change as l1 (sum of absolute values, the seed's) or l2")->capture_default_str();
+  sh->add_option("--contribution", contributionName,
+                 "absolute (|d(z_S+i) - d(z_S)| inside the sum over coalitions, the seed's Eq. 2) or signed (the textbook "
+                 "Shapley value per latent vector and output, as SHAP explainers estimate it; its norm over the outputs, "
+                 "averaged over the latent vectors)")
+      ->capture_default_str();
+  sh->add_option("--per-example", perExamplePath,
+                 "signed: write phi_ic(z) as .npy of shape (m * n, outputs), row z * n + i (m latent vectors in the order used)");
   sh->add_option("--samples", samples, "use this many of the latent vectors, drawn with --seed (default: all)")->check(CLI::PositiveNumber);
   sh->add_option("--seed", seed, "seed of the sampling")->capture_default_str();
   sh->add_option("--error", error, "stop when every standard error is at most this share of the largest value")
@@ -91,11 +100,20 @@ int main(int argc, char** argv) {
     if (normName == "l1") opt.norm = OutputNorm::L1;
     else if (normName == "l2") opt.norm = OutputNorm::L2;
     else throw InputError("--norm", normName, "expected l1 or l2");
+    if (contributionName == "absolute") opt.contribution = Contribution::Absolute;
+    else if (contributionName == "signed") opt.contribution = Contribution::Signed;
+    else throw InputError("--contribution", contributionName, "expected absolute or signed");
+    if (!perExamplePath.empty() && opt.contribution != Contribution::Signed)
+      throw InputError("--per-example", perExamplePath, "per-example values are the signed contribution's: add --contribution signed");
+    if (opt.contribution == Contribution::Signed && opt.method == ShapleyMethod::Stratified)
+      throw InputError("--method", methodName, "signed contributions are computed by exact or permutation");
+    opt.keepPerExample = !perExamplePath.empty();
     if (chartPath.empty()) chartPath = fs::path(outPath).replace_extension(".png").string();
     checkOutputExtension({"-o", outPath}, {".json"});
     checkOutputExtension({"--chart", chartPath}, {".png"});
+    if (!perExamplePath.empty()) checkOutputExtension({"--per-example", perExamplePath}, {".npy"});
     checkOutputs({{"the decoder", decoderPath}, {"the latent vectors", latentPath}, {"the reference values", referencePath}},
-                 {{"-o", outPath}, {"--chart", chartPath}});
+                 {{"-o", outPath}, {"--chart", chartPath}, {"--per-example", perExamplePath}});
 
     OnnxModel model(decoderPath, threads);
     LatentMatrix z = readLatents(latentPath);
@@ -145,6 +163,7 @@ int main(int argc, char** argv) {
                 {"outputs", model.outputSize()},
                 {"method", methodName},
                 {"norm", normName},
+                {"contribution", contributionName},
                 {"seed", seed},
                 {"values", r.values},
                 {"standard_errors", r.standardErrors},
@@ -180,6 +199,7 @@ int main(int argc, char** argv) {
     writeCumulativeChart(chartPath, r, coverage, k,
                          fs::path(decoderPath).filename().string() + ": " + methodName + " Shapley values, n = " +
                              std::to_string(z.cols) + ", m = " + std::to_string(m));
+    if (!perExamplePath.empty()) writeNpy(perExamplePath, LatentMatrix{m * z.cols, model.outputSize(), std::move(r.perExample)});
     writeFileAtomically(outPath, out.dump(1) + "\n");
     if (!quiet) {
       const double worst = r.standardErrors.empty() ? 0 : *std::max_element(r.standardErrors.begin(), r.standardErrors.end());

@@ -39,6 +39,17 @@ double changeF(const float* a, const float* b, size_t k, OutputNorm norm) {
   return std::sqrt(double(s));
 }
 
+// The norm of a signed change over the output components.
+double norm(const double* v, size_t k, OutputNorm norm) {
+  double s = 0;
+  if (norm == OutputNorm::L1) {
+    for (size_t o = 0; o < k; ++o) s += std::fabs(v[o]);
+    return s;
+  }
+  for (size_t o = 0; o < k; ++o) s += v[o] * v[o];
+  return std::sqrt(s);
+}
+
 // Running mean and sum of squared deviations (Welford).
 struct Running {
   uint64_t count = 0;
@@ -105,6 +116,8 @@ ShapleyResult exact(const BatchDecoder& dec, const std::vector<float>& z, size_t
   r.values.assign(n, 0.0);
   r.standardErrors.assign(n, 0.0);
   std::vector<float> all(masks * dec.outputs), in, out;
+  std::vector<double> signedPhi(n);
+  if (opt.contribution == Contribution::Signed && opt.keepPerExample) r.perExample.assign(m * n * dec.outputs, 0.0f);
   const size_t chunk = std::max<size_t>(1, opt.batch);
   for (size_t k = 0; k < m; ++k) {
     const float* zk = z.data() + k * n;
@@ -116,6 +129,26 @@ ShapleyResult exact(const BatchDecoder& dec, const std::vector<float>& z, size_t
           if (((start + c) >> j) & 1) in[c * n + j] = zk[j];
       ev.run(in, count, out);
       std::copy(out.begin(), out.end(), all.begin() + std::ptrdiff_t(start * dec.outputs));
+    }
+    if (opt.contribution == Contribution::Signed) {
+      // phi_ic = sum over M without i of w(|M|) (d_c(M + i) - d_c(M)), one dimension a task.
+      tbb::parallel_for(size_t(0), n, [&](size_t i) {
+        std::vector<double> phi(dec.outputs, 0.0);
+        const size_t bit = size_t(1) << i;
+        for (size_t mask = 0; mask < masks; ++mask) {
+          if (mask & bit) continue;
+          const double ws = w[size_t(__builtin_popcountll(mask))];
+          const float* with = &all[(mask | bit) * dec.outputs];
+          const float* base = &all[mask * dec.outputs];
+          for (size_t c = 0; c < dec.outputs; ++c) phi[c] += ws * (double(with[c]) - double(base[c]));
+        }
+        signedPhi[i] = norm(phi.data(), dec.outputs, opt.norm);
+        if (opt.keepPerExample)
+          std::copy(phi.begin(), phi.end(), r.perExample.begin() + std::ptrdiff_t((k * n + i) * dec.outputs));
+      });
+      for (size_t i = 0; i < n; ++i) r.values[i] += signedPhi[i];
+      report(opt, double(k + 1) / double(m));
+      continue;
     }
     // Every pair (M, M + i), in fixed blocks of masks summed in block order, so that the
     // result does not depend on the thread count.
@@ -229,6 +262,101 @@ ShapleyResult permutation(const BatchDecoder& dec, const std::vector<float>& z, 
   }
 }
 
+// The signed contribution by permutation sampling in antithetic pairs: the pairs cycle through
+// the latent vectors, and each (z, i, c) keeps the running sum and sum of squares of its
+// pair means; phi_ic(z) is their mean. A value's error bound is the mean over z of the sum (L1)
+// or the root of the sum of squares (L2) of the standard errors of phi_ic(z) over c.
+ShapleyResult permutationSigned(const BatchDecoder& dec, const std::vector<float>& z, size_t m, const ShapleyOptions& opt) {
+  const size_t n = dec.n, outs = dec.outputs;
+  if (double(m) * double(n) * double(outs) * 16 > double(1u << 30))
+    throw std::invalid_argument("signed Shapley values keep m x n x outputs = " + std::to_string(m * n * outs) +
+                                " running sums, beyond 1 GiB; use fewer latent vectors (--samples)");
+  Evaluator ev{dec};
+  std::vector<float> in(n, 0.0f), out, d0;
+  ev.run(in, 1, d0);
+  std::vector<double> sum(m * n * outs, 0.0), sq(m * n * outs, 0.0);
+  std::vector<uint64_t> count(m, 0);
+  Rng rng(opt.seed, 0x5347);
+  const size_t pairsPerRound = std::max<size_t>(1, opt.batch / (2 * n));
+  std::vector<int> perm(n);
+  std::vector<double> values(n), errors(n), delta(2 * n * outs);
+  std::vector<std::vector<int>> orders;
+  std::vector<size_t> latentOf;
+  uint64_t pairs = 0;
+  const Stop stop{opt, m};
+  ShapleyResult r;
+  for (bool converged = false;;) {
+    orders.clear();
+    latentOf.clear();
+    for (size_t p = 0; p < pairsPerRound; ++p) {
+      std::iota(perm.begin(), perm.end(), 0);
+      for (size_t a = n; a-- > 1;) std::swap(perm[a], perm[size_t(rng.uniformInt(0, int(a)))]);
+      orders.push_back(perm);
+      orders.emplace_back(perm.rbegin(), perm.rend());
+      latentOf.push_back(size_t((pairs + p) % m));
+    }
+    in.assign(orders.size() * n * n, 0.0f);
+    for (size_t c = 0; c < orders.size(); ++c) {
+      const float* zk = z.data() + latentOf[c / 2] * n;
+      float* chain = in.data() + c * n * n;
+      for (size_t t = 0; t < n; ++t) {
+        if (t) std::copy(chain + (t - 1) * n, chain + t * n, chain + t * n);
+        chain[t * n + size_t(orders[c][t])] = zk[orders[c][t]];
+      }
+    }
+    ev.run(in, orders.size() * n, out);
+    for (size_t p = 0; p < pairsPerRound; ++p) {
+      for (size_t h = 0; h < 2; ++h) {
+        const size_t c = 2 * p + h;
+        const float* chain = out.data() + c * n * outs;
+        for (size_t t = 0; t < n; ++t) {
+          const float* before = t ? chain + (t - 1) * outs : d0.data();
+          const float* after = chain + t * outs;
+          double* d = &delta[(h * n + size_t(orders[c][t])) * outs];
+          for (size_t o = 0; o < outs; ++o) d[o] = double(after[o]) - double(before[o]);
+        }
+      }
+      const size_t k = latentOf[p];
+      ++count[k];
+      for (size_t i = 0; i < n; ++i)
+        for (size_t o = 0; o < outs; ++o) {
+          const double a = 0.5 * (delta[i * outs + o] + delta[(n + i) * outs + o]);
+          sum[(k * n + i) * outs + o] += a;
+          sq[(k * n + i) * outs + o] += a * a;
+        }
+    }
+    pairs += pairsPerRound;
+    std::fill(values.begin(), values.end(), 0.0);
+    std::fill(errors.begin(), errors.end(), 0.0);
+    std::vector<double> phi(outs), se(outs);
+    for (size_t k = 0; k < m; ++k) {
+      const double c = double(count[k]);
+      for (size_t i = 0; i < n; ++i) {
+        const double* s1 = &sum[(k * n + i) * outs];
+        const double* s2 = &sq[(k * n + i) * outs];
+        for (size_t o = 0; o < outs; ++o) {
+          phi[o] = c > 0 ? s1[o] / c : 0.0;
+          // One pair gives no spread: the whole estimate counts as uncertain.
+          se[o] = c > 1 ? std::sqrt(std::max(0.0, (s2[o] - s1[o] * s1[o] / c) / (c - 1)) / c) : std::fabs(phi[o]);
+        }
+        values[i] += norm(phi.data(), outs, opt.norm) / double(m);
+        errors[i] += norm(se.data(), outs, opt.norm) / double(m);
+      }
+    }
+    if (stop.done(values, errors, pairs, ev.evaluations, converged)) {
+      r = sampled(values, errors, ev.evaluations, converged);
+      break;
+    }
+  }
+  if (opt.keepPerExample) {
+    r.perExample.resize(m * n * outs);
+    for (size_t k = 0; k < m; ++k)
+      for (size_t e = 0; e < n * outs; ++e)
+        r.perExample[k * n * outs + e] = count[k] ? float(sum[k * n * outs + e] / double(count[k])) : 0.0f;
+  }
+  return r;
+}
+
 // Stratified by coalition size (Eq. 3: phi_i = 1/n sum_j E_j[...], Maleki et al. 2013): the
 // stratum (i, j) samples a random coalition of j other dimensions and a latent vector; after a
 // first round of a few samples each, every round gives the strata samples in proportion to
@@ -324,7 +452,11 @@ ShapleyResult shapleyValues(const BatchDecoder& decoder, const std::vector<float
   if (decoder.n == 0 || m == 0 || latents.size() != m * decoder.n)
     throw std::invalid_argument("shapleyValues: expected m x n latent values");
   const auto t0 = std::chrono::steady_clock::now();
-  ShapleyResult r = options.method == ShapleyMethod::Exact       ? exact(decoder, latents, m, options)
+  const bool signedSampling = options.contribution == Contribution::Signed && options.method != ShapleyMethod::Exact;
+  if (signedSampling && options.method == ShapleyMethod::Stratified)
+    throw std::invalid_argument("signed contributions are computed by the exact or the permutation method, not stratified");
+  ShapleyResult r = signedSampling                                ? permutationSigned(decoder, latents, m, options)
+                    : options.method == ShapleyMethod::Exact       ? exact(decoder, latents, m, options)
                     : options.method == ShapleyMethod::Stratified ? stratified(decoder, latents, m, options)
                                                                   : permutation(decoder, latents, m, options);
   finish(r, t0);

@@ -6,6 +6,11 @@
 //   phi_i = 1/m sum_z sum_{S subset of N\{i}} |S|!(n-|S|-1)!/n! * |d(z_{S+i}) - d(z_S)|.
 // The ordering by phi, its cumulative share and the k that covers a share choose how many
 // dimensions to keep (Algorithm 1).
+// The signed contribution is the textbook Shapley value of the game v(S) = d_c(z_S) for each
+// latent vector z and output component c (what SHAP explainers estimate, Lundberg and Lee 2017):
+//   phi_ic(z) = sum_{S subset of N\{i}} |S|!(n-|S|-1)!/n! * (d_c(z_{S+i}) - d_c(z_S)),
+// and a dimension's value is its global importance 1/m sum_z sum_c |phi_ic(z)| (or the norm
+// of phi_i(z) over c). By the triangle inequality it is at most the absolute contribution.
 #pragma once
 
 #include <cstdint>
@@ -33,9 +38,16 @@ enum class ShapleyMethod {
 /// (L1), or the Euclidean norm (L2, the norm under which Theorem 1 orders by singular values).
 enum class OutputNorm { L1, L2 };
 
+/// The change a dimension makes: |d(z_{S+i}) - d(z_S)| inside the sum over coalitions (the
+/// seed's), or the signed change, whose sum is taken before the norm (per latent vector).
+enum class Contribution { Absolute, Signed };
+
 struct ShapleyOptions {
   ShapleyMethod method = ShapleyMethod::Permutation;
   OutputNorm norm = OutputNorm::L1;
+  Contribution contribution = Contribution::Absolute;
+  /// Signed: keep every phi_ic(z) in ShapleyResult::perExample (m x n x outputs).
+  bool keepPerExample = false;
   uint64_t seed = 1;
   /// Sampling stops when every value's standard error is at most this share of the largest
   /// value (after a first pass over every latent vector)...
@@ -48,6 +60,9 @@ struct ShapleyOptions {
 
 struct ShapleyResult {
   std::vector<double> values, standardErrors;  ///< per latent dimension (errors 0 for exact)
+  /// Signed, with keepPerExample: phi_ic(z) at [(z * n + i) * outputs + c]. The standard errors
+  /// of signed sampling bound the value's error: 1/m sum_z sum_c se(phi_ic(z)) (L1).
+  std::vector<float> perExample;
   std::vector<int> order;                      ///< dimensions by decreasing value
   std::vector<double> cumulative;              ///< share of the total covered by the first k + 1 of the order
   uint64_t evaluations = 0;                    ///< decoder evaluations (latent vectors decoded)
@@ -56,7 +71,9 @@ struct ShapleyResult {
 };
 
 /// Throws std::invalid_argument for an exact computation beyond n = 20 or more than 1 GiB of
-/// outputs per latent vector (2^n x outputs floats), knit::Cancelled when progress asks.
+/// outputs per latent vector (2^n x outputs floats), a signed sampling whose per-example
+/// accumulators (m x n x outputs) pass 1 GiB, signed stratified sampling (not provided),
+/// knit::Cancelled when progress asks.
 ShapleyResult shapleyValues(const BatchDecoder& decoder, const std::vector<float>& latents, size_t m,
                             const ShapleyOptions& options);
 
