@@ -34,14 +34,14 @@ for n in 12 16; do
     for s in $(seq 0 $((SEEDS - 1))); do
       # Batches of one antithetic pair per latent vector, so that the budget is spent evenly.
       f=knitlatent_permutation_${b}_$s
-      "$KL" shapley "$D/decoder.onnx" "$W/z.npy" --method permutation --contribution signed --error 1e-9 \
+      "$KL" shapley "$D/decoder.onnx" "$W/z.npy" --method permutation --contribution signed --error 1e-6 \
         --budget $((b * M)) --batch $((2 * n * M)) --seed $((s + 1)) --per-example "$W/$f.npy" -o "$W/$f.json" --threads 2 -q
       python3 -c "import json,sys; r=json.load(open(sys.argv[1])); print(sys.argv[2] + json.dumps({'explainer': 'knitlatent permutation', 'method': 'knitlatent permutation', 'budget': int(sys.argv[3]), 'seed': int(sys.argv[4]), 'evaluations': r['evaluations'], 'seconds': r['seconds'], 'file': sys.argv[5]}))" \
         "$W/$f.json" "$sep" "$b" "$s" "$f.npy" >>"$W/runs.json"
       sep=","
       # The seed's absolute contribution at the same budget, against its exact values.
       for meth in permutation stratified; do
-        "$KL" shapley "$D/decoder.onnx" "$W/z.npy" --method $meth --error 1e-9 --budget $((b * M)) --seed $((s + 1)) \
+        "$KL" shapley "$D/decoder.onnx" "$W/z.npy" --method $meth --error 1e-6 --budget $((b * M)) --seed $((s + 1)) \
           --reference "$W/exact_absolute.json" -o "$W/absolute_${meth}_${b}_$s.json" --threads 2 -q
       done
     done

@@ -228,6 +228,39 @@ TEST(SignedShapley, PermutationAgreesWithTheExactValuesWithinItsBound) {
     EXPECT_NEAR(est.values[i], exact.values[i], est.standardErrors[i]) << "dim " << i;  // a bound, not a standard error
 }
 
+TEST(SignedShapley, LayeredIsExactWithEveryLayerAndWithinItsBoundOtherwise) {
+  // Layered sampling with every coalition size enumerated is the exact method; with one layer
+  // from each end and sampled sizes between, it keeps efficiency (the residual is spread over
+  // the dimensions) and lies within its error bound of the exact values.
+  Case c("mlp");
+  const size_t n = c.z.cols, outs = c.dec.outputs, m = c.z.rows;
+  const ShapleyResult exact = signedValues(c, ShapleyMethod::Exact);
+  ShapleyOptions o;
+  o.method = ShapleyMethod::Layered;
+  o.contribution = Contribution::Signed;
+  o.keepPerExample = true;
+  o.layers = int(n / 2);
+  const ShapleyResult all = shapleyValues(c.dec, c.z.values, m, o);
+  EXPECT_EQ(all.layers, int(n / 2));
+  for (size_t e = 0; e < exact.perExample.size(); ++e) ASSERT_NEAR(all.perExample[e], exact.perExample[e], 1e-5);
+  o.layers = 1;
+  o.relativeError = 0.02;
+  o.seed = 5;
+  const ShapleyResult est = shapleyValues(c.dec, c.z.values, m, o);
+  EXPECT_TRUE(est.converged);
+  std::vector<float> zero(n, 0.0f);
+  const std::vector<float> d0 = decode(c, zero, 1), dz = decode(c, c.z.values, m);
+  for (size_t k = 0; k < m; ++k)
+    for (size_t q = 0; q < outs; ++q) {
+      double sum = 0;
+      for (size_t i = 0; i < n; ++i) sum += est.perExample[(k * n + i) * outs + q];
+      EXPECT_NEAR(sum, double(dz[k * outs + q]) - double(d0[q]), 1e-4);
+    }
+  for (size_t i = 0; i < n; ++i) EXPECT_NEAR(est.values[i], exact.values[i], est.standardErrors[i]) << "dim " << i;
+  o.contribution = Contribution::Absolute;
+  EXPECT_THROW(shapleyValues(c.dec, c.z.values, m, o), std::invalid_argument);
+}
+
 TEST(SignedShapley, StratifiedIsRefused) {
   Case c("mlp");
   ShapleyOptions o;

@@ -57,13 +57,15 @@ int main(int argc, char** argv) {
   size_t samples = 0;
   uint64_t seed = 1, budget = 0;
   double error = 0.01, coverage = 0.95;
-  int threads = 0;
+  int threads = 0, layers = -1;
   size_t batch = 4096;
   bool quiet = false;
   sh->add_option("decoder", decoderPath, "the decoder as ONNX: input [batch, n] latent values, any float output")->required();
   sh->add_option("latents", latentPath, "example latent vectors, m x n (.npy float32/float64, or an EXR with one vector per row)")
       ->required();
-  sh->add_option("--method", methodName, "exact (2^n coalitions, n <= 20), permutation (antithetic pairs) or stratified (by coalition size)")
+  sh->add_option("--method", methodName,
+                 "exact (2^n coalitions, n <= 20), permutation (antithetic pairs), stratified (by coalition size, Neyman "
+                 "allocation) or layered (the outer coalition sizes enumerated, the others in balanced blocks of orders)")
       ->capture_default_str();
   sh->add_option("--norm", normName, "the output's change as l1 (sum of absolute values, the seed's) or l2")->capture_default_str();
   sh->add_option("--contribution", contributionName,
@@ -73,6 +75,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   sh->add_option("--per-example", perExamplePath,
                  "signed: write phi_ic(z) as .npy of shape (m * n, outputs), row z * n + i (m latent vectors in the order used)");
+  sh->add_option("--layers", layers,
+                 "layered: coalition sizes enumerated from each end (default: the most whose coalitions cost at most half "
+                 "the --budget per latent vector, or one block without a budget)")
+      ->check(CLI::Range(0, 31));
   sh->add_option("--samples", samples, "use this many of the latent vectors, drawn with --seed (default: all)")->check(CLI::PositiveNumber);
   sh->add_option("--seed", seed, "seed of the sampling")->capture_default_str();
   sh->add_option("--error", error, "stop when every standard error is at most this share of the largest value")
@@ -96,7 +102,9 @@ int main(int argc, char** argv) {
     if (methodName == "exact") opt.method = ShapleyMethod::Exact;
     else if (methodName == "permutation") opt.method = ShapleyMethod::Permutation;
     else if (methodName == "stratified") opt.method = ShapleyMethod::Stratified;
-    else throw InputError("--method", methodName, "expected exact, permutation or stratified");
+    else if (methodName == "layered") opt.method = ShapleyMethod::Layered;
+    else throw InputError("--method", methodName, "expected exact, permutation, stratified or layered");
+    opt.layers = layers;
     if (normName == "l1") opt.norm = OutputNorm::L1;
     else if (normName == "l2") opt.norm = OutputNorm::L2;
     else throw InputError("--norm", normName, "expected l1 or l2");
@@ -174,6 +182,7 @@ int main(int argc, char** argv) {
                 {"evaluations", r.evaluations},
                 {"seconds", r.seconds},
                 {"converged", r.converged},
+                {"layers", opt.method == ShapleyMethod::Layered ? json(r.layers) : json(nullptr)},
                 {"relative_error_target", error},
                 {"onnxruntime", OnnxModel::runtimeVersion()}};
     if (!referencePath.empty()) {

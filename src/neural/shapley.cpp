@@ -437,6 +437,330 @@ ShapleyResult stratified(const BatchDecoder& dec, const std::vector<float>& z, s
     for (size_t k = 0; given < perRound && k < rest.size(); ++k, ++given) ++alloc[rest[k].second];
   }
 }
+
+// ---------------------------------------------------------------------------------------
+// Layered sampling: stratified SVARM (Kolpaczki et al. 2024, "Approximating the Shapley value
+// without marginal contributions") with exact outer layers. Eq. 3 splits phi_i into strata by
+// coalition size j, and each stratum's expected marginal contribution into two means of the
+// decoder's output: E_j[d(z_{S+i})] over coalitions of size j + 1 that hold i (plus) and
+// E_j[d(z_S)] over coalitions of size j that do not (minus). So one decoded coalition S of size
+// s updates the plus mean of stratum s - 1 of every i in S and the minus mean of stratum s of
+// every i outside it: n estimates from one evaluation, where a marginal contribution serves one.
+// The outer sizes hold few coalitions and the largest differences (a dimension joining the empty
+// or the almost full set): every coalition of size <= L and >= n - L is decoded (as KernelSHAP's
+// implementation enumerates whole subset sizes from both ends while its budget allows), which
+// makes the strata j < L and j >= n - L exact, and the minus mean of stratum L and the plus mean
+// of stratum n - L - 1. The sizes between are sampled uniformly, then a coalition of that size
+// uniformly; samples go round robin over the latent vectors. The sampled means are of the
+// residual of an additive control variate (Goldwasser and Hooker 2023 use control variates for
+// Shapley estimates): lin(S) = d(0) + sum_{l in S} a_l with a_l the mean of d({l}) - d(0) and
+// d(N) - d(N - l), both in the layers (L >= 1), whose stratum means are known in closed form,
+// so only what the additive part does not explain is sampled.
+// Absolute: |d(z_{S+i}) - d(z_S)| is not a difference of two means, so the absolute contribution
+// is only computed exactly here (all sizes in layers) and otherwise refused.
+// Signed: each latent vector keeps its own strata; a value's error bound is as in
+// permutationSigned, with a stratum's variance the sum of its plus and minus mean variances.
+ShapleyResult layered(const BatchDecoder& dec, const std::vector<float>& z, size_t m, const ShapleyOptions& opt) {
+  const size_t n = dec.n, outs = dec.outputs;
+  if (n > 62) throw std::invalid_argument("layered sampling keeps coalitions as 64-bit masks: n = " + std::to_string(n) + " is beyond 62");
+  if (opt.contribution != Contribution::Signed)
+    throw std::invalid_argument("layered sampling estimates signed contributions (means of the decoder's output); "
+                                "use permutation or stratified for the absolute one");
+  if (n < 2) throw std::invalid_argument("layered sampling needs at least 2 latent dimensions");
+  std::vector<std::vector<double>> binom(n + 1, std::vector<double>(n + 1, 0.0));
+  for (size_t a = 0; a <= n; ++a) {
+    binom[a][0] = 1;
+    for (size_t b = 1; b <= a; ++b) binom[a][b] = binom[a - 1][b - 1] + (b < a ? binom[a - 1][b] : 0.0);
+  }
+  auto layerCost = [&](size_t L) {
+    double c = 0;
+    for (size_t s = 0; s <= n; ++s)
+      if (s <= L || s + L >= n) c += binom[n][s];
+    return c;
+  };
+  // At L = n / 2 every size is a layer and the result is exact.
+  const size_t maxL = n / 2;
+  size_t L = 0;
+  if (opt.layers >= 0) {
+    L = std::min<size_t>(size_t(opt.layers), maxL);
+  } else {
+    const double perVector = opt.maxEvaluations ? double(opt.maxEvaluations) / double(m) : 0;
+    // Without a budget: layers that cost at most n^2 coalitions, what one sample per
+    // (dimension, size) stratum costs with marginal contributions.
+    const double cap = perVector > 0 ? 0.5 * perVector : double(n) * double(n);
+    while (L + 1 <= maxL && layerCost(L + 1) <= cap) ++L;
+  }
+  const bool allExact = n <= 2 * L + 1;
+  const size_t lo = L + 1, hi = n - L - 1;  // sampled sizes (when not allExact)
+  const double bytes = double(m) * double(n) * double(n) * double(outs) * 8 * 4 + layerCost(L) * double(outs + n) * 4;
+  if (bytes > double(1u << 30))
+    throw std::invalid_argument("layered sampling keeps " + std::to_string(size_t(bytes / double(1 << 20))) +
+                                " MiB of strata for m = " + std::to_string(m) + ", beyond 1 GiB; use fewer latent vectors (--samples)");
+  Evaluator ev{dec};
+  std::vector<size_t> sizes;
+  for (size_t s = 0; s <= n; ++s)
+    if (s <= L || s + L >= n) sizes.push_back(s);
+  std::vector<std::vector<uint64_t>> layerMasks(n + 1);
+  for (size_t s : sizes) {
+    uint64_t v = s ? (uint64_t(1) << s) - 1 : 0;
+    if (!s) {
+      layerMasks[0] = {0};
+      continue;
+    }
+    const uint64_t end = uint64_t(1) << n;
+    while (v < end) {
+      layerMasks[s].push_back(v);
+      const uint64_t t = v | (v - 1);  // Gosper's hack: the next larger mask of the same popcount
+      v = (t + 1) | (((~t & -~t) - 1) >> (__builtin_ctzll(v) + 1));
+    }
+  }
+  auto rank = [&](uint64_t mask) {  // colex rank among the masks of its popcount
+    double r = 0;
+    size_t k = 0;
+    for (size_t b = 0; b < n; ++b)
+      if ((mask >> b) & 1) r += binom[b][++k];
+    return size_t(r);
+  };
+  std::vector<size_t> layerOffset(n + 1, 0);
+  size_t layerRows = 0;
+  for (size_t s : sizes) {
+    layerOffset[s] = layerRows;
+    layerRows += layerMasks[s].size();
+  }
+  // Per (z, i, j): exact[] holds an exact stratum's E_j (or the exact minus mean at j = L and
+  // the exact plus mean at j = n - L - 1); plus/minus sums and sums of squares and counts for the
+  // sampled means.
+  const size_t cells = m * n * n;
+  std::vector<double> exactPart(cells * outs, 0.0), pSum(cells * outs, 0.0), pSq(cells * outs, 0.0), mSum(cells * outs, 0.0),
+      mSq(cells * outs, 0.0);
+  std::vector<uint32_t> pCount(cells, 0), mCount(cells, 0);
+  auto cell = [&](size_t k, size_t i, size_t j) { return (k * n + i) * n + j; };
+  std::vector<float> in, out, layerOut;
+  std::vector<double> dFull(m * outs), dEmpty(m * outs), additive(m * n * outs, 0.0), additiveSum(m * outs, 0.0);
+  for (size_t k = 0; k < m; ++k) {
+    const float* zk = z.data() + k * n;
+    in.assign(layerRows * n, 0.0f);
+    for (size_t s : sizes)
+      for (size_t r = 0; r < layerMasks[s].size(); ++r)
+        for (size_t b = 0; b < n; ++b)
+          if ((layerMasks[s][r] >> b) & 1) in[(layerOffset[s] + r) * n + b] = zk[b];
+    ev.run(in, layerRows, layerOut);
+    auto row = [&](size_t s, uint64_t mask) { return &layerOut[(layerOffset[s] + rank(mask)) * outs]; };
+    std::copy_n(row(n, (uint64_t(1) << n) - 1), outs, &dFull[k * outs]);
+    std::copy_n(row(0, 0), outs, &dEmpty[k * outs]);
+    if (L >= 1)  // the additive control variate: a_j = (d({j}) - d(0) + d(N) - d(N - j)) / 2
+      for (size_t j = 0; j < n; ++j) {
+        const uint64_t bit = uint64_t(1) << j;
+        const float* one = row(1, bit);
+        const float* allBut = row(n - 1, ((uint64_t(1) << n) - 1) & ~bit);
+        for (size_t o = 0; o < outs; ++o)
+          additive[(k * n + j) * outs + o] =
+              0.5 * (double(one[o]) - dEmpty[k * outs + o] + dFull[k * outs + o] - double(allBut[o]));
+      }
+    for (size_t j = 0; j < n; ++j) {
+      const bool exactStratum = allExact || j < L || j >= n - L;
+      if (exactStratum) {  // E_j[d(S + i) - d(S)] over every S of size j without i
+        const double w = 1.0 / binom[n - 1][j];
+        for (uint64_t S : layerMasks[j]) {
+          const float* without = row(j, S);
+          for (size_t i = 0; i < n; ++i) {
+            if ((S >> i) & 1) continue;
+            const float* with = row(j + 1, S | (uint64_t(1) << i));
+            double* dst = &exactPart[cell(k, i, j) * outs];
+            for (size_t o = 0; o < outs; ++o) dst[o] += w * (double(with[o]) - double(without[o]));
+          }
+        }
+        continue;
+      }
+      if (j == L) {  // the minus mean of stratum L: every coalition of size L without i
+        const double w = 1.0 / binom[n - 1][L];
+        for (uint64_t S : layerMasks[L]) {
+          const float* v = row(L, S);
+          for (size_t i = 0; i < n; ++i) {
+            if ((S >> i) & 1) continue;
+            double* dst = &exactPart[cell(k, i, j) * outs];
+            for (size_t o = 0; o < outs; ++o) dst[o] -= w * double(v[o]);
+          }
+        }
+      }
+      if (j == n - L - 1) {  // the plus mean of stratum n - L - 1: every coalition of size n - L with i
+        const double w = 1.0 / binom[n - 1][n - L - 1];
+        for (uint64_t S : layerMasks[n - L]) {
+          const float* v = row(n - L, S);
+          for (size_t i = 0; i < n; ++i) {
+            if (!((S >> i) & 1)) continue;
+            double* dst = &exactPart[cell(k, i, j) * outs];
+            for (size_t o = 0; o < outs; ++o) dst[o] += w * double(v[o]);
+          }
+        }
+      }
+    }
+    report(opt, 0.0);
+  }
+  for (size_t k = 0; k < m; ++k)
+    for (size_t j = 0; j < n; ++j)
+      for (size_t o = 0; o < outs; ++o) additiveSum[k * outs + o] += additive[(k * n + j) * outs + o];
+  // The control variate's means over a stratum, in closed form: lin(S) = d(0) + sum_{l in S} a_l
+  // averages d(0) + a_i + j/(n-1) (A - a_i) over the coalitions of size j + 1 with i (plus) and
+  // d(0) + j/(n-1) (A - a_i) over those of size j without i (minus), A = sum_l a_l.
+  auto linMean = [&](size_t k, size_t i, size_t j, size_t o, bool plus) {
+    const double ai = additive[(k * n + i) * outs + o];
+    return dEmpty[k * outs + o] + (plus ? ai : 0.0) + double(j) / double(n - 1) * (additiveSum[k * outs + o] - ai);
+  };
+  std::vector<double> values(n), errors(n);
+  // phi_ic(z): exact parts plus sampled means; a mean without samples yet is the mean over the
+  // stratum's other dimensions (the same size), with its spread as the error.
+  auto phiOf = [&](size_t k, size_t i, std::vector<double>& phi, std::vector<double>& var) {
+    std::fill(phi.begin(), phi.end(), 0.0);
+    std::fill(var.begin(), var.end(), 0.0);
+    for (size_t j = 0; j < n; ++j) {
+      const double* e = &exactPart[cell(k, i, j) * outs];
+      for (size_t o = 0; o < outs; ++o) phi[o] += e[o];
+      if (allExact || j < L || j >= n - L) continue;
+      auto addMean = [&](const std::vector<double>& s1v, const std::vector<double>& s2v, const std::vector<uint32_t>& cnt,
+                         double sign) {
+        const size_t c0 = cell(k, i, j);
+        double c = cnt[c0];
+        const double* s1 = &s1v[c0 * outs];
+        const double* s2 = &s2v[c0 * outs];
+        for (size_t o = 0; o < outs; ++o) {
+          const double lin = linMean(k, i, j, o, sign > 0);
+          if (c > 0) {
+            const double mean = s1[o] / c;  // of the residual v - lin
+            phi[o] += sign * (mean + lin);
+            var[o] += c > 1 ? std::max(0.0, (s2[o] - s1[o] * mean) / (c - 1)) / c : mean * mean;
+          } else {
+            double t1 = 0, t2 = 0, tc = 0;  // the same size, pooled over the other dimensions
+            for (size_t i2 = 0; i2 < n; ++i2) {
+              const size_t c2 = cell(k, i2, j);
+              t1 += s1v[c2 * outs + o];
+              t2 += s2v[c2 * outs + o];
+              tc += cnt[c2];
+            }
+            const double mean = tc > 0 ? t1 / tc : 0.0;
+            phi[o] += sign * (mean + lin);
+            var[o] += tc > 1 ? std::max(0.0, (t2 - t1 * mean) / (tc - 1)) : mean * mean;
+          }
+        }
+      };
+      if (j + 1 != n - L) addMean(pSum, pSq, pCount, +1.0);
+      if (j != L) addMean(mSum, mSq, mCount, -1.0);
+    }
+    for (size_t o = 0; o < outs; ++o) {
+      phi[o] /= double(n);
+      var[o] = std::sqrt(var[o]) / double(n);  // now the standard error
+    }
+  };
+  // Efficiency: sum_i phi_ic(z) = d_c(z) - d_c(0), both decoded in the layers. The residual of
+  // the independent stratum estimates is spread in proportion to their variances, the
+  // least-variance correction under that constraint (a constrained least-squares combination);
+  // each variance shrinks by the factor 1 - var_i / sum var.
+  auto vectorPhi = [&](size_t k, std::vector<double>& phi, std::vector<double>& se) {  // n x outs each
+    std::vector<double> p(outs), s(outs);
+    for (size_t i = 0; i < n; ++i) {
+      phiOf(k, i, p, s);
+      std::copy(p.begin(), p.end(), phi.begin() + std::ptrdiff_t(i * outs));
+      std::copy(s.begin(), s.end(), se.begin() + std::ptrdiff_t(i * outs));
+    }
+    if (allExact) return;
+    for (size_t o = 0; o < outs; ++o) {
+      double resid = dFull[k * outs + o] - dEmpty[k * outs + o], total = 0;
+      for (size_t i = 0; i < n; ++i) {
+        resid -= phi[i * outs + o];
+        total += se[i * outs + o] * se[i * outs + o];
+      }
+      if (total <= 0) continue;
+      for (size_t i = 0; i < n; ++i) {
+        const double v = se[i * outs + o] * se[i * outs + o];
+        phi[i * outs + o] += resid * v / total;
+        se[i * outs + o] = std::sqrt(v * (1 - v / total));
+      }
+    }
+  };
+  auto estimate = [&]() {
+    std::fill(values.begin(), values.end(), 0.0);
+    std::fill(errors.begin(), errors.end(), 0.0);
+    std::vector<double> phi(n * outs), se(n * outs);
+    for (size_t k = 0; k < m; ++k) {
+      vectorPhi(k, phi, se);
+      for (size_t i = 0; i < n; ++i) {
+        values[i] += norm(&phi[i * outs], outs, opt.norm) / double(m);
+        errors[i] += norm(&se[i * outs], outs, opt.norm) / double(m);
+      }
+    }
+  };
+  ShapleyResult r;
+  if (allExact) {
+    estimate();
+    r = sampled(values, errors, ev.evaluations, true);
+  } else {
+    Rng rng(opt.seed, 0x5356);
+    const Stop stop{opt, m};
+    const size_t perRound = std::max<size_t>(m, opt.batch);
+    std::vector<int> idx(n);
+    uint64_t samples = 0;
+    for (bool converged = false;;) {
+      std::vector<uint64_t> masks(perRound);
+      std::vector<size_t> vecOf(perRound);
+      in.assign(perRound * n, 0.0f);
+      for (size_t q = 0; q < perRound; ++q) {
+        const size_t k = size_t((samples + q) % m);
+        const size_t s = lo + size_t(rng.uniformInt(0, int(hi - lo)));
+        std::iota(idx.begin(), idx.end(), 0);
+        uint64_t mask = 0;
+        for (size_t a = 0; a < s; ++a) {
+          std::swap(idx[a], idx[a + size_t(rng.uniformInt(0, int(n - 1 - a)))]);
+          mask |= uint64_t(1) << idx[a];
+        }
+        masks[q] = mask;
+        vecOf[q] = k;
+        const float* zk = z.data() + k * n;
+        for (size_t b = 0; b < n; ++b)
+          if ((mask >> b) & 1) in[q * n + b] = zk[b];
+      }
+      ev.run(in, perRound, out);
+      for (size_t q = 0; q < perRound; ++q) {
+        const size_t k = vecOf[q], s = size_t(__builtin_popcountll(masks[q]));
+        // The residual of the control variate: v(S) - d(0) - sum_{l in S} a_l.
+        std::vector<double> v(outs);
+        for (size_t o = 0; o < outs; ++o) v[o] = double(out[q * outs + o]) - dEmpty[k * outs + o];
+        for (size_t l = 0; l < n; ++l)
+          if ((masks[q] >> l) & 1)
+            for (size_t o = 0; o < outs; ++o) v[o] -= additive[(k * n + l) * outs + o];
+        for (size_t i = 0; i < n; ++i) {
+          const bool inS = (masks[q] >> i) & 1;
+          const size_t j = inS ? s - 1 : s;  // plus of stratum s - 1, or minus of stratum s
+          if (j < L || j >= n - L) continue;
+          const size_t c0 = cell(k, i, j);
+          double* s1 = inS ? &pSum[c0 * outs] : &mSum[c0 * outs];
+          double* s2 = inS ? &pSq[c0 * outs] : &mSq[c0 * outs];
+          ++(inS ? pCount : mCount)[c0];
+          for (size_t o = 0; o < outs; ++o) {
+            s1[o] += v[o];
+            s2[o] += v[o] * v[o];
+          }
+        }
+      }
+      samples += perRound;
+      estimate();
+      // Every latent vector has had samples once `samples` reaches m.
+      if (stop.done(values, errors, samples, ev.evaluations, converged)) {
+        r = sampled(values, errors, ev.evaluations, converged);
+        break;
+      }
+    }
+  }
+  r.layers = int(L);
+  if (opt.keepPerExample) {
+    r.perExample.assign(m * n * outs, 0.0f);
+    std::vector<double> phi(n * outs), se(n * outs);
+    for (size_t k = 0; k < m; ++k) {
+      vectorPhi(k, phi, se);
+      for (size_t e = 0; e < n * outs; ++e) r.perExample[k * n * outs + e] = float(phi[e]);
+    }
+  }
+  return r;
+}
 }  // namespace
 
 const char* methodName(ShapleyMethod m) {
@@ -444,6 +768,7 @@ const char* methodName(ShapleyMethod m) {
     case ShapleyMethod::Exact: return "exact";
     case ShapleyMethod::Permutation: return "permutation";
     case ShapleyMethod::Stratified: return "stratified";
+    case ShapleyMethod::Layered: return "layered";
   }
   return "?";
 }
@@ -452,6 +777,11 @@ ShapleyResult shapleyValues(const BatchDecoder& decoder, const std::vector<float
   if (decoder.n == 0 || m == 0 || latents.size() != m * decoder.n)
     throw std::invalid_argument("shapleyValues: expected m x n latent values");
   const auto t0 = std::chrono::steady_clock::now();
+  if (options.method == ShapleyMethod::Layered) {
+    ShapleyResult r = layered(decoder, latents, m, options);
+    finish(r, t0);
+    return r;
+  }
   const bool signedSampling = options.contribution == Contribution::Signed && options.method != ShapleyMethod::Exact;
   if (signedSampling && options.method == ShapleyMethod::Stratified)
     throw std::invalid_argument("signed contributions are computed by the exact or the permutation method, not stratified");

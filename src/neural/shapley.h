@@ -32,6 +32,10 @@ enum class ShapleyMethod {
   Exact,        ///< every coalition: 2^n decoder evaluations per latent (n <= 20)
   Permutation,  ///< random orders in antithetic pairs (an order and its reverse): n evaluations an order
   Stratified,   ///< by coalition size (Eq. 3; Maleki et al. 2013), Neyman allocation: 2 evaluations a sample
+  /// Signed only: Eq. 3 with the outer coalition sizes enumerated (every coalition of at most L
+  /// and at least n - L dimensions: those strata are exact) and the sizes between by stratified
+  /// SVARM (Kolpaczki et al. 2024): each decoded coalition updates a mean of every dimension.
+  Layered,
 };
 
 /// How the change of the output is measured: the seed's componentwise absolute values summed
@@ -55,6 +59,9 @@ struct ShapleyOptions {
   /// ...or after this many decoder evaluations (0: no limit).
   uint64_t maxEvaluations = 0;
   size_t batch = 4096;  ///< latents per decoder call
+  /// Layered: the exact layers L from each end (-1: the largest whose coalitions cost at most
+  /// half the budget per latent vector, or without a budget at most n^2 coalitions).
+  int layers = -1;
   ProgressFn progress;  ///< stage "shapley", fraction of the budget or of the error target
 };
 
@@ -68,12 +75,14 @@ struct ShapleyResult {
   uint64_t evaluations = 0;                    ///< decoder evaluations (latent vectors decoded)
   double seconds = 0;
   bool converged = true;  ///< the error target was met (false: stopped by the budget)
+  int layers = 0;         ///< layered: the exact layers from each end
 };
 
 /// Throws std::invalid_argument for an exact computation beyond n = 20 or more than 1 GiB of
 /// outputs per latent vector (2^n x outputs floats), a signed sampling whose per-example
 /// accumulators (m x n x outputs) pass 1 GiB, signed stratified sampling (not provided),
 /// knit::Cancelled when progress asks.
+/// ShapleyResult::layers reports the exact layers the layered method used.
 ShapleyResult shapleyValues(const BatchDecoder& decoder, const std::vector<float>& latents, size_t m,
                             const ShapleyOptions& options);
 

@@ -26,7 +26,7 @@ refused "columns that do not fit the decoder" "expected \[batch, 8\]" "$M/mlp.on
 cp "$M/mlp.json" "$WORK/notnpy.npy"
 refused "a latent file that is not .npy" "expected a NumPy .npy file" "$M/mlp.onnx" "$WORK/notnpy.npy" -o "$WORK/bad.json"
 refused "a decoder that is not ONNX" "expected an ONNX model" "$M/mlp.npy" "$M/mlp.npy" -o "$WORK/bad.json"
-refused "an unknown method" "expected exact, permutation or stratified" "$M/mlp.onnx" "$M/mlp.npy" --method kernel -o "$WORK/bad.json"
+refused "an unknown method" "expected exact, permutation, stratified or layered" "$M/mlp.onnx" "$M/mlp.npy" --method kernel -o "$WORK/bad.json"
 cp "$WORK/v.json" "$WORK/ref.json"
 refused "the output on the reference" "refusing to overwrite an input" "$M/mlp.onnx" "$M/mlp.npy" -o "$WORK/ref.json" --reference "$WORK/ref.json" --chart "$WORK/bad.png"
 cmp -s "$WORK/v.json" "$WORK/ref.json" || fail "the reference was changed"

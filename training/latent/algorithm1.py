@@ -193,20 +193,25 @@ def k_at(values, share):
 def strip(path, net, values, xv, count=4):
     """The seed's Fig. 11: held-out crops and their reconstructions with the first 1, 2, 4, ...
     dimensions kept, in the Shapley order (top block) and a random order (bottom block)."""
-    from PIL import Image
+    from PIL import Image, ImageDraw
     n = net.latent
     hs = sorted({min(n, 1 << i) for i in range(int(math.log2(n)) + 2)})
     idx = np.linspace(0, len(xv) - 1, count).astype(int)
     x = xv[idx]
     z = fabricae.encode_all(net, x)
     rnd = np.random.default_rng(7).permutation(n).tolist()
-    pad, s = 2, 3  # px between tiles; each 32 px crop is shown at 3x
+    pad, s, band = 2, 3, 16  # px between tiles, magnification of a 32 px crop, label band
     tile = fabricae.CROP * s
-    cols, rows = len(hs) + 1, 2 * count
-    img = np.full((rows * (tile + pad) + pad + tile // 3, cols * (tile + pad) + pad, 3), 255, np.uint8)
-    for block, order in enumerate((values["order"], rnd)):
+    cols = len(hs) + 1
+    width = cols * (tile + pad) + pad
+    height = 2 * (band + count * (tile + pad)) + pad
+    img = np.full((height, width, 3), 255, np.uint8)
+    labels = []
+    for block, (order, title) in enumerate(((values["order"], "Shapley order"), (rnd, "random order"))):
+        top = block * (band + count * (tile + pad)) + band
+        labels.append((top - band + 2, title))
         for r in range(count):
-            y0 = pad + (block * count + r) * (tile + pad) + block * (tile // 3)
+            y0 = top + pad + r * (tile + pad)
             cells = [x[r]]
             for h in hs:
                 mask = torch.zeros(n)
@@ -215,10 +220,13 @@ def strip(path, net, values, xv, count=4):
                     cells.append(net.decode((z[r] * mask)[None])[0])
             for c, t in enumerate(cells):
                 a = (t.clamp(0, 1).permute(1, 2, 0).numpy() * 255 + 0.5).astype(np.uint8)
-                a = a.repeat(s, 0).repeat(s, 1)
                 x0 = pad + c * (tile + pad)
-                img[y0:y0 + tile, x0:x0 + tile] = a
-    Image.fromarray(img).save(path + ".tmp.png")
+                img[y0:y0 + tile, x0:x0 + tile] = a.repeat(s, 0).repeat(s, 1)
+    im = Image.fromarray(img)
+    draw = ImageDraw.Draw(im)
+    for y, title in labels:
+        draw.text((pad, y), f"{title}: input, then the first {', '.join(map(str, hs))} dimensions kept", fill=(0, 0, 0))
+    im.save(path + ".tmp.png")
     os.replace(path + ".tmp.png", path)
     return hs
 
