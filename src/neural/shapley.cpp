@@ -203,6 +203,32 @@ ShapleyResult sampled(const std::vector<double>& values, const std::vector<doubl
   return r;
 }
 
+// A round of permutation sampling: pairsPerRound random orders, each with its reverse (pair p
+// uses latent vector (first + p) mod m), and their chains of n coalitions as decoder inputs:
+// chain c's row t holds the first t + 1 dimensions of its order.
+void antitheticChains(Rng& rng, const std::vector<float>& z, size_t n, size_t m, size_t pairsPerRound, uint64_t first,
+                      std::vector<std::vector<int>>& orders, std::vector<size_t>& latentOf, std::vector<float>& in) {
+  std::vector<int> perm(n);
+  orders.clear();
+  latentOf.clear();
+  for (size_t p = 0; p < pairsPerRound; ++p) {
+    std::iota(perm.begin(), perm.end(), 0);
+    for (size_t a = n; a-- > 1;) std::swap(perm[a], perm[size_t(rng.uniformInt(0, int(a)))]);
+    orders.push_back(perm);
+    orders.emplace_back(perm.rbegin(), perm.rend());
+    latentOf.push_back(size_t((first + p) % m));
+  }
+  in.assign(orders.size() * n * n, 0.0f);
+  for (size_t c = 0; c < orders.size(); ++c) {
+    const float* zk = z.data() + latentOf[c / 2] * n;
+    float* chain = in.data() + c * n * n;
+    for (size_t t = 0; t < n; ++t) {
+      if (t) std::copy(chain + (t - 1) * n, chain + t * n, chain + t * n);
+      chain[t * n + size_t(orders[c][t])] = zk[orders[c][t]];
+    }
+  }
+}
+
 // Permutation sampling (Castro et al. 2009) in antithetic pairs: an order and its reverse give
 // every dimension two marginal contributions whose errors are negatively correlated. A chain of
 // n decoder calls (the empty coalition is decoded once) gives all n contributions of an order.
@@ -214,32 +240,13 @@ ShapleyResult permutation(const BatchDecoder& dec, const std::vector<float>& z, 
   std::vector<Running> acc(n);
   Rng rng(opt.seed, 0x5348);
   const size_t pairsPerRound = std::max<size_t>(1, opt.batch / (2 * n));
-  std::vector<int> perm(n);
   std::vector<double> values(n), errors(n);
   std::vector<std::vector<int>> orders;
   std::vector<size_t> latentOf;
   uint64_t pairs = 0;
   const Stop stop{opt, m};
   for (bool converged = false;;) {
-    // Build the round's chains: for pair p, its order and the reverse.
-    orders.clear();
-    latentOf.clear();
-    for (size_t p = 0; p < pairsPerRound; ++p) {
-      std::iota(perm.begin(), perm.end(), 0);
-      for (size_t a = n; a-- > 1;) std::swap(perm[a], perm[size_t(rng.uniformInt(0, int(a)))]);
-      orders.push_back(perm);
-      orders.emplace_back(perm.rbegin(), perm.rend());
-      latentOf.push_back(size_t((pairs + p) % m));
-    }
-    in.assign(orders.size() * n * n, 0.0f);
-    for (size_t c = 0; c < orders.size(); ++c) {
-      const float* zk = z.data() + latentOf[c / 2] * n;
-      float* chain = in.data() + c * n * n;
-      for (size_t t = 0; t < n; ++t) {
-        if (t) std::copy(chain + (t - 1) * n, chain + t * n, chain + t * n);
-        chain[t * n + size_t(orders[c][t])] = zk[orders[c][t]];
-      }
-    }
+    antitheticChains(rng, z, n, m, pairsPerRound, pairs, orders, latentOf, in);
     ev.run(in, orders.size() * n, out);
     std::vector<double> delta(2 * n);
     for (size_t p = 0; p < pairsPerRound; ++p) {
@@ -278,7 +285,6 @@ ShapleyResult permutationSigned(const BatchDecoder& dec, const std::vector<float
   std::vector<uint64_t> count(m, 0);
   Rng rng(opt.seed, 0x5347);
   const size_t pairsPerRound = std::max<size_t>(1, opt.batch / (2 * n));
-  std::vector<int> perm(n);
   std::vector<double> values(n), errors(n), delta(2 * n * outs);
   std::vector<std::vector<int>> orders;
   std::vector<size_t> latentOf;
@@ -286,24 +292,7 @@ ShapleyResult permutationSigned(const BatchDecoder& dec, const std::vector<float
   const Stop stop{opt, m};
   ShapleyResult r;
   for (bool converged = false;;) {
-    orders.clear();
-    latentOf.clear();
-    for (size_t p = 0; p < pairsPerRound; ++p) {
-      std::iota(perm.begin(), perm.end(), 0);
-      for (size_t a = n; a-- > 1;) std::swap(perm[a], perm[size_t(rng.uniformInt(0, int(a)))]);
-      orders.push_back(perm);
-      orders.emplace_back(perm.rbegin(), perm.rend());
-      latentOf.push_back(size_t((pairs + p) % m));
-    }
-    in.assign(orders.size() * n * n, 0.0f);
-    for (size_t c = 0; c < orders.size(); ++c) {
-      const float* zk = z.data() + latentOf[c / 2] * n;
-      float* chain = in.data() + c * n * n;
-      for (size_t t = 0; t < n; ++t) {
-        if (t) std::copy(chain + (t - 1) * n, chain + t * n, chain + t * n);
-        chain[t * n + size_t(orders[c][t])] = zk[orders[c][t]];
-      }
-    }
+    antitheticChains(rng, z, n, m, pairsPerRound, pairs, orders, latentOf, in);
     ev.run(in, orders.size() * n, out);
     for (size_t p = 0; p < pairsPerRound; ++p) {
       for (size_t h = 0; h < 2; ++h) {

@@ -17,7 +17,7 @@ mkdir -p "$W"
 "$KB" generate -o "$W/photos" --preset ci --count 3 --seed 4 -q
 run() {
   /usr/bin/python3 "$A1" --data "$W/photos" --out "$W/run" --knitlatent "$KL" --latent 8 --epochs 4 --epoch-crops 128 \
-    --batch 32 --val-photos 1 --m 40 --method exact --coverages 0.8,0.99 --scratch-sizes 3 --random-orders 2 \
+    --batch 32 --val-photos 1 --m 40 --method exact --coverages 0.8,0.99 --prune-sizes 2 --scratch-sizes 3 --random-orders 2 \
     --threads 1 --quiet-shapley 2>"$W/log"
 }
 run
@@ -63,7 +63,7 @@ for r in rep["rows"]:
         fail(f"k = {r['k']}: the pruned run trained epochs {epochs} with {ck['net']['to_z.weight'].shape[0]} dimensions")
 if "3" not in rep["scratch_extra"] and 3 not in [r["k"] for r in rep["rows"]]:
     fail("no from-scratch model of size 3")
-if not os.path.exists(f"{d}/scratch_k3_decoder/decoder.onnx") and 3 not in [r["k"] for r in rep["rows"]]:
+if not os.path.exists(f"{d}/scratch_k3_decoder/decoder.onnx"):
     fail("no exported decoder of the from-scratch size 3")
 print("algorithm1 report:", [(r["k"], round(r["pruned_vs_scratch"], 3)) for r in rep["rows"]])
 EOF

@@ -146,8 +146,9 @@ class Runner:
                "--threads", str(a.threads), "-o", values_path, "--chart", os.path.join(d, "cumulative.png")]
         if a.quiet_shapley:
             cmd.append("-q")
-        log(f"{stage}: " + " ".join(cmd))
-        subprocess.run(cmd, check=True)
+        if not os.path.exists(values_path):  # a run stopped after the values resumes with the curves
+            log(f"{stage}: " + " ".join(cmd))
+            subprocess.run(cmd, check=True)
         values = json.load(open(values_path))
         # Step 4: the held-out MSE with the first h dimensions of each order kept, the others at
         # the baseline 0; and with the latent codes reconstructed from p principal components.
@@ -246,6 +247,7 @@ def main():
     ap.add_argument("--method", default="permutation", help="knitlatent shapley --method")
     ap.add_argument("--error", type=float, default=0.01, help="knitlatent shapley --error")
     ap.add_argument("--coverages", default="0.9,0.95,0.99", help="shares of the total contribution that choose k")
+    ap.add_argument("--prune-sizes", default="", help="further sizes pruned to (and trained from scratch), beside the coverages'")
     ap.add_argument("--scratch-sizes", default="", help="further latent sizes trained from scratch (e.g. 12,16)")
     ap.add_argument("--random-orders", type=int, default=8)
     ap.add_argument("--seed", type=int, default=1)
@@ -254,6 +256,9 @@ def main():
     ap.add_argument("--quiet-shapley", action="store_true")
     a = ap.parse_args()
     a.coverages = [float(c) for c in a.coverages.split(",") if c]
+    a.prune_sizes = [int(k) for k in a.prune_sizes.split(",") if k]
+    if any(not 1 <= k <= a.latent for k in a.prune_sizes):
+        raise SystemExit(f"--prune-sizes {a.prune_sizes}: expected sizes in 1..{a.latent}")
     if not a.coverages or any(not 0 < c <= 1 for c in a.coverages):
         raise SystemExit(f"--coverages {a.coverages}: expected shares in (0, 1]")
     if a.epochs < 2 or a.epoch_crops < a.batch:
@@ -277,7 +282,8 @@ def main():
     t = time.time()
     values_half, curves_half = run.analyse(half_net, "half")
     shapley_seconds = values_half["seconds"]
-    ks = sorted({k_at(values_half, c) for c in a.coverages})
+    # A k that keeps every dimension is the full model itself (its row of the table).
+    ks = sorted(k for k in {k_at(values_half, c) for c in a.coverages} | set(a.prune_sizes) if k < a.latent)
     log(f"half-way: k = {ks} at coverages {a.coverages} (Shapley values in {shapley_seconds:.1f} s, "
         f"analysis {time.time() - t:.1f} s)")
     strip(os.path.join(a.out, "strip.png"), half_net, values_half, data.val)
@@ -289,6 +295,19 @@ def main():
     # Steps 6-7: pruned at each k and resumed; the same sizes trained from scratch.
     rows = []
     extra = [int(s) for s in a.scratch_sizes.split(",") if s]
+
+    def export_scratch(k):
+        """A from-scratch model's decoder and m latent codes, for the estimators' benchmark."""
+        dk = os.path.join(a.out, f"scratch_k{k}_decoder")
+        if os.path.exists(os.path.join(dk, "latents.npy")):
+            return
+        net_k = fabricae.FabricAE(k, a.width)
+        net_k.load_state_dict(torch.load(os.path.join(a.out, f"scratch_k{k}.pt"))["net"])
+        os.makedirs(dk, exist_ok=True)
+        fabricae.export_decoder(net_k, os.path.join(dk, "decoder.onnx"))
+        xz = data.random_crops(a.m, np.random.default_rng([a.seed, 1 << 20]))
+        fabricae.save_npy(os.path.join(dk, "latents.npy"), fabricae.encode_all(net_k, xz).numpy().astype(np.float32))
+
     for k in ks:
         keep = values_half["order"][:k]
         small, opt_state = fabricae.prune(half_net, keep, ck["opt"])
@@ -301,6 +320,7 @@ def main():
             gap = float((half_net.decode(zf * mask) - small(data.val[:64])).abs().max())
         _, _, prec = run.train(f"pruned_k{k}", k, first_epoch=half, init=(small.state_dict(), opt_state))
         _, _, srec = run.train(f"scratch_k{k}", k)
+        export_scratch(k)
         cov = values_half["cumulative"][k - 1]
         rows.append({"k": k, "coverage": cov, "pruned_mse": prec["val_mse"], "scratch_mse": srec["val_mse"],
                      "pruned_vs_scratch": prec["val_mse"] / srec["val_mse"] - 1,
@@ -312,13 +332,7 @@ def main():
             continue
         _, _, srec = run.train(f"scratch_k{k}", k)
         scratch_extra[k] = srec["val_mse"]
-        net_k = fabricae.FabricAE(k, a.width)
-        net_k.load_state_dict(torch.load(os.path.join(a.out, f"scratch_k{k}.pt"))["net"])
-        dk = os.path.join(a.out, f"scratch_k{k}_decoder")
-        os.makedirs(dk, exist_ok=True)
-        fabricae.export_decoder(net_k, os.path.join(dk, "decoder.onnx"))
-        xz = data.random_crops(a.m, np.random.default_rng([a.seed, 1 << 20]))
-        fabricae.save_npy(os.path.join(dk, "latents.npy"), fabricae.encode_all(net_k, xz).numpy().astype(np.float32))
+        export_scratch(k)
 
     # Curves for the charts (series, x, y).
     lines = ["series,x,y"]
@@ -346,7 +360,7 @@ def main():
         "strip_kept": [min(a.latent, 1 << i) for i in range(int(math.log2(a.latent)) + 2)],
     }
     fabricae.save_json(os.path.join(a.out, "report.json"), report)
-    md = ["| coverage (half-way) | k | MSE pruned (Algorithm 1) | MSE from scratch | pruned vs scratch | pruned vs full |",
+    md = ["| share covered (half-way) | k | MSE pruned (Algorithm 1) | MSE from scratch | pruned vs scratch | pruned vs full |",
           "| --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         md.append(f"| {100 * r['coverage']:.1f} % | {r['k']} | {r['pruned_mse']:.6f} | {r['scratch_mse']:.6f} | "
