@@ -75,7 +75,8 @@ def main():
                      "seconds": float(np.mean([r["seconds"] for r in rs])),
                      "phi_error": float(np.mean([r["phi_error"] for r in rs])),
                      "value_error": float(np.mean([r["value_error"] for r in rs])),
-                     "same_order": sum(r["same_order"] for r in rs), "kendall_tau": float(np.mean([r["kendall_tau"] for r in rs]))})
+                     "same_order": sum(r["same_order"] for r in rs), "kendall_tau": float(np.mean([r["kendall_tau"] for r in rs])),
+                     "layers": rs[0].get("layers")})
     with open(os.path.join(d, "errors.json"), "w") as f:
         json.dump({"n": n, "m": m, "rows": rows, "runs": runs}, f, indent=1)
     with open(os.path.join(d, "errors.csv"), "w") as f:
@@ -87,7 +88,8 @@ def main():
           "same order | Kendall tau |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
     for r in rows:
-        print(f"| {r['method']} | {r['evaluations_per_vector']:.0f} | {r['seconds']:.2f} | {100 * r['phi_error']:.2f} % | "
+        label = r["method"] + (f" (L = {r['layers']})" if r.get("layers") is not None else "")
+        print(f"| {label} | {r['evaluations_per_vector']:.0f} | {r['seconds']:.2f} | {100 * r['phi_error']:.2f} % | "
               f"{100 * r['value_error']:.2f} % | {r['same_order']}/{r['runs']} | {r['kendall_tau']:.3f} |")
     for r in runs:
         if r["method"] == "shap Exact":

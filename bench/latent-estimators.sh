@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Shapley estimators on trained nonlinear decoders (the n = 12 and n = 16 fabric autoencoders of
-# training/latent/algorithm1.py --scratch-sizes 12,16), against the exact signed values:
-# knitlatent's permutation sampling, the shap package's Permutation and Kernel explainers at the
-# same decoder evaluations per latent vector, and DASP (bench/dasp.py, PyTorch). shap runs in a
+# Shapley estimators on trained nonlinear decoders (the n = 12 and n = 16 fabric autoencoders that
+# training/latent/run.sh trains from scratch), against the exact signed values: knitlatent's
+# permutation and layered sampling, the shap package's Permutation and Kernel explainers at the
+# same decoder evaluations per latent vector, and DASP (bench/dasp.py, PyTorch); and the seed's
+# absolute contribution by knitlatent's permutation and stratified sampling against its exact values. shap runs in a
 # virtual environment of its own ($SHAP_VENV, default build/venv-shap: shap 0.51.0, the newest
 # for Python 3.11, and onnxruntime from PyPI; created on the first run).
 #   bench/latent-estimators.sh RUN_DIR [M] [BUDGETS]     (default M = 20 latent vectors)
@@ -10,7 +11,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 RUN=$1
 M=${2:-20}
-BUDGETS=${3:-100,200,400,800,1600}
+BUDGETS=${3:-100,400,1600}
 SEEDS=3
 KL=build/tools/knitlatent
 VENV=${SHAP_VENV:-build/venv-shap}
@@ -32,13 +33,18 @@ for n in 12 16; do
   sep=""
   for b in ${BUDGETS//,/ }; do
     for s in $(seq 0 $((SEEDS - 1))); do
-      # Batches of one antithetic pair per latent vector, so that the budget is spent evenly.
-      f=knitlatent_permutation_${b}_$s
-      "$KL" shapley "$D/decoder.onnx" "$W/z.npy" --method permutation --contribution signed --error 1e-6 \
-        --budget $((b * M)) --batch $((2 * n * M)) --seed $((s + 1)) --per-example "$W/$f.npy" -o "$W/$f.json" --threads 2 -q
-      python3 -c "import json,sys; r=json.load(open(sys.argv[1])); print(sys.argv[2] + json.dumps({'explainer': 'knitlatent permutation', 'method': 'knitlatent permutation', 'budget': int(sys.argv[3]), 'seed': int(sys.argv[4]), 'evaluations': r['evaluations'], 'seconds': r['seconds'], 'file': sys.argv[5]}))" \
-        "$W/$f.json" "$sep" "$b" "$s" "$f.npy" >>"$W/runs.json"
-      sep=","
+      for meth in permutation layered; do
+        # Permutation: rounds of one antithetic pair per latent vector, so that the budget is
+        # spent evenly; layered: rounds of 1000 coalitions.
+        f=knitlatent_${meth}_${b}_$s
+        batch=$((2 * n * M))
+        [[ $meth == layered ]] && batch=1000
+        "$KL" shapley "$D/decoder.onnx" "$W/z.npy" --method $meth --contribution signed --error 1e-6 \
+          --budget $((b * M)) --batch $batch --seed $((s + 1)) --per-example "$W/$f.npy" -o "$W/$f.json" --threads 2 -q
+        /usr/bin/python3 -c "import json,sys; r=json.load(open(sys.argv[1])); L=r.get('layers'); print(sys.argv[2] + json.dumps({'explainer': 'knitlatent', 'method': 'knitlatent ' + sys.argv[6], 'layers': L, 'budget': int(sys.argv[3]), 'seed': int(sys.argv[4]), 'evaluations': r['evaluations'], 'seconds': r['seconds'], 'file': sys.argv[5]}))" \
+          "$W/$f.json" "$sep" "$b" "$s" "$f.npy" "$meth" >>"$W/runs.json"
+        sep=","
+      done
       # The seed's absolute contribution at the same budget, against its exact values.
       for meth in permutation stratified; do
         "$KL" shapley "$D/decoder.onnx" "$W/z.npy" --method $meth --error 1e-6 --budget $((b * M)) --seed $((s + 1)) \
@@ -52,7 +58,7 @@ for n in 12 16; do
   /usr/bin/python3 bench/dasp.py "$RUN/scratch_k$n.pt" "$W/z.npy" -o "$W/dasp.npy" --json "$W/dasp.json"
   /usr/bin/python3 bench/estimator_errors.py "$W" "$n" "$M" | tee "$W/errors.md"
   # The absolute contribution: knitlatent's own errors against the exact values.
-  python3 - "$W" "$BUDGETS" "$M" <<'EOF' | tee -a "$W/errors.md"
+  /usr/bin/python3 - "$W" "$BUDGETS" "$M" <<'EOF' | tee -a "$W/errors.md"
 import json, sys, statistics
 w, budgets, m = sys.argv[1], sys.argv[2].split(","), int(sys.argv[3])
 print("\nabsolute contribution (the seed's Eq. 2), errors relative to the largest exact value:")

@@ -13,10 +13,12 @@ CHART=$ROOT/build/bench/chart_csv
 T=$(mktemp -d)
 trap 'rm -rf "$T"' EXIT
 { echo "series,x,y"; grep '^cumulative ' "$RUN/curves.csv"; } >"$T/cum.csv"
+sed -i 's/^cumulative half,/half-way,/; s/^cumulative end,/end,/' "$T/cum.csv"
 "$CHART" "$T/cum.csv" "$RUN/cumulative.png" --title "Cumulative Shapley contribution of the latent dimensions" \
   --x-label "dimensions kept (Shapley order)" --y-label "share of the total contribution"
 for stage in half end; do
-  { echo "series,x,y"; grep -E "^(Shapley order|random order \(mean\)|PCA of the codes) $stage," "$RUN/curves.csv"; } >"$T/$stage.csv"
+  { echo "series,x,y"; grep -E "^(Shapley order|random order \(mean\)|PCA of the codes) $stage," "$RUN/curves.csv" |
+      sed "s/ $stage,/,/; s/random order (mean)/random order/"; } >"$T/$stage.csv"
   "$CHART" "$T/$stage.csv" "$RUN/mse_$stage.png" --title "Held-out MSE with the first h dimensions ($stage of the training)" \
     --x-label "dimensions kept (h), or principal components (p)" --y-label "MSE per pixel and channel"
 done
@@ -26,12 +28,12 @@ r = json.load(open(sys.argv[1]))
 with open(sys.argv[2], "w") as f:
     f.write("series,x,y\n")
     for row in r["rows"]:
-        f.write(f"pruned half-way (Algorithm 1),{row['k']},{row['pruned_mse']}\n")
+        f.write(f"pruned (Algorithm 1),{row['k']},{row['pruned_mse']}\n")
     scratch = {row["k"]: row["scratch_mse"] for row in r["rows"]}
     scratch.update({int(k): v for k, v in r["scratch_extra"].items()})
     for k in sorted(scratch):
-        f.write(f"trained from scratch,{k},{scratch[k]}\n")
-    f.write(f"full ({r['latent']} dimensions),{r['latent']},{r['full_mse']}\n")
+        f.write(f"from scratch,{k},{scratch[k]}\n")
+    f.write(f"full model,{r['latent']},{r['full_mse']}\n")
 PY
 "$CHART" "$T/pruned.csv" "$RUN/pruned.png" --title "Pruned half-way against trained from scratch (held-out MSE)" \
   --x-label "latent dimensions" --y-label "MSE per pixel and channel"
