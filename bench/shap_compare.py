@@ -83,9 +83,11 @@ def main():
                     ex = shap.explainers.Permutation(f, shap.maskers.Independent(background, max_samples=1), seed=seed)
                     v = ex(z, max_evals=budget, silent=True).values
                 elif kind == "kernel":
-                    # KernelSHAP: paired coalition sampling and the Shapley-kernel weighted regression.
+                    # KernelSHAP: paired coalition sampling and the Shapley-kernel weighted regression,
+                    # without the package's default l1_reg="num_features(10)" (a LARS selection of 10
+                    # features per output, which zeroes dimensions beyond 10 and runs per output).
                     ex = shap.KernelExplainer(f, background)
-                    v = ex.shap_values(z, nsamples=budget, silent=True)
+                    v = ex.shap_values(z, nsamples=budget, silent=True, l1_reg=False)
                 elif kind == "sampling":
                     ex = shap.explainers.Sampling(f, background)
                     v = ex.shap_values(z, nsamples=budget, silent=True)
