@@ -687,6 +687,7 @@ ShapleyResult layered(const BatchDecoder& dec, const std::vector<float>& z, size
     const Stop stop{opt, m};
     const size_t perRound = std::max<size_t>(m, opt.batch);
     std::vector<int> idx(n);
+    std::vector<double> v(outs);
     uint64_t samples = 0;
     for (bool converged = false;;) {
       std::vector<uint64_t> masks(perRound);
@@ -711,7 +712,6 @@ ShapleyResult layered(const BatchDecoder& dec, const std::vector<float>& z, size
       for (size_t q = 0; q < perRound; ++q) {
         const size_t k = vecOf[q], s = size_t(__builtin_popcountll(masks[q]));
         // The residual of the control variate: v(S) - d(0) - sum_{l in S} a_l.
-        std::vector<double> v(outs);
         for (size_t o = 0; o < outs; ++o) v[o] = double(out[q * outs + o]) - dEmpty[k * outs + o];
         for (size_t l = 0; l < n; ++l)
           if ((masks[q] >> l) & 1)

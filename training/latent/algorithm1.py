@@ -127,6 +127,12 @@ class Runner:
                    path + ".tmp")
         os.replace(path + ".tmp", path)
 
+    def example_latents(self, net):
+        """The m latent codes of the Shapley analysis: codes of m training crops, the same crops
+        for every network."""
+        x = self.data.random_crops(self.a.m, np.random.default_rng([self.a.seed, 1 << 20]))
+        return fabricae.encode_all(net, x).numpy().astype(np.float32)
+
     def analyse(self, net, stage):
         """Steps 2-4 for the network `net` at `stage` (half or end): values.json and curves.json."""
         a = self.a
@@ -136,8 +142,7 @@ class Runner:
         if os.path.exists(curves_path):
             return json.load(open(values_path)), json.load(open(curves_path))
         # Step 2: m latent codes of training crops.
-        x = self.data.random_crops(a.m, np.random.default_rng([a.seed, 1 << 20]))
-        z = fabricae.encode_all(net, x).numpy().astype(np.float32)
+        z = self.example_latents(net)
         fabricae.save_npy(os.path.join(d, "latents.npy"), z)
         fabricae.export_decoder(net, os.path.join(d, "decoder.onnx"))
         # Step 3: the Shapley values through the ONNX Runtime C API.
@@ -286,7 +291,7 @@ def main():
     ks = sorted(k for k in {k_at(values_half, c) for c in a.coverages} | set(a.prune_sizes) if k < a.latent)
     log(f"half-way: k = {ks} at coverages {a.coverages} (Shapley values in {shapley_seconds:.1f} s, "
         f"analysis {time.time() - t:.1f} s)")
-    strip(os.path.join(a.out, "strip.png"), half_net, values_half, data.val)
+    strip_kept = strip(os.path.join(a.out, "strip.png"), half_net, values_half, data.val)
 
     # The full model to the end, and its analysis.
     full_net, _, full_rec = run.train("full", a.latent)
@@ -305,8 +310,7 @@ def main():
         net_k.load_state_dict(torch.load(os.path.join(a.out, f"scratch_k{k}.pt"))["net"])
         os.makedirs(dk, exist_ok=True)
         fabricae.export_decoder(net_k, os.path.join(dk, "decoder.onnx"))
-        xz = data.random_crops(a.m, np.random.default_rng([a.seed, 1 << 20]))
-        fabricae.save_npy(os.path.join(dk, "latents.npy"), fabricae.encode_all(net_k, xz).numpy().astype(np.float32))
+        fabricae.save_npy(os.path.join(dk, "latents.npy"), run.example_latents(net_k))
 
     for k in ks:
         keep = values_half["order"][:k]
@@ -357,7 +361,7 @@ def main():
                 "values": values_end["values"], "standard_errors": values_end["standard_errors"],
                 "evaluations": values_end["evaluations"], "shapley_seconds": values_end["seconds"]},
         "rows": rows, "scratch_extra": {str(k): v for k, v in scratch_extra.items()},
-        "strip_kept": [min(a.latent, 1 << i) for i in range(int(math.log2(a.latent)) + 2)],
+        "strip_kept": strip_kept,
     }
     fabricae.save_json(os.path.join(a.out, "report.json"), report)
     md = ["| share covered (half-way) | k | MSE pruned (Algorithm 1) | MSE from scratch | pruned vs scratch | pruned vs full |",
