@@ -24,3 +24,7 @@ target_compile_definitions(curve_reference PRIVATE KNIT_BENCH_DIR="${CMAKE_SOURC
 # Figures of docs/PERFORMANCE.md drawn from the CSVs of its tables.
 add_executable(chart_csv chart_csv.cpp)
 target_link_libraries(chart_csv PRIVATE knit_evaluation CLI11::CLI11)
+
+# The build's memory estimate against what it used (bench/budget-estimate.sh).
+add_executable(budget_estimate budget_estimate.cpp)
+target_link_libraries(budget_estimate PRIVATE knit_render)

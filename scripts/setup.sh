@@ -22,6 +22,7 @@ PKGS=(
   python3-onnx             # the test suite's ONNX decoders (tests/latent/make_decoders.py)
   python3-torch python3-torchvision python3-pil   # training/yarn (CPU; /usr/bin/python3 only)
   unzip                    # scripts/install-onnxruntime.sh
+  clang-14 libclang-rt-14-dev llvm-14   # scripts/fuzz.sh: libFuzzer, the sanitizers' runtimes, llvm-symbolizer
 )
 
 missing=()

@@ -40,6 +40,10 @@ target_compile_definitions(cli_test PRIVATE KNITRENDER_EXE="$<TARGET_FILE:knitre
                                             SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes"
                                             TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 add_dependencies(cli_test knitrender knityarn knitpattern knitscan knitbench)
+if(KNIT_SANITIZE)
+  # AddressSanitizer's shadow memory does not fit an address-space limit (ulimit -v).
+  target_compile_definitions(cli_test PRIVATE KNIT_SANITIZED=1)
+endif()
 target_link_libraries(cli_test PRIVATE knit_render opencv_imgcodecs opencv_core)
 
 knit_test(yarn_model_test yarn_model_test.cpp)

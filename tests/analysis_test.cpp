@@ -5,15 +5,21 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <functional>
 #include <numeric>
 #include <random>
 
 #include "analysis/alignment.h"
+#include "analysis/periodicity.h"
+#include "analysis/photo_io.h"
 #include "analysis/repeat.h"
 #include "analysis/scan.h"
 #include "analysis/scan_output.h"
 #include "analysis/stitch_grid.h"
 #include "analysis/template_matching.h"
+#include "analysis/templates_io.h"
+#include "core/budget.h"
+#include "core/error.h"
 #include "stitch/pattern.h"
 
 using namespace knit;
@@ -524,4 +530,78 @@ TEST(Scan, APhotoWithoutStitchStructureOrWithIdenticalTemplatesFailsWithTheReaso
   r = scanPhoto(periodic, "periodic.png", {{"knit", cv::Rect(20, 20, 40, 40)}, {"purl", cv::Rect(60, 20, 40, 40)}}, noAlign);
   EXPECT_NE(r.failure.find("show the same pixels"), std::string::npos) << r.failure;
   EXPECT_TRUE(r.maps.empty());  // refused before any matching
+}
+
+TEST(Periodicity, WhiteNoiseStaysBelowTheBarAPeriodicProfileFarAbove) {
+  // The null distribution of periodicityEvidence, drawn: profiles of white noise (one row
+  // each) at the sizes and lag ranges of photos and templates. The scan's bar of 8 must lie
+  // above all of it, and a faint period in the same noise must clear it.
+  std::mt19937 gen(7);
+  std::normal_distribution<float> normal;
+  struct Case { int n; double period; };
+  for (const Case c : {Case{150, 32}, Case{300, 40}, Case{800, 80}}) {
+    std::vector<double> null;
+    for (int draw = 0; draw < 4000; ++draw) {
+      GrayImage g{c.n, 1, std::vector<float>(size_t(c.n))};
+      for (auto& v : g.pixels) v = normal(gen);
+      null.push_back(periodicityEvidence(g, 0, 0.5 * c.period, 1.5 * c.period));
+    }
+    std::sort(null.begin(), null.end());
+    EXPECT_LT(null.back(), 8.0) << "n " << c.n;
+    EXPECT_GT(null[null.size() / 2], 2.5) << "the statistic is measured in units of 1/sqrt(n)";
+    // A sinusoid of the template's period with as much power as the noise (amplitude 1.5,
+    // power 1.125): its expected evidence is about 2 * 0.53 * sqrt(n), 13 or more here.
+    GrayImage g{c.n, 1, std::vector<float>(size_t(c.n))};
+    for (int x = 0; x < c.n; ++x) g.pixels[size_t(x)] = normal(gen) + 1.5f * float(std::sin(2 * M_PI * x / c.period));
+    EXPECT_GT(periodicityEvidence(g, 0, 0.5 * c.period, 1.5 * c.period), 8.0) << "n " << c.n;
+  }
+}
+
+TEST(PhotoIo, DecodesEveryLayoutAsBgrAndRefusesBadPhotosWithOneReason) {
+  const std::string dir = ::testing::TempDir();
+  // Grey, grey + alpha, RGB and RGBA PNGs, and a 16-bit one: all 8-bit BGR with the same grey.
+  cv::Mat bgr(3, 4, CV_8UC3, cv::Scalar(10, 20, 30));
+  const std::string rgbFile = dir + "/rgb.png", greyFile = dir + "/grey.png", deepFile = dir + "/deep.png";
+  cv::imwrite(rgbFile, bgr);
+  cv::imwrite(greyFile, cv::Mat(3, 4, CV_8UC1, cv::Scalar(77)));
+  cv::imwrite(deepFile, cv::Mat(3, 4, CV_16UC3, cv::Scalar(10 * 257, 20 * 257, 30 * 257)));
+  for (const std::string& f : {rgbFile, deepFile}) {
+    const cv::Mat m = readPhoto(f);
+    ASSERT_EQ(m.type(), CV_8UC3) << f;
+    EXPECT_EQ(m.at<cv::Vec3b>(2, 3), cv::Vec3b(10, 20, 30)) << f;
+  }
+  EXPECT_EQ(readPhoto(greyFile).at<cv::Vec3b>(1, 1), cv::Vec3b(77, 77, 77));
+  // A truncated file, a file that is no image, a folder, and a photo over the budget.
+  std::vector<unsigned char> bytes;
+  cv::imencode(".png", cv::Mat(200, 200, CV_8UC3, cv::Scalar(1, 2, 3)), bytes);
+  auto expectRefused = [](const std::function<void()>& f, const std::string& fragment) {
+    try {
+      f();
+      ADD_FAILURE() << "accepted; expected: " << fragment;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+    }
+  };
+  expectRefused([&] { decodePhoto("cut.png", bytes.data(), bytes.size() / 2); }, "cut.png: a readable image; it is damaged");
+  const std::string text = "not an image";
+  expectRefused([&] { decodePhoto("text.png", text.data(), text.size()); }, "text.png: a readable image");
+  expectRefused([&] { readPhoto(dir); }, "a regular file");
+  setMemoryBudget(uint64_t(1) << 20);
+  cv::Mat big(1000, 1000, CV_8UC3, cv::Scalar(5));
+  std::vector<unsigned char> bigBytes;
+  cv::imencode(".png", big, bigBytes);
+  expectRefused([&] { decodePhoto("big.png", bigBytes.data(), bigBytes.size(), 100, "scanning"); },
+                "big.png: scanning a 1000 x 1000 photo needs about 104 MiB, over the memory budget of 1.0 MiB");
+  setMemoryBudget(kDefaultMemoryBudget);
+}
+
+TEST(TemplatesIo, ReadsOptionsByHandAndRefusesEveryMalformedOne) {
+  const TemplateSpec t = parseTemplateOption("knit:-5,7,40,32");
+  EXPECT_EQ(t.type, "knit");
+  EXPECT_EQ(t.rect, cv::Rect(-5, 7, 40, 32));
+  // A value of a million digits (std::regex overflowed the stack on it), and every malformed form.
+  for (const std::string bad : {"knit:" + std::string(1000000, '1') + ",1,1,1", std::string("knit"), std::string(":1,2,3,4"),
+                                std::string("knit:1,2,3"), std::string("knit:1,2,-3,4"), std::string("knit:1,2,3,4,5"),
+                                std::string("kn1t:1,2,3,4"), std::string("knit:1,,3,4"), std::string("knit:-,2,3,4")})
+    EXPECT_THROW(parseTemplateOption(bad), InputError) << bad.substr(0, 40);
 }

@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <array>
+#include <random>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -874,6 +875,20 @@ TEST_F(Cli, KnitscanSaysNoToAPhotoWithoutStitchStructure) {
   EXPECT_NE(r.output.find("show the same pixels"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(out / "pattern.json"));
   EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+  // Noise was "found" to be a grid (exit 0): white and grey noise, coloured or not.
+  std::mt19937 gen(3);
+  std::uniform_real_distribution<double> uniform(0, 255);
+  std::normal_distribution<double> normal(128, 30);
+  for (const char* kind : {"uniform", "normal"}) {
+    const fs::path noise = syntheticPhoto(dir / (std::string(kind) + ".png"), [&](int, int) {
+      return std::string(kind) == "uniform" ? uniform(gen) : normal(gen);
+    });
+    r = scan(noise, "knit:10,10,40,32 purl:70,10,40,32");
+    EXPECT_EQ(r.code, 3) << kind << ": " << r.output;
+    EXPECT_NE(r.output.find("the photo shows no stitch structure: nothing in it repeats at about the templates' size"),
+              std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(out / "pattern.json"));
+  }
 }
 
 TEST_F(Cli, KnitscanStopsWithinASecondOnSigintOrSigtermAndLeavesNothing) {
@@ -891,3 +906,104 @@ TEST_F(Cli, KnitscanStopsWithinASecondOnSigintOrSigtermAndLeavesNothing) {
     EXPECT_EQ(listing(dir), std::vector<std::string>{}) << strsignal(sig);
   }
 }
+
+namespace {
+/// A PNG of `w` x `h` pixels whose header is all there is (no pixel data): what a budget must
+/// refuse before decoding anything.
+void writePngHeaderOnly(const fs::path& file, uint32_t w, uint32_t h) {
+  auto crc = [](const std::string& bytes) {
+    uint32_t c = 0xFFFFFFFFu;
+    for (unsigned char b : bytes) {
+      c ^= b;
+      for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
+    }
+    return c ^ 0xFFFFFFFFu;
+  };
+  auto be = [](uint32_t v) { return std::string{char(v >> 24), char(v >> 16), char(v >> 8), char(v)}; };
+  auto chunk = [&](const std::string& type, const std::string& data) { return be(uint32_t(data.size())) + type + data + be(crc(type + data)); };
+  const std::string ihdr = be(w) + be(h) + std::string{8, 2, 0, 0, 0};
+  std::ofstream(file, std::ios::binary) << std::string("\x89PNG\r\n\x1a\n", 8) + chunk("IHDR", ihdr) + chunk("IDAT", std::string("\x78\x9c", 2)) +
+                                                      chunk("IEND", "");
+}
+}  // namespace
+
+TEST_F(Cli, EveryToolRefusesWorkOverTheMemoryBudgetBeforeStartingIt) {
+  auto oneLine = [](const Result& r) { return std::count(r.output.begin(), r.output.end(), '\n') == 1; };
+  const std::string out = (dir / "out.exr").string();
+  // voxel_size_mm at its documented minimum: about 140 GiB of medium for a 6 x 4 patch; it
+  // ran for minutes into std::bad_alloc.
+  fs::path s = write("fine.json", replaced("\"voxel_size_mm\": 0.25", "\"voxel_size_mm\": 0.005"));
+  Result r = run(s.string() + " -q -o " + out);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("fine.json: /objects/0/voxel_size_mm: the medium at 0.005 mm voxels"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("over the memory budget of 16 GiB; raise it with --max-memory or KNIT_MAX_MEMORY"), std::string::npos)
+      << r.output;
+  EXPECT_TRUE(oneLine(r)) << r.output;
+  EXPECT_FALSE(fs::exists(out));
+  // A 16384 x 16384 film under a 1 GiB budget, given by the option and by the variable.
+  s = write("film.json", replaced("\"resolution\": [64, 64]", "\"resolution\": [16384, 16384]"));
+  r = run(s.string() + " -q --max-memory 1G -o " + out);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("film.json: /camera/resolution: a film of 16384 x 16384 pixels needs about 8.0 GiB, over the memory "
+                          "budget of 1.0 GiB (--max-memory)"), std::string::npos) << r.output;
+  r = run(s.string() + " -q -o " + out, ("KNIT_MAX_MEMORY=1G " + std::string(KNITRENDER_EXE)).c_str());
+  EXPECT_NE(r.output.find("over the memory budget of 1.0 GiB (KNIT_MAX_MEMORY)"), std::string::npos) << r.output;
+  r = run(s.string() + " -q -o " + out, ("KNIT_MAX_MEMORY=lots " + std::string(KNITRENDER_EXE)).c_str());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("KNIT_MAX_MEMORY: expected a size from 1M to 1024T such as 8G or 512M, got 'lots'"), std::string::npos)
+      << r.output;
+  r = run(s.string() + " -q --max-memory 12 -o " + out);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--max-memory: expected a size from 1M to 1024T"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out));
+  // "auto" voxels (0.18 mm at 128 x 128 pixels, about 40 MiB) are coarsened to fit (and
+  // said so), not refused.
+  std::string autoScene = replaced("\"voxel_size_mm\": 0.25", "\"voxel_size_mm\": \"auto\"");
+  autoScene.replace(autoScene.find("[64, 64]"), 8, "[128, 128]");
+  s = write("auto.json", autoScene);
+  r = run(s.string() + " -q --max-memory 20M -o " + out);
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("knitrender: warning: voxel size coarsened from 0.1822 mm (the pixel footprint) to"), std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("inside the memory budget of 20 MiB"), std::string::npos) << r.output;
+  const double coarsened = std::stod(knit::readImageAttribute(out, "knit:voxel_size_mm"));
+  r = run(s.string() + " -q -o " + out);
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_GT(coarsened, 1.1 * std::stod(knit::readImageAttribute(out, "knit:voxel_size_mm")));
+  // knitscan: a 20000 x 20000 PNG header (a 1 MB file could hold it) is refused unread.
+  const fs::path png = dir / "huge.png";
+  writePngHeaderOnly(png, 20000, 20000);
+  r = run(png.string() + " --templates knit:10,10,40,32 purl:70,10,40,32 -q -o " + (dir / "scan").string(), KNITSCAN_EXE);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("huge.png: scanning a 20000 x 20000 photo needs about"), std::string::npos) << r.output;
+  EXPECT_TRUE(oneLine(r)) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "scan"));
+  // knityarn: 10 m of yarn under 64 MiB; knitpattern: 4096 x 4096 stitches as SVG under 1 GiB.
+  const fs::path yarn = write("yarn.json", "{\"fibers_per_ply\": 20}");
+  r = run("generate " + yarn.string() + " --length 10000 --max-memory 64M -o " + (dir / "y.bcc").string(), KNITYARN_EXE);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("yarn.json: --length:"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("fiber vertices needs about"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "y.bcc"));
+  r = run("named seed --size 4096 4096 --max-memory 1G -o " + (dir / "p.svg").string(), KNITPATTERN_EXE);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("a chart of 4096 x 4096 stitches as .svg needs about"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "p.svg"));
+}
+
+#ifndef KNIT_SANITIZED
+TEST_F(Cli, ThreadsTheSystemRefusesAreDoneWithoutNotAborted) {
+  // --threads 1024 under a 3 GiB address-space limit (1024 stacks of 8 MiB do not fit) ended
+  // in "terminate called without an active exception"; the image is the same with fewer.
+  const fs::path s = write("tiny.json", tiny());
+  Result ref = run(s.string() + " -q --threads 2 -o " + (dir / "ref.exr").string());
+  ASSERT_EQ(ref.code, 0) << ref.output;
+  Result r = run("-c 'ulimit -v 3000000; exec " + std::string(KNITRENDER_EXE) + " " + s.string() + " -q --threads 1024 -o " +
+                     (dir / "many.exr").string() + "'",
+                 "bash");
+  EXPECT_EQ(r.code, 0) << r.output;
+  const knit::Film a = knit::readImage(dir / "ref.exr"), b = knit::readImage(dir / "many.exr");
+  ASSERT_EQ(a.pixels.size(), b.pixels.size());
+  for (size_t i = 0; i < a.pixels.size(); ++i) ASSERT_EQ(a.pixels[i].matrix(), b.pixels[i].matrix()) << i;
+}
+#endif

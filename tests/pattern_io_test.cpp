@@ -92,6 +92,14 @@ TEST(PatternForms, MalformedRowsNameLineAndColumn) {
   EXPECT_EQ(errorOf("Cast on 5 sts.\nRow 1 (RS): *k2, p2; rep from * to end.\n"),
             "p.txt: line 2, column 39: the repeat of 4 sts does not divide the 5 sts of the row");
   EXPECT_EQ(errorOf("Row 1 (RS): k4.\n"), "p.txt: line 1, column 1: expected 'Cast on', got 'Row 1 (RS): '");
+  // A chart line that is only a row number ended in an unlocated std::invalid_argument (found
+  // by fuzz/fuzz_pattern.cpp).
+  try {
+    patternFromChartText("# -|\n2\n", "p.txt");
+    ADD_FAILURE() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "p.txt: line 2: a chart row of | (knit) and - (purl), got only a row number");
+  }
 }
 
 TEST(PatternForms, JsonWithRepeatedKeysDeepNestingOrBadNumbersIsRefusedWithItsPlace) {

@@ -17,6 +17,7 @@
 #include <optional>
 
 #include "core/atomic_file.h"
+#include "core/budget.h"
 #include "core/error.h"
 #include "core/progress.h"
 
@@ -65,6 +66,24 @@ inline CLI::Validator numberIn(double lo, double hi, bool loOpen = false, bool h
         return std::string();
       },
       "NUMBER in " + range);
+}
+
+/// --max-memory SIZE: the memory budget of every estimate the tool checks before its work
+/// (core/budget.h); KNIT_MAX_MEMORY sets it too, the option wins.
+inline void addMemoryBudgetOption(CLI::App& app) {
+  app.add_option_function<std::string>(
+         "--max-memory", [](const std::string& text) {
+           uint64_t bytes = 0;
+           parseByteSize(text, bytes);
+           setMemoryBudget(bytes);
+         },
+         "memory budget, e.g. 8G or 512M (default: KNIT_MAX_MEMORY, else 16G); inputs estimated to need more are refused up front")
+      ->check(CLI::Validator(
+          [](std::string& text) -> std::string {
+            uint64_t bytes = 0;
+            return parseByteSize(text, bytes) ? std::string() : "expected a size from 1M to 1024T such as 8G or 512M, got '" + text + "'";
+          },
+          "SIZE"));
 }
 
 /// Parses the command line. On an error (or --help) returns the exit code to end with:

@@ -23,6 +23,7 @@
 #include <set>
 #include <sstream>
 
+#include "analysis/photo_io.h"
 #include "analysis/scan.h"
 #include "cli_main.h"
 #include "core/atomic_file.h"
@@ -283,8 +284,7 @@ int evaluate(const std::string& dirName, const std::string& configList, double i
   for (const auto& cdir : cases) {
     const CaseTruth truth = readTruth(cdir);
     const std::string photoFile = (cdir / "photo.png").string();
-    const cv::Mat photo = cv::imread(photoFile, cv::IMREAD_COLOR);
-    if (photo.empty()) throw InputError(photoFile, "", "a readable photo written by knitbench generate");
+    const cv::Mat photo = readPhoto(photoFile, 0, "scanning");
     for (size_t k = 0; k < cfgs.size(); ++k) {
       if (!bar.update("evaluate", double(done) / total)) throw Cancelled{};
       const Run r = scanCase(photo, photoFile, truth, *cfgs[k], ilpTimeLimit);
@@ -667,7 +667,10 @@ int main(int argc, char** argv) {
   std::string chDir;
   ch->add_option("DIR", chDir, "directory with speed_accuracy.csv or sweep.csv")->required();
 
-  for (auto* sub : {gen, ev, sw, ch}) sub->add_flag("-q,--quiet", quiet, "no progress output");
+  for (auto* sub : {gen, ev, sw, ch}) {
+    sub->add_flag("-q,--quiet", quiet, "no progress output");
+    addMemoryBudgetOption(*sub);
+  }
   if (auto code = parseCommandLine(app, argc, argv)) return *code;
   ProgressBar::installInterruptHandler();
   return runReportingErrors("knitbench", [&]() -> int {

@@ -93,6 +93,7 @@ int main(int argc, char** argv) {
   std::string referencePath;
   sh->add_option("--reference", referencePath, "values of the same decoder and latents (e.g. --method exact) to measure the error against");
   sh->add_flag("-q,--quiet", quiet, "no progress output");
+  addMemoryBudgetOption(*sh);
   if (auto code = parseCommandLine(app, argc, argv)) return *code;
 
   ProgressBar::installInterruptHandler();
@@ -150,6 +151,14 @@ int main(int argc, char** argv) {
         throw InputError(referencePath, "/values", "expected " + std::to_string(z.cols) + " values, one per latent dimension");
     }
     BatchDecoder dec{z.cols, model.outputSize(), [&](const float* in, size_t count, float* out) { model.run(in, count, out); }};
+    // The decoder's input and output of one batch, and the per-example values, against the
+    // memory budget before any evaluation.
+    const double batchBytes = 2 * 4.0 * double(batch) * double(z.cols + model.outputSize());
+    checkMemory(decoderPath, "--batch", batchBytes,
+                "a batch of " + std::to_string(batch) + " latent vectors with " + std::to_string(model.outputSize()) + " outputs each");
+    if (!perExamplePath.empty())
+      checkMemory(latentPath, "--per-example", batchBytes + 4.0 * double(m) * double(z.cols) * double(model.outputSize()),
+                  "phi of " + std::to_string(m) + " x " + std::to_string(z.cols) + " x " + std::to_string(model.outputSize()) + " values");
     opt.seed = seed;
     opt.relativeError = error;
     opt.maxEvaluations = budget;

@@ -29,6 +29,8 @@ int main(int argc, char** argv) {
   named->add_option("--size", size, "columns and rows (default: one repeat)")->expected(2)->transform(integerIn(1, kMaxPatternSide));
   named->add_flag("--round", round, "worked in the round");
   named->add_option("-o,--output", out, "output file, as for convert")->required();
+  addMemoryBudgetOption(*conv);
+  addMemoryBudgetOption(*named);
   if (auto rc = parseCommandLine(app, argc, argv)) return *rc;
   return runReportingErrors("knitpattern", [&] {
     if (*conv) checkOutputs({{"the input pattern", in}}, {{"output", out}});
@@ -54,6 +56,12 @@ int main(int argc, char** argv) {
       p.inTheRound = round;
       title = name;
     }
+    // The output's text is built in memory: bytes per stitch of each form (measured on 100 x 100
+    // charts: SVG 117, knitout 26, JSON and chart text 1.1), doubled for its copy on write.
+    const std::string ext = fs::path(out).extension().string();
+    const double perCell = ext == ".svg" ? 120 : ext == ".k" ? 30 : 8;
+    checkMemory(out, "output", 2 * perCell * double(p.cols) * double(p.rows),
+                "a chart of " + std::to_string(p.cols) + " x " + std::to_string(p.rows) + " stitches as " + ext);
     savePattern(out, p, title);
     std::fprintf(stderr, "%s: %d sts x %d rows (repeat %d x %d, %s)\n", out.c_str(), p.cols, p.rows, p.repeatWidth(),
                  p.repeatHeight(), p.inTheRound ? "in the round" : "flat");

@@ -43,6 +43,7 @@ int main(int argc, char** argv) {
   bool curvesFlag = false;
   app.add_flag("--curves", curvesFlag, "render the fibers as explicit Embree curves (the reference representation) instead of voxels");
   app.add_flag("-q,--quiet", quiet, "no progress output");
+  addMemoryBudgetOption(app);
   if (auto rc = parseCommandLine(app, argc, argv)) return *rc;
 
   ProgressBar::installInterruptHandler();
@@ -74,6 +75,10 @@ int main(int argc, char** argv) {
       throw InputError(scenePath, "--curves", "explicit curves have no voxel grids to save or export; drop --save-vdb and --export-mitsuba");
     if (!mitsubaDir.empty())
       if (const std::string why = mitsubaExportRefusal(scene); !why.empty()) throw InputError(scenePath, "--export-mitsuba", why);
+    // The film, the fibers and the medium are estimated against the memory budget before any
+    // of them is built; "auto" voxels are coarsened to fit.
+    for (const auto& note : fitMemoryBudget(scene, curvesFlag, !varPath.empty()))
+      std::fprintf(stderr, "knitrender: warning: %s\n", note.c_str());
     // Every output can be created where it is to go (its folder exists and takes new files,
     // the name fits, no link loops), so that a long render is never lost to its path.
     for (const auto& o : std::vector<RolePath>{{"-o", outPath}, {"--png", pngPath}, {"--variance", varPath}, {"--save-vdb", vdbPath}})

@@ -8,13 +8,13 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <algorithm>
-#include <charconv>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <regex>
 
+#include "analysis/photo_io.h"
 #include "analysis/scan_output.h"
+#include "analysis/templates_io.h"
 #include "cli_main.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -26,64 +26,6 @@
 namespace fs = std::filesystem;
 using namespace knit;
 
-namespace {
-
-// Template rectangles in photo pixels: coordinates and sizes up to a billion pixels, so that
-// x + w (and what the scan computes from them) stays inside an int.
-constexpr long long kMaxTemplateCoordinate = 1000000000;
-const char* const kRectNames[4] = {"x", "y", "w", "h"};
-
-/// The range of rectangle value k (x, y, w, h): sizes are not negative.
-std::string rectRange(int k) { return k < 2 ? "[-1000000000, 1000000000]" : "[0, 1000000000]"; }
-bool inRectRange(int k, long long v) { return v >= (k < 2 ? -kMaxTemplateCoordinate : 0) && v <= kMaxTemplateCoordinate; }
-
-TemplateSpec parseTemplate(const std::string& s) {
-  static const std::regex re(R"(^([A-Za-z_]+):(-?\d+),(-?\d+),(\d+),(\d+)$)");
-  std::smatch m;
-  if (!std::regex_match(s, m, re)) throw InputError("--templates", s, "TYPE:X,Y,W,H (e.g. knit:120,80,40,40)");
-  int v[4];
-  for (int k = 0; k < 4; ++k) {
-    const std::string digits = m[k + 2];
-    long long x = 0;
-    const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), x);
-    if (ec != std::errc() || end != digits.data() + digits.size() || !inRectRange(k, x))
-      throw InputError("--templates", s, std::string("expected ") + kRectNames[k] + " in " + rectRange(k) + " photo pixels, got " + digits);
-    v[k] = int(x);
-  }
-  return {m[1], cv::Rect(v[0], v[1], v[2], v[3])};
-}
-
-std::vector<TemplateSpec> readTemplateFile(const std::string& file) {
-  const nlohmann::json j = parseJson(readTextFile(file, "templates file"), file);
-  if (!j.is_object() || !j.contains("templates") || !j["templates"].is_array())
-    throw InputError(file, "/templates", "an array of {\"type\": name, \"rect\": [x, y, w, h]}");
-  std::vector<TemplateSpec> out;
-  for (size_t i = 0; i < j["templates"].size(); ++i) {
-    const auto& t = j["templates"][i];
-    const std::string where = "/templates/" + std::to_string(i);
-    if (!t.is_object() || !t.contains("type") || !t["type"].is_string())
-      throw InputError(file, where + "/type", "a stitch type name such as \"knit\"");
-    if (!t.contains("rect") || !t["rect"].is_array() || t["rect"].size() != 4)
-      throw InputError(file, where + "/rect", "[x, y, w, h] in photo pixels");
-    for (const auto& v : t["rect"])
-      if (!v.is_number_integer()) throw InputError(file, where + "/rect", "[x, y, w, h] as integers");
-    const auto& r = t["rect"];
-    int v[4];
-    for (int k = 0; k < 4; ++k) {
-      // An unsigned value above the range of long long is out of range too.
-      const bool fits = !r[k].is_number_unsigned() || r[k].get<unsigned long long>() <= (unsigned long long)kMaxTemplateCoordinate;
-      const long long x = fits ? r[k].get<long long>() : kMaxTemplateCoordinate + 1;
-      if (!inRectRange(k, x))
-        throw InputError(file, where + "/rect/" + std::to_string(k),
-                         std::string("expected ") + kRectNames[k] + " in " + rectRange(k) + " photo pixels, got " + r[k].dump());
-      v[k] = int(x);
-    }
-    out.push_back({t["type"].get<std::string>(), cv::Rect(v[0], v[1], v[2], v[3])});
-  }
-  return out;
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"knitscan: knitting instructions (chart, written, knitout) from one photo of knit-purl fabric"};
@@ -109,19 +51,19 @@ int main(int argc, char** argv) {
   app.add_flag("--no-align", noAlign, "skip the rotation of Sec. 4.1");
   app.add_flag("--debug", debug, "on failure, still write the likelihood maps and the partial grid");
   app.add_flag("-q,--quiet", quiet, "no progress output");
+  addMemoryBudgetOption(app);
   if (auto rc = parseCommandLine(app, argc, argv)) return *rc;
 
   ProgressBar::installInterruptHandler();
   ProgressBar bar(quiet);
   return runReportingErrors("knitscan", [&] {
     std::vector<TemplateSpec> specs;
-    for (const auto& t : templates) specs.push_back(parseTemplate(t));
+    for (const auto& t : templates) specs.push_back(parseTemplateOption(t));
     if (!templatesFile.empty())
-      for (auto& t : readTemplateFile(templatesFile)) specs.push_back(t);
+      for (auto& t : loadTemplatesFile(templatesFile)) specs.push_back(t);
     if (specs.empty()) throw InputError(photo, "--templates", "one template per stitch type (--templates or --templates-file)");
-    if (!fs::exists(photo)) throw InputError(photo, "", "the photo does not exist");
-    const cv::Mat img = cv::imread(photo, cv::IMREAD_COLOR);
-    if (img.empty()) throw InputError(photo, "", "a readable image (PNG, JPEG, TIFF, ...); it is unreadable or corrupt");
+    // Its size is checked against the memory budget before it is decoded.
+    const cv::Mat img = readPhoto(photo, scanBytesPerPixel(specs, scale), "scanning");
     // The fixed names written into DIR must not be the photo or the templates file.
     std::vector<std::string> types;
     for (const auto& t : specs)

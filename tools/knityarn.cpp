@@ -94,6 +94,7 @@ int main(int argc, char** argv) {
   inf->add_option("--threads", threads, "threads (default: all cores)")->transform(integerIn(1, 1024));
   inf->add_flag("-q,--quiet", quiet, "no progress output");
 
+  for (auto* sub : {gen, smp, chk, ds, inf}) addMemoryBudgetOption(*sub);
   if (auto rc = parseCommandLine(app, argc, argv)) return *rc;
   return runReportingErrors("knityarn", [&] {
     if (*gen) {
@@ -104,6 +105,17 @@ int main(int argc, char** argv) {
       std::vector<std::string> warnings;
       YarnParams p = loadYarnFile(yarnPath, &warnings);
       for (const auto& w : warnings) std::fprintf(stderr, "knityarn: warning: %s\n", w.c_str());
+      // A 12 mm sample gives the vertices per mm; the fibers (12-byte points) and the file's
+      // text (an OBJ vertex line is about 30 bytes) against the memory budget.
+      {
+        const double sampleMm = std::min(length, 12.0);
+        size_t sv = 0;
+        for (const auto& f : raw ? generateRawYarn(p, sampleMm, p.seed) : generateYarn(p, sampleMm, p.seed)) sv += f.points.size();
+        const double vertices = double(sv) * length / sampleMm;
+        char what[96];
+        std::snprintf(what, sizeof what, "%.3g fiber vertices", vertices);
+        checkMemory(yarnPath, "--length", vertices * (12.0 + (ext == ".obj" ? 32.0 : 12.0)), what);
+      }
       auto t0 = std::chrono::steady_clock::now();
       FlyawayStats st;
       FiberSet fibers = raw ? generateRawYarn(p, length, p.seed) : generateYarn(p, length, p.seed, &st);

@@ -20,4 +20,12 @@ struct GrayImage {
 double dominantPeriod(const GrayImage& image, int axis, double minPeriod, double maxPeriod,
                       int from = 0, int to = -1);
 
+/// Evidence of a periodic structure along one axis: the highest local maximum of the mean
+/// profile's autocorrelation (normalized, r_0 = 1) at lags within [minPeriod, maxPeriod], less
+/// the lowest value at the lags below it, in units of 1/sqrt(n) (the standard deviation of
+/// one lag's autocorrelation of a white-noise profile of n samples). 0 without such a maximum.
+/// Under white noise it stays below 8 (tests/analysis_test.cpp draws the null distribution:
+/// its 99.99th percentile is 6.7-7.6 for profiles of 150-800 samples).
+double periodicityEvidence(const GrayImage& image, int axis, double minPeriod, double maxPeriod);
+
 }  // namespace knit

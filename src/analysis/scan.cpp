@@ -9,6 +9,7 @@
 #include <functional>
 #include <map>
 
+#include "analysis/periodicity.h"
 #include "core/error.h"
 
 namespace knit {
@@ -40,6 +41,13 @@ void spacing(const std::vector<const StripSolution*>& strips, double lo, double 
 }
 
 }  // namespace
+
+double scanBytesPerPixel(const std::vector<TemplateSpec>& templates, double scale) {
+  double area = 0;
+  for (const auto& t : templates) area = std::max(area, double(t.rect.width) * double(t.rect.height));
+  const double s2 = scale * scale;
+  return s2 * (256.0 + 0.035 * area * s2);
+}
 
 ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const std::vector<TemplateSpec>& specs,
                      const ScanOptions& o) {
@@ -136,6 +144,30 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
       res.failure = std::string("the photo is flat (a standard deviation of ") + buf +
                     " grey levels): it shows no stitch structure to find a grid in";
       return res;
+    }
+    // Stitches repeat at about a template's size (each template covers one stitch, Sec. 4.2):
+    // a photo whose mean profiles show no such period along either axis (noise, a gradient)
+    // has no grid to find. The bar of 8 lies above what white noise reaches (periodicity.h).
+    {
+      cv::Mat grey;
+      cv::cvtColor(res.aligned, grey, cv::COLOR_BGR2GRAY);
+      GrayImage g;
+      g.width = grey.cols;
+      g.height = grey.rows;
+      g.pixels.assign(grey.begin<float>(), grey.end<float>());
+      int minW = 1 << 30, maxW = 0, minH = 1 << 30, maxH = 0;
+      for (const auto& t : res.templates)
+        minW = std::min(minW, t.width), maxW = std::max(maxW, t.width), minH = std::min(minH, t.height), maxH = std::max(maxH, t.height);
+      constexpr double kPeriodicityBar = 8;
+      const double ex = periodicityEvidence(g, 0, 0.5 * minW, 1.5 * maxW), ey = periodicityEvidence(g, 1, 0.5 * minH, 1.5 * maxH);
+      if (std::max(ex, ey) < kPeriodicityBar) {
+        char buf[200];
+        std::snprintf(buf, sizeof buf,
+                      "the photo shows no stitch structure: nothing in it repeats at about the templates' size (periodicity "
+                      "%.1f across, %.1f up, where white noise stays below %.0f)", ex, ey, kPeriodicityBar);
+        res.failure = buf;
+        return res;
+      }
     }
     for (size_t a = 0; a < res.templates.size(); ++a)
       for (size_t b = a + 1; b < res.templates.size(); ++b) {

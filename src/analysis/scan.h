@@ -66,6 +66,13 @@ struct ScanResult {
   bool ok() const { return failure.empty(); }
 };
 
+/// What scanPhoto spends per pixel of the photo it is given, at these templates and scale:
+/// per pixel of the scaled photo 256 bytes (its copies, gradients, features and likelihood
+/// maps) and 0.035 bytes per template pixel (BBS's patch tables grow with the template). An
+/// upper envelope of the peak memory measured on tests/data/knitscan/photo.png at scales 1,
+/// 2 and 3 (227, 345 and 654 bytes per scaled pixel above the process's start).
+double scanBytesPerPixel(const std::vector<TemplateSpec>& templates, double scale);
+
 /// Throws knit::InputError (file `photoName`) for templates outside the photo or below the
 /// hard size floor and for fewer than two templates; algorithmic failures (no feasible grid,
 /// fewer than two repeats) come back in `failure` with whatever was computed before them.

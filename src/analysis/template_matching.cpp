@@ -1,5 +1,7 @@
 #include "analysis/template_matching.h"
 
+#include "core/threads.h"
+
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -75,9 +77,10 @@ template <class F>
 void parallelFor(int n, int threads, F&& body) {
   threads = std::max(1, std::min(threads, n));
   if (threads == 1) return body(0, n);
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t)
-    pool.emplace_back([&, t] { body(int(int64_t(n) * t / threads), int(int64_t(n) * (t + 1) / threads)); });
+  auto chunk = [&](int t) { body(int(int64_t(n) * t / threads), int(int64_t(n) * (t + 1) / threads)); };
+  std::vector<std::thread> pool = startThreads(threads, chunk);
+  // The chunks of threads the system would not start run here.
+  for (int t = int(pool.size()); t < threads; ++t) chunk(t);
   for (auto& th : pool) th.join();
 }
 

@@ -207,7 +207,12 @@ JsonObject::JsonObject(const json& j, std::string ptr, std::string file) : j_(j)
 }
 
 JsonObject::~JsonObject() noexcept(false) {
-  if (std::uncaught_exceptions()) return;
+  if (std::uncaught_exceptions() || finished_) return;
+  finish();
+}
+
+void JsonObject::finish() {
+  finished_ = true;
   for (auto it = j_.begin(); it != j_.end(); ++it)
     if (!seen_.count(it.key())) {
       std::string allowed;

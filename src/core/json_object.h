@@ -39,8 +39,12 @@ class JsonObject {
   using json = nlohmann::json;
   /// `ptr` is the object's JSON pointer ("" for the root), `file` names it in errors.
   JsonObject(const json& j, std::string ptr, std::string file);
-  /// Throws knit::InputError for the first key that no read asked for.
+  /// Throws knit::InputError for the first key that no read asked for (unless finish() did).
   ~JsonObject() noexcept(false);
+  /// The same check, called where the reader ends in a return: an exception from a destructor
+  /// that runs after the return value is built leaks that value (CWG 2176, unfixed in GCC 12
+  /// and Clang 14).
+  void finish();
 
   std::string path(const std::string& key) const { return ptr_ + "/" + key; }
   const std::string& file() const { return file_; }
@@ -64,6 +68,7 @@ class JsonObject {
   const json& j_;
   std::string ptr_, file_;
   std::set<std::string> seen_;
+  bool finished_ = false;
 };
 
 }  // namespace knit

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "analysis/photo_io.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/json_object.h"
@@ -91,10 +92,9 @@ std::vector<YarnNetwork> loadYarnNetworks(const fs::path& dir) {
 YarnInference inferYarn(const fs::path& photo, const std::vector<YarnNetwork>& networks, const YarnInferenceOptions& opt) {
   const auto t0 = std::chrono::steady_clock::now();
   const YarnNetwork& first = networks.at(0);
-  std::error_code ec;
-  if (!fs::is_regular_file(photo, ec)) throw InputError(photo.string(), "", "expected a photo file; there is none");
-  cv::Mat bgr = cv::imread(photo.string(), cv::IMREAD_COLOR);
-  if (bgr.empty()) throw InputError(photo.string(), "", "expected a photo OpenCV can read (PNG, JPEG, TIFF, ...)");
+  // Decoded after its size is checked against the memory budget; the crop and the networks'
+  // inputs are small beside it.
+  cv::Mat bgr = readPhoto(photo.string(), 8, "reading");
   if (opt.photoMmPerPixel > 0 && std::abs(opt.photoMmPerPixel - first.mmPerPixel) > 1e-12) {
     // To the networks' scale; INTER_AREA averages the pixels a target pixel covers.
     const double f = opt.photoMmPerPixel / first.mmPerPixel;

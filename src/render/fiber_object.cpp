@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 
+#include "core/budget.h"
 #include "core/random.h"
 #include "stitch/centerline.h"
 #include "stitch/loops.h"
@@ -36,6 +38,38 @@ double objectVoxelSize(const Scene& sc) {
 
 namespace {
 
+// The rows with a stitch in (or just outside) the camera's view, and the box outside which
+// their fibers are not needed.
+struct VisibleRows {
+  std::vector<bool> seen;
+  Eigen::Vector3d clipLo, clipHi;
+};
+
+VisibleRows visibleRows(const Scene& sc, const Pattern& pattern, const LoopShape& shape, const PatchWarp& warp) {
+  const FiberObject& obj = sc.object;
+  const StitchMesh mesh = buildStitchMesh(pattern, obj.stitchWidthMm, obj.stitchHeightMm);
+  const ViewFrustum frustum = ViewFrustum::perspective(sc.camera.position, sc.camera.target, sc.camera.up, sc.camera.fovDeg,
+                                                       double(sc.camera.width) / sc.camera.height);
+  VisibleRows v;
+  v.seen.assign(pattern.rows, false);
+  const double margin = std::max(obj.stitchWidthMm, obj.stitchHeightMm) + warp.maxDisplacement();
+  v.clipLo = Eigen::Vector3d::Constant(1e30);
+  v.clipHi = Eigen::Vector3d::Constant(-1e30);
+  Eigen::Vector3d lo, hi;
+  for (int f : visibleStitches(mesh, shape, obj.yarn.yarnRadius(), frustum, margin)) {
+    v.seen[mesh.faces[f].row] = true;
+    mesh.stitchBounds(f, shape, obj.yarn.yarnRadius(), lo, hi);
+    v.clipLo = v.clipLo.cwiseMin(lo);
+    v.clipHi = v.clipHi.cwiseMax(hi);
+  }
+  // Only the fibers of those stitches (the view widened by a stitch keeps what casts
+  // shadows into it, as the patch is a few mm thick) are voxelized, and 2 mm more for the
+  // flyaways that reach into it.
+  v.clipLo.array() -= 2.0 + warp.maxDisplacement();
+  v.clipHi.array() += 2.0 + warp.maxDisplacement();
+  return v;
+}
+
 // The patch pipeline up to the fibers: hands each batch of fibers (a straight yarn, or one
 // row of a patch) to sink(fibers, lo, hi) with the box outside which they are not needed
 // (unbounded for a straight yarn) and its row (-1 for a straight yarn), and fills st; the
@@ -66,24 +100,10 @@ void forEachFiberBatch(const Scene& sc, const ProgressFn& progress, BuildStats& 
     st.rows = pattern.rows;
     st.cols = pattern.cols;
     // Level of detail: only rows with a stitch in (or just outside) the view.
-    const StitchMesh mesh = buildStitchMesh(pattern, obj.stitchWidthMm, obj.stitchHeightMm);
-    const ViewFrustum frustum = ViewFrustum::perspective(sc.camera.position, sc.camera.target, sc.camera.up, sc.camera.fovDeg,
-                                                         double(sc.camera.width) / sc.camera.height);
-    std::vector<bool> rowSeen(pattern.rows, false);
     const PatchWarp warp = obj.warp();
-    const double margin = std::max(obj.stitchWidthMm, obj.stitchHeightMm) + warp.maxDisplacement();
-    Eigen::Vector3d clipLo = Eigen::Vector3d::Constant(1e30), clipHi = Eigen::Vector3d::Constant(-1e30), lo, hi;
-    for (int f : visibleStitches(mesh, shape, obj.yarn.yarnRadius(), frustum, margin)) {
-      rowSeen[mesh.faces[f].row] = true;
-      mesh.stitchBounds(f, shape, obj.yarn.yarnRadius(), lo, hi);
-      clipLo = clipLo.cwiseMin(lo);
-      clipHi = clipHi.cwiseMax(hi);
-    }
-    // Only the fibers of those stitches (the view widened by a stitch keeps what casts
-    // shadows into it, as the patch is a few mm thick) are voxelized, and 2 mm more for the
-    // flyaways that reach into it.
-    clipLo.array() -= 2.0 + warp.maxDisplacement();
-    clipHi.array() += 2.0 + warp.maxDisplacement();
+    const VisibleRows visible = visibleRows(sc, pattern, shape, warp);
+    const std::vector<bool>& rowSeen = visible.seen;
+    const Eigen::Vector3d clipLo = visible.clipLo, clipHi = visible.clipHi;
     // Relaxation of the rows that are generated, and one more on each side, so the first and
     // last of them are pressed by their neighbours as in the whole patch.
     std::unique_ptr<RelaxedPatch> relaxed;
@@ -160,6 +180,105 @@ FiberCurves buildFiberCurves(const Scene& sc, const ProgressFn& progress, BuildS
   layFibers(sc, progress, st, curves, [](FiberCurves& c) { c.commit(); });
   if (stats) *stats = st;
   return curves;
+}
+
+}  // namespace knit
+
+namespace knit {
+
+BuildEstimate estimateBuild(const Scene& sc, double voxelSizeMm) {
+  const FiberObject& obj = sc.object;
+  BuildEstimate e;
+  e.voxelSizeMm = voxelSizeMm;
+  // A sample of the yarn laid along the object's own centerline (its first visible row, or
+  // the straight yarn): its fiber vertices and touched blocks per mm, scaled by the length to
+  // build. Loops that share blocks with their neighbours make this an upper estimate.
+  constexpr double kSampleMm = 12;  // one to three stitches of a patch's loops
+  std::vector<Eigen::Vector3d> sample;
+  if (obj.kind == FiberObject::Kind::StraightYarn) {
+    e.yarnLengthMm = e.longestBatchMm = obj.lengthMm;
+    const double len = std::min(obj.lengthMm, kSampleMm);
+    for (int i = 0; i <= 64; ++i) sample.emplace_back(len * i / 64, 0, 0);
+  } else {
+    const Pattern pattern = obj.pattern();
+    const LoopShape shape = obj.loopShape();
+    const VisibleRows visible = visibleRows(sc, pattern, shape, obj.warp());
+    for (int row = 0; row < pattern.rows; ++row) {
+      if (!visible.seen[row]) continue;
+      const Centerline c(rowCenterline(pattern, shape, row));
+      e.yarnLengthMm += c.length();
+      e.longestBatchMm = std::max(e.longestBatchMm, c.length());
+      if (sample.empty()) {
+        const std::vector<Eigen::Vector3d> pts = rowCenterline(pattern, shape, row);
+        double len = 0;
+        sample.push_back(pts[0]);
+        for (size_t i = 1; i < pts.size() && len < kSampleMm; ++i) {
+          len += (pts[i] - pts[i - 1]).norm();
+          sample.push_back(pts[i]);
+        }
+      }
+    }
+  }
+  if (sample.size() < 2 || e.yarnLengthMm <= 0) return e;
+  const Centerline centerline(std::move(sample));
+  const FiberSet fibers = deformAlong(generateYarn(obj.yarn, centerline.length(), obj.yarn.seed), centerline);
+  double vertices = 0;
+  for (const auto& f : fibers) vertices += double(f.points.size());
+  const double perMm = 1.0 / centerline.length();
+  e.fiberVertices = vertices * perMm * e.yarnLengthMm;
+  // A batch holds its straight fibers and their deformed copy (12-byte points).
+  e.batchBytes = 2 * 12.0 * vertices * perMm * e.longestBatchMm + 64.0 * double(fibers.size());
+  e.curvesBytes = e.fiberVertices * kCurveBytesPerVertex;
+  if (voxelSizeMm > 0) {
+    const bool tensors = obj.phaseFunction == FiberObject::PhaseFunction::Sggx || obj.phaseFunction == FiberObject::PhaseFunction::SggxDiffuse;
+    e.blocks = double(FiberVolume::touchedBlocks(fibers, voxelSizeMm)) * perMm * e.yarnLengthMm;
+    e.mediumBytes = e.blocks * FiberVolume::peakBytesPerBlock(!obj.stripes.empty(), tensors);
+  }
+  return e;
+}
+
+std::vector<std::string> fitMemoryBudget(Scene& sc, bool curves, bool variance) {
+  std::vector<std::string> notes;
+  const std::string file = sc.file.string();
+  const FiberObject& obj = sc.object;
+  // The film and its variance (12-byte pixels), the EXR's and PNG's write buffers.
+  const double pixels = double(sc.camera.width) * double(sc.camera.height);
+  const double filmBytes = pixels * (12.0 * (variance ? 2 : 1) + 16.0 + 4.0);
+  checkMemory(file, "/camera/resolution", filmBytes, "a film of " + std::to_string(sc.camera.width) + " x " + std::to_string(sc.camera.height) + " pixels");
+  const std::string sizeKey = obj.pointer + (obj.kind == FiberObject::Kind::StraightYarn ? "/length_mm" : "/stitches");
+  if (curves) {
+    const BuildEstimate e = estimateBuild(sc, 0);
+    char what[160];
+    std::snprintf(what, sizeof what, "the explicit curves of %.3g fiber vertices (%.0f mm of yarn) with the film", e.fiberVertices, e.yarnLengthMm);
+    checkMemory(file, sizeKey, filmBytes + e.batchBytes + e.curvesBytes, what);
+    return notes;
+  }
+  const double asked = objectVoxelSize(sc);
+  BuildEstimate e = estimateBuild(sc, asked);
+  auto total = [&](const BuildEstimate& x) { return filmBytes + x.batchBytes + x.mediumBytes; };
+  auto describe = [&](const BuildEstimate& x) {
+    char what[200];
+    std::snprintf(what, sizeof what, "the medium at %.4g mm voxels (%.3g blocks of %d^3 voxels for %.0f mm of yarn) with the film",
+                  x.voxelSizeMm, x.blocks, FiberVolume::blockSide(), x.yarnLengthMm);
+    return std::string(what);
+  };
+  if (total(e) <= double(memoryBudget())) return notes;
+  if (obj.voxelSizeMm > 0) checkMemory(file, obj.pointer + "/voxel_size_mm", total(e), describe(e));
+  // "auto": the level of detail coarsens the voxels (by steps of 2^(1/4)) until the medium
+  // fits, up to the 1 mm that "auto" allows.
+  double v = asked;
+  while (total(e) > double(memoryBudget()) && v < 1.0) {
+    v = std::min(1.0, v * std::pow(2.0, 0.25));
+    e = estimateBuild(sc, v);
+  }
+  checkMemory(file, obj.pointer + "/voxel_size_mm", total(e), describe(e) + " even at the coarsest automatic voxel size");
+  sc.object.voxelSizeMm = v;
+  char note[240];
+  std::snprintf(note, sizeof note,
+                "voxel size coarsened from %.4g mm (the pixel footprint) to %.4g mm to keep the medium (about %s) inside the memory budget of %s",
+                asked, v, formatBytes(total(e)).c_str(), formatBytes(double(memoryBudget())).c_str());
+  notes.push_back(note);
+  return notes;
 }
 
 }  // namespace knit

@@ -1,5 +1,7 @@
 #include "render/integrator.h"
 
+#include "core/threads.h"
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -502,8 +504,10 @@ Film renderWith(const Scene& scene, const Context& C, const FiberVolume* volume,
     events += localEvents;
   };
   int nThreads = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
-  std::vector<std::thread> pool;
-  for (int i = 0; i < nThreads; ++i) pool.emplace_back(worker);
+  // Workers take tiles from one counter, so any number of them gives the same image; where
+  // the system starts none, the calling thread renders alone.
+  std::vector<std::thread> pool = startThreads(nThreads, [&](int) { worker(); });
+  if (pool.empty()) worker();
   // Report progress from the calling thread.
   while (doneTiles < tiles && !stop) {
     if (opt.progress && !opt.progress("render", double(doneTiles) / tiles)) stop = true;

@@ -91,6 +91,7 @@ void readFiberCommon(Obj& o, Scene& sc) {
 
 void readStraightYarn(Obj o, Scene& sc) {
   o.str("type", "straight_yarn");
+  sc.object.pointer = o.path("").substr(0, o.path("").size() - 1);
   sc.object.kind = FiberObject::Kind::StraightYarn;
   sc.object.patternName = "straight yarn";
   sc.object.lengthMm = o.num("length_mm", sc.object.lengthMm, 0, 10000, true);
@@ -100,6 +101,7 @@ void readStraightYarn(Obj o, Scene& sc) {
 void readPatch(Obj o, Scene& sc) {
   FiberObject& p = sc.object;
   o.str("type", "knit_patch");
+  p.pointer = o.path("").substr(0, o.path("").size() - 1);
   p.kind = FiberObject::Kind::KnitPatch;
   if (o.has("pattern")) p.repeat = readPattern(o.raw("pattern"), o.path("pattern"), sc.file, p.patternName, sc.files);
   else { p.repeat = namedPattern("stockinette"); p.patternName = "stockinette"; }
@@ -265,6 +267,7 @@ Scene parseScene(const std::string& text, const std::filesystem::path& file) {
     }
   }
   if (fiberObjects == 0) top.fail("/objects", "expected one object of type knit_patch or straight_yarn");
+  top.finish();
   return sc;
 }
 

@@ -47,6 +47,7 @@ struct FilmSpec {
 /// photographs of Fig. 5.10). Both are voxelized into one medium.
 struct FiberObject {
   enum class Kind { KnitPatch, StraightYarn } kind = Kind::KnitPatch;
+  std::string pointer = "/objects/0";  ///< its JSON pointer in the scene file, for errors
   // knit_patch
   Pattern repeat;            ///< the pattern's repeat, tiled to `cols` x `rows`
   std::string patternName;   ///< name, "chart" or the pattern file path, for reports

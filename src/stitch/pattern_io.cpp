@@ -199,6 +199,7 @@ Pattern patternFromJson(const std::string& text, const std::string& file) {
     if (!(p.tiled(p.rows, p.cols) == p)) o.fail("/repeat", "the chart does not repeat with this repeat");
   }
   p.inTheRound = o.str("construction", "flat", {"flat", "round"}) == "round";
+  o.finish();
   return p;
 }
 
@@ -243,6 +244,8 @@ Pattern patternFromChartText(const std::string& text, const std::string& file) {
         throw InputError(file, "line " + std::to_string(lineNo) + ", column " + std::to_string(i + 1),
                          "'" + std::string(1, ch) + "', expected | or K (knit), - or P (purl)");
     }
+    if (cells.empty())
+      throw InputError(file, "line " + std::to_string(lineNo), "a chart row of | (knit) and - (purl), got only a row number");
     rowsTopFirst.push_back(cells);
     lineNos.push_back(lineNo);
   }
@@ -252,7 +255,12 @@ Pattern patternFromChartText(const std::string& text, const std::string& file) {
       throw InputError(file, "line " + std::to_string(lineNos[i]),
                        std::to_string(rowsTopFirst[i].size()) + " stitches, expected " + std::to_string(rowsTopFirst[0].size()));
   std::reverse(rowsTopFirst.begin(), rowsTopFirst.end());
-  Pattern p = patternFromChart(rowsTopFirst);
+  Pattern p;
+  try {
+    p = patternFromChart(rowsTopFirst);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(file, "", std::string("a chart of at most the pattern limits: ") + e.what());
+  }
   p.inTheRound = round;
   // The repeat, if the header states it ("repeat W sts x H rows"), else the smallest.
   p.findSmallestRepeat();

@@ -9,6 +9,7 @@
 #include <mutex>
 #include <stdexcept>
 #include <unordered_map>
+#include <unordered_set>
 
 namespace knit {
 namespace {
@@ -143,6 +144,40 @@ void FiberVolume::addFibersImpl(const FiberSet& fibers, const Eigen::Vector3f& c
   }
 }
 
+int FiberVolume::blockSide() { return kBlock; }
+
+size_t FiberVolume::touchedBlocks(const FiberSet& fibers, double voxelSizeMm) {
+  // The steps and trilinear corners of addFibersImpl, keyed by block.
+  const double inv = 1.0 / voxelSizeMm;
+  std::unordered_set<uint64_t> keys;
+  for (const Fiber& f : fibers)
+    for (size_t s = 1; s < f.points.size(); ++s) {
+      const Eigen::Vector3d a = f.points[s - 1].cast<double>() * inv, d = f.points[s].cast<double>() * inv - a;
+      const double lenIdx = d.norm();
+      if (!(lenIdx > 0)) continue;
+      const int steps = std::max(1, int(std::ceil(lenIdx)));
+      for (int k = 0; k < steps; ++k) {
+        const Eigen::Vector3d p = a + d * ((k + 0.5) / steps);
+        const int64_t i0 = int64_t(std::floor(p.x())), j0 = int64_t(std::floor(p.y())), k0 = int64_t(std::floor(p.z()));
+        for (int c = 0; c < 8; ++c)
+          keys.insert(blockKey(floorDiv(i0 + (c & 1), kBlock), floorDiv(j0 + ((c >> 1) & 1), kBlock),
+                               floorDiv(k0 + ((c >> 2) & 1), kBlock)));
+      }
+    }
+  return keys.size();
+}
+
+double FiberVolume::peakBytesPerBlock(bool albedo, bool tensors) {
+  constexpr double voxels = kBlock * kBlock * kBlock;
+  // The block and its hash-map node and insertion-order entry; the leaves of the density
+  // (float) and orientation (Vec3s) grids, each with its value mask (64 bytes) and node
+  // overhead (about 100 bytes); albedo sums and grid, tensor grids where kept.
+  double b = sizeof(Block) + 64 + 40 + (voxels * 4 + 164) + (voxels * 12 + 164);
+  if (albedo) b += sizeof(ColorBlock) + 64 + (voxels * 12 + 164);
+  if (tensors) b += 2 * (voxels * 12 + 164);
+  return b;
+}
+
 void FiberVolume::finalize() {
   auto xform = openvdb::math::Transform::createLinearTransform(voxelSize_);
   impl_->density = openvdb::FloatGrid::create(0.0f);
@@ -235,6 +270,8 @@ size_t FiberVolume::memoryBytes() const {
   if (impl_->tensorDiag) b += impl_->tensorDiag->memUsage() + impl_->tensorOff->memUsage();
   return b;
 }
+
+size_t FiberVolume::leafCount() const { return impl_->density ? impl_->density->tree().leafCount() : 0; }
 
 bool FiberVolume::hasAlbedo() const { return impl_->colored; }
 

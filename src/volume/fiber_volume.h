@@ -63,6 +63,8 @@ class FiberVolume {
   /// Voxels where fibers of several directions meet (those with a direction tensor).
   size_t mixedVoxelCount() const;
   size_t memoryBytes() const;
+  /// Leaf nodes (8^3 voxels, aligned as the accumulation blocks) of the density grid.
+  size_t leafCount() const;
   /// Sum over voxels of density times voxel volume (mm^3).
   double totalVolume() const;
   /// World bounds of the active voxels (mm), empty (min > max) if none.
@@ -74,6 +76,15 @@ class FiberVolume {
   /// [lo, hi] (mm): the homogeneous medium of validation scenes (Beer-Lambert, furnace).
   static FiberVolume uniformBox(double voxelSizeMm, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, float density,
                                 const Eigen::Vector3f& direction);
+
+  /// The accumulation blocks (of blockSide()^3 voxels) that addFibers would touch with these
+  /// fibers at this voxel size, counted without allocating them: what the medium's memory
+  /// grows with (core/budget.h estimates from it before building).
+  static size_t touchedBlocks(const FiberSet& fibers, double voxelSizeMm);
+  static int blockSide();
+  /// Peak bytes per touched block: its accumulator (and albedo sums) while fibers are added,
+  /// and during finalize the OpenVDB leaves of every grid built beside it.
+  static double peakBytesPerBlock(bool albedo, bool tensors);
 
   /// Writes grids "density" (fog volume), "orientation" and, if any, "albedo" and the direction
   /// tensors, with the given metadata.

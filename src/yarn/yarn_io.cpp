@@ -57,7 +57,9 @@ YarnParams readYarnParams(JsonObject& o, std::vector<std::string>* warnings) {
 YarnParams loadYarnFile(const std::filesystem::path& file, std::vector<std::string>* warnings) {
   const json j = parseJson(readTextFile(file, "yarn file"), file.string());
   JsonObject o(j, "", file.string());
-  return readYarnParams(o, warnings);
+  YarnParams p = readYarnParams(o, warnings);
+  o.finish();
+  return p;
 }
 
 std::string yarnParamsJson(const YarnParams& y) {
