@@ -584,7 +584,8 @@ TEST(PhotoIo, DecodesEveryLayoutAsBgrAndRefusesBadPhotosWithOneReason) {
   };
   expectRefused([&] { decodePhoto("cut.png", bytes.data(), bytes.size() / 2); }, "cut.png: a readable image; it is damaged");
   const std::string text = "not an image";
-  expectRefused([&] { decodePhoto("text.png", text.data(), text.size()); }, "text.png: a readable image");
+  expectRefused([&] { decodePhoto("text.png", text.data(), text.size()); },
+                "text.png: a PNG, JPEG, TIFF, BMP, WebP, PNM, OpenEXR or Radiance HDR photo; its first bytes are none of these");
   expectRefused([&] { readPhoto(dir); }, "a regular file");
   setMemoryBudget(uint64_t(1) << 20);
   cv::Mat big(1000, 1000, CV_8UC3, cv::Scalar(5));

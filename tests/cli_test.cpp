@@ -292,7 +292,7 @@ TEST_F(Cli, KnitscanRejectsBadInputWithOneLine) {
   const fs::path tjson = write("t.json", "{\"templates\": [{\"type\": \"knit\", \"rect\": [1, 2, 3]}]}");
   const std::vector<std::pair<std::string, std::string>> cases = {
       {(dir / "missing.png").string() + " --templates knit:1,1,40,40 purl:50,1,40,40", "missing.png: the photo does not exist"},
-      {corrupt.string() + " --templates knit:1,1,40,40 purl:50,1,40,40", "corrupt.png: a readable image"},
+      {corrupt.string() + " --templates knit:1,1,40,40 purl:50,1,40,40", "corrupt.png: a PNG, JPEG, TIFF, BMP, WebP, PNM, OpenEXR or Radiance HDR photo; its first bytes are none of these"},
       {photo + " --templates knit:460,225,40,32 purl:120,225,40,32", "template knit: a rectangle x,y,w,h inside the 480x386 image"},
       {photo + " --templates knit:240,225,10,10 purl:120,225,40,32", "template knit: at least 12 px a side"},
       {photo + " --templates knit:240,225,40,32", "templates of at least two stitch types in the photo (e.g. knit and purl), got 1"},

@@ -7,7 +7,9 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <functional>
 #include <memory>
@@ -46,6 +48,24 @@ class QuietStderr {
   int saved_ = -1;
 };
 
+/// The format a photo's first bytes announce, as OpenImageIO names its readers; "" for none
+/// of the photo formats. Only these readers are tried: OpenImageIO left to guess tries every
+/// plugin it has (RAW, DICOM, FITS, video, ...), some for seconds on a few hundred bytes.
+std::string sniffFormat(const unsigned char* b, size_t n) {
+  auto starts = [&](const char* magic, size_t len) { return n >= len && std::memcmp(b, magic, len) == 0; };
+  if (starts("\x89PNG\r\n\x1a\n", 8)) return "png";
+  if (starts("\xff\xd8\xff", 3)) return "jpeg";
+  if (starts("II*\0", 4) || starts("MM\0*", 4) || starts("II+\0", 4) || starts("MM\0+", 4)) return "tiff";
+  if (starts("BM", 2)) return "bmp";
+  if (n >= 12 && starts("RIFF", 4) && std::memcmp(b + 8, "WEBP", 4) == 0) return "webp";
+  if (n >= 3 && b[0] == 'P' && b[1] >= '1' && b[1] <= '6' && std::isspace(b[2])) return "pnm";
+  if (starts("v/1\x01", 4)) return "openexr";
+  if (starts("#?RADIANCE", 10) || starts("#?RGBE", 6)) return "hdr";
+  return "";
+}
+
+const char* const kPhotoFormats = "a PNG, JPEG, TIFF, BMP, WebP, PNM, OpenEXR or Radiance HDR photo";
+
 /// One line of OpenImageIO's error text (it may hold several), for messages.
 std::string firstLine(std::string s) {
   const size_t nl = s.find('\n');
@@ -68,15 +88,16 @@ cv::Mat orient(const cv::Mat& img, int orientation) {
   }
 }
 
-cv::Mat decode(const std::function<std::unique_ptr<OIIO::ImageInput>()>& open, const std::string& name, double bytesPerPixel,
-               const std::string& use) {
+/// `open` returns the opened reader or nothing, leaving its reason in `openError`.
+cv::Mat decode(const std::function<std::unique_ptr<OIIO::ImageInput>()>& open, const std::string& openError, const std::string& name,
+               double bytesPerPixel, const std::string& use) {
   std::unique_ptr<OIIO::ImageInput> in;
   {
     QuietStderr quiet;
     in = open();
   }
   if (!in) {
-    const std::string why = OIIO::geterror();
+    const std::string why = openError.empty() ? OIIO::geterror() : openError;
     throw InputError(name, "", "a readable image (PNG, JPEG, TIFF, ...); " + firstLine(why));
   }
   const OIIO::ImageSpec spec = in->spec();
@@ -121,13 +142,44 @@ cv::Mat readPhoto(const std::string& file, double bytesPerPixel, const std::stri
   if (!std::filesystem::is_regular_file(st)) throw InputError(file, "", "a regular file (not a directory, FIFO or device)");
   const auto size = std::filesystem::file_size(file, ec);
   if (ec || size > kMaxPhotoFileBytes) throw InputError(file, "", "a photo of at most 1 GiB");
-  return decode([&] { return OIIO::ImageInput::open(file); }, file, bytesPerPixel, use);
+  unsigned char head[16] = {};
+  size_t n = 0;
+  if (FILE* f = std::fopen(file.c_str(), "rb")) {
+    n = std::fread(head, 1, sizeof head, f);
+    std::fclose(f);
+  }
+  const std::string format = sniffFormat(head, n);
+  std::string openError;
+  if (format.empty()) throw InputError(file, "", std::string(kPhotoFormats) + "; its first bytes are none of these");
+  return decode(
+      [&] {
+        auto in = OIIO::ImageInput::create(format);
+        OIIO::ImageSpec spec;
+        if (in && !in->open(file, spec)) {
+          openError = in->geterror();
+          in.reset();
+        }
+        return in;
+      },
+      openError, file, bytesPerPixel, use);
 }
 
 cv::Mat decodePhoto(const std::string& name, const void* data, size_t size, double bytesPerPixel, const std::string& use) {
+  const std::string format = sniffFormat(static_cast<const unsigned char*>(data), size);
+  if (format.empty()) throw InputError(name, "", std::string(kPhotoFormats) + "; its first bytes are none of these");
   OIIO::Filesystem::IOMemReader mem(data, size);
-  // OpenImageIO picks the reader by the name's extension, then tries the others.
-  return decode([&] { return OIIO::ImageInput::open(name, nullptr, &mem); }, name, bytesPerPixel, use);
+  std::string openError;
+  return decode(
+      [&] {
+        auto in = OIIO::ImageInput::create(format, false, nullptr, &mem);
+        OIIO::ImageSpec spec;
+        if (in && !(in->set_ioproxy(&mem) && in->open(name, spec))) {
+          openError = in->geterror();
+          in.reset();
+        }
+        return in;
+      },
+      openError, name, bytesPerPixel, use);
 }
 
 }  // namespace knit

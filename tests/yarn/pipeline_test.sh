@@ -33,9 +33,9 @@ refused() {  # refused WHAT PATTERN ARGS...
   grep -q -- "$pattern" "$WORK/err" || fail "$what: '$pattern' not in: $(cat "$WORK/err")"
   [[ ! -e $WORK/bad.json && ! -e $WORK/bad.png ]] || fail "$what: an output was written"
 }
-refused "a missing photo" "expected a photo file" "$WORK/none.png" --models "$M" -o "$WORK/bad.json"
+refused "a missing photo" "the photo does not exist" "$WORK/none.png" --models "$M" -o "$WORK/bad.json"
 echo "not an image" >"$WORK/text.png"
-refused "a photo that is not an image" "expected a photo OpenCV can read" "$WORK/text.png" --models "$M" -o "$WORK/bad.json"
+refused "a photo that is not an image" "its first bytes are none of these" "$WORK/text.png" --models "$M" -o "$WORK/bad.json"
 refused "a photo smaller than the crop" "expected at least" "$PHOTO" --mm-per-pixel "$(/usr/bin/python3 -c "print($MM / 4)")" --models "$M" -o "$WORK/bad.json"
 refused "a missing models directory" "expected a directory of exported networks" "$PHOTO" --models "$WORK/none" -o "$WORK/bad.json"
 mkdir "$WORK/empty"
