@@ -19,7 +19,8 @@ include(cmake/Dependencies.cmake)
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 if(KNIT_SANITIZE)
   # Every error ends the process (no recovery), so a test that meets one fails.
-  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -gline-tables-only)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+                      $<IF:$<CXX_COMPILER_ID:Clang>,-gline-tables-only,-g1>)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(KNIT_FUZZ)

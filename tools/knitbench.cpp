@@ -181,7 +181,18 @@ int generate(const std::string& outDir, const std::string& presetName, int count
   if (presetName != "ci" && presetName != "full") throw InputError("--preset", presetName, "full or ci");
   if (only >= count) throw InputError("--only", std::to_string(only), "expected a case index below --count " + std::to_string(count));
   if (manifest) return writeGenerateManifest(outDir, preset, presetName, count, seed, spp, quiet);
+  // Finished cases stay (the set resumes); a folder this run made and left empty goes, so a
+  // refused or interrupted first run leaves nothing.
+  const bool created = !fs::exists(outDir);
   fs::create_directories(outDir);
+  struct RemoveIfEmpty {
+    fs::path dir;
+    bool armed;
+    ~RemoveIfEmpty() {
+      std::error_code ec;
+      if (armed && fs::is_empty(dir, ec)) fs::remove(dir, ec);
+    }
+  } cleanup{outDir, created};
   ProgressBar bar(quiet);
   const auto start = Clock::now();
   const int first = only >= 0 ? only : 0, last = only >= 0 ? only + 1 : count, selected = last - first;

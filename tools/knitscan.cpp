@@ -62,6 +62,12 @@ int main(int argc, char** argv) {
     if (!templatesFile.empty())
       for (auto& t : loadTemplatesFile(templatesFile)) specs.push_back(t);
     if (specs.empty()) throw InputError(photo, "--templates", "one template per stitch type (--templates or --templates-file)");
+    // The chart, the instructions and knitout know knit and purl; another type is refused
+    // before any work instead of scanned into a report without a pattern.
+    for (const auto& t : specs)
+      if (t.type != "knit" && t.type != "purl")
+        throw InputError(templatesFile.empty() ? std::string("--templates") : templatesFile, t.type,
+                         "a stitch type knit or purl (the pattern forms know no other)");
     // Its size is checked against the memory budget before it is decoded.
     const cv::Mat img = readPhoto(photo, scanBytesPerPixel(specs, scale), "scanning");
     // The fixed names written into DIR must not be the photo or the templates file.

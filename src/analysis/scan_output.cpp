@@ -230,17 +230,14 @@ void writeScanOutputs(const std::filesystem::path& dir, const std::string& photo
   }
   if (!r.grid.centers.empty() && (r.ok() || debug)) writeImage(dir / "grid_overlay.png", gridOverlay(r));
   if (r.ok()) {
-    bool knitPurl = true;
-    for (const auto& t : r.types) knitPurl = knitPurl && (t == "knit" || t == "purl");
-    if (knitPurl) {
-      const Pattern p = scannedPattern(r);
-      const std::string title = "knitscan: " + std::filesystem::path(photoName).filename().string();
-      savePattern(dir / "pattern.json", p);
-      savePattern(dir / "chart.svg", p, title);
-      writeImage(dir / "chart.png", chartImage(p));
-      savePattern(dir / "instructions.txt", p);
-      savePattern(dir / "pattern.k", p);
-    }
+    // knitscan refuses types other than knit and purl up front (scannedPattern throws for them).
+    const Pattern p = scannedPattern(r);
+    const std::string title = "knitscan: " + std::filesystem::path(photoName).filename().string();
+    savePattern(dir / "pattern.json", p);
+    savePattern(dir / "chart.svg", p, title);
+    writeImage(dir / "chart.png", chartImage(p));
+    savePattern(dir / "instructions.txt", p);
+    savePattern(dir / "pattern.k", p);
   }
   writeFileAtomically(dir / "report.json", reportJson(photoName, r, o).dump(2) + "\n");
 }

@@ -298,10 +298,13 @@ ScanCase drawCase(const BenchPreset& P, uint64_t seed, int index) {
 }
 
 Film renderCase(const ScanCase& c, const ProgressFn& progress) {
-  FiberVolume volume = buildFiberVolume(c.scene, progress);
+  // The case's film and medium against the memory budget, as knitrender checks a scene.
+  Scene scene = c.scene;
+  fitMemoryBudget(scene, false, false);
+  FiberVolume volume = buildFiberVolume(scene, progress);
   RenderOptions ro;
   ro.progress = progress;
-  return renderScene(c.scene, volume, ro);
+  return renderScene(scene, volume, ro);
 }
 
 CaseTruth computeTruth(const Scene& scene, const Pattern& repeat, double band) {
