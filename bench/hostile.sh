@@ -5,11 +5,13 @@
 # one line on stderr when it refuses, no file left behind that it should not write, and its
 # inputs unchanged. Prints one line per failure and a table per tool and class
 # (docs/TESTING.md "Hostile input"):
-#   bench/hostile.sh [BUILD_DIR]          (default build/)
+#   bench/hostile.sh [BUILD_DIR]          (default build/; CTest runs it as hostile_input)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
-B="$ROOT/${1:-build}/tools"
+BUILD="${1:-build}"
+case "$BUILD" in /*) ;; *) BUILD="$ROOT/$BUILD" ;; esac
+B="$BUILD/tools"
 T=$(mktemp -d /tmp/knit-hostile.XXXXXX)
 trap 'rm -rf "$T"' EXIT
 LIMIT=60

@@ -2,8 +2,9 @@
 # Runs the whole test suite (unit, end-to-end and CLI tests), building what is missing first.
 #   scripts/test.sh              the suite on the Release build (build/)
 #   scripts/test.sh --sanitize   the suite again on an AddressSanitizer + UndefinedBehaviorSanitizer
-#                                build (build-asan/), then every fuzz harness for 20 s each
-#                                (scripts/fuzz.sh); what CI runs after the first
+#                                build (build-asan/; the farm's two kill-and-resume tests left
+#                                out), then every fuzz harness for 20 s each (scripts/fuzz.sh);
+#                                what CI runs after the first
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ "${1:-}" = "--sanitize" ]; then
@@ -20,7 +21,11 @@ if [ "${1:-}" = "--sanitize" ]; then
   export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:halt_on_error=1:detect_stack_use_after_return=0:strict_string_checks=1:fast_unwind_on_malloc=0"
   export LSAN_OPTIONS="suppressions=$PWD/scripts/lsan.supp:print_suppressions=0"
   export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-  ctest --test-dir build-asan --output-on-failure -j "$(nproc)" --timeout 1800
+  # The two farm kill-and-resume tests are left out: their subject is processes killed under a
+  # pool and under Slurm (the sanitizers would lengthen them by 10 minutes); the runner they
+  # drive is tested under the sanitizers by farm_test.
+  ctest --test-dir build-asan --output-on-failure -j "$(nproc)" --timeout 1800 -E '^farm_(local|slurm)_kill_resume$'
+
   ./scripts/fuzz.sh 20
   exit 0
 fi

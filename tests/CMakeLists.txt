@@ -43,6 +43,11 @@ add_dependencies(cli_test knitrender knityarn knitpattern knitscan knitbench)
 if(KNIT_SANITIZE)
   # AddressSanitizer's shadow memory does not fit an address-space limit (ulimit -v).
   target_compile_definitions(cli_test PRIVATE KNIT_SANITIZED=1)
+else()
+  # About 400 crafted inputs of every class (crashes, data loss, unbounded work, silently wrong
+  # results, interrupts, leftovers, exit codes) against every tool, checked against the contract.
+  add_test(NAME hostile_input COMMAND bash ${CMAKE_SOURCE_DIR}/bench/hostile.sh ${CMAKE_BINARY_DIR})
+  set_tests_properties(hostile_input PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
 endif()
 target_link_libraries(cli_test PRIVATE knit_render opencv_imgcodecs opencv_core)
 

@@ -157,6 +157,7 @@ ShapleyResult exact(const BatchDecoder& dec, const std::vector<float>& z, size_t
     tbb::parallel_for(size_t(0), blocks, [&](size_t b) {
       double* phi = partial.data() + b * n;
       for (size_t mask = b * perBlock; mask < std::min(masks, (b + 1) * perBlock); ++mask) {
+        if (mask == masks - 1) continue;  // the full coalition has no dimension to add (and no weight w[n])
         const double ws = w[size_t(__builtin_popcountll(mask))];
         const float* base = &all[mask * dec.outputs];
         for (size_t i = 0; i < n; ++i)
