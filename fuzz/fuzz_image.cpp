@@ -1,7 +1,8 @@
-// Photos (analysis/photo_io.h decodePhoto): the first byte picks the name's extension (which
-// reader OpenImageIO tries first), the rest is the file. An 8-bit BGR image of the header's
-// size or knit::InputError out; the budget is lowered so that a header claiming a huge image
-// is refused before anything is allocated.
+// Photos (analysis/photo_io.h decodePhoto): the bytes of a file in, an 8-bit BGR image of the
+// header's size or knit::InputError out. The format is sniffed from the first bytes, so the
+// fuzzer reaches every reader by their magic numbers (fuzz/dict/image.dict). The budget is
+// lowered to 16 MiB (about 1.7 M pixels, so that each input decodes in well under a second)
+// and a header claiming more is refused before anything is allocated.
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -12,11 +13,9 @@
 #include "core/error.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  if (size == 0) return 0;
-  static const char* const names[] = {"fuzz.png", "fuzz.jpg", "fuzz.tif", "fuzz.bmp", "fuzz.exr", "fuzz.ppm", "fuzz.webp", "fuzz"};
-  knit::setMemoryBudget(uint64_t(256) << 20);
+  knit::setMemoryBudget(uint64_t(16) << 20);
   try {
-    const cv::Mat img = knit::decodePhoto(names[data[0] % 8], data + 1, size - 1);
+    const cv::Mat img = knit::decodePhoto("fuzz", data, size);
     if (img.empty() || img.type() != CV_8UC3) std::abort();
   } catch (const knit::InputError&) {
   }

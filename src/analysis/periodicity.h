@@ -25,7 +25,7 @@ double dominantPeriod(const GrayImage& image, int axis, double minPeriod, double
 /// the lowest value at the lags below it, in units of 1/sqrt(n) (the standard deviation of
 /// one lag's autocorrelation of a white-noise profile of n samples). 0 without such a maximum.
 /// Under white noise it stays below 8 (tests/analysis_test.cpp draws the null distribution:
-/// its 99.99th percentile is 6.7-7.6 for profiles of 150-800 samples).
+/// 4000 profiles each of 150, 300 and 800 samples, lags up to 1.5 template sizes).
 double periodicityEvidence(const GrayImage& image, int axis, double minPeriod, double maxPeriod);
 
 }  // namespace knit
