@@ -4,7 +4,9 @@
 # building them first with clang, AddressSanitizer and UndefinedBehaviorSanitizer in
 # build-fuzz/. New inputs that reach new code go to build-fuzz/corpus/NAME (not the committed
 # corpus); a finding is written as build-fuzz/findings/NAME/crash-* and ends the script with
-# exit 1. A line per harness gives its executions and time.
+# exit 1. A line per harness gives its executions and time. The mutations start from a fixed
+# seed (FUZZ_SEED, default 1), so that the short run CI makes explores the same inputs each
+# time; a longer campaign should set another.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${1:-60}"
@@ -27,7 +29,7 @@ for h in "${harnesses[@]}"; do
   mkdir -p "build-fuzz/corpus/$h" "build-fuzz/findings/$h"
   log="build-fuzz/findings/$h/last.log"
   # -rss_limit_mb: a harness that grows past 2 GiB is a finding (the budget should have refused).
-  if build-fuzz/fuzz/"$h" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -max_len=65536 \
+  if build-fuzz/fuzz/"$h" -max_total_time="$seconds" -seed="${FUZZ_SEED:-1}" -timeout=10 -rss_limit_mb=2048 -max_len=65536 \
        -dict=fuzz/dict/"${h#fuzz_}".dict -artifact_prefix="build-fuzz/findings/$h/" \
        "build-fuzz/corpus/$h" "fuzz/corpus/$h" > "$log" 2>&1; then
     result=ok

@@ -94,6 +94,11 @@ TEST(PatternForms, MalformedRowsNameLineAndColumn) {
   EXPECT_EQ(errorOf("Row 1 (RS): k4.\n"), "p.txt: line 1, column 1: expected 'Cast on', got 'Row 1 (RS): '");
   // A chart line that is only a row number ended in an unlocated std::invalid_argument (found
   // by fuzz/fuzz_pattern.cpp).
+  // A header repeat that does not tile the chart was kept, so the JSON written from it could
+  // not be read back (found by fuzz/fuzz_pattern.cpp): the smallest repeat is used instead.
+  const Pattern stated = patternFromChartText("# flat, repeat 2 sts x 1 rows\n  ||-- 1\n", "p.txt");
+  EXPECT_EQ(stated.repeatWidth(), 4);
+  EXPECT_EQ(patternFromJson(patternJson(stated), "p.json"), stated);
   try {
     patternFromChartText("# -|\n2\n", "p.txt");
     ADD_FAILURE() << "accepted";

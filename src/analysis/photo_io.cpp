@@ -106,8 +106,9 @@ cv::Mat decode(const std::function<std::unique_ptr<OIIO::ImageInput>()>& open, c
     throw InputError(name, "", "a 2D image with at least one channel, got " + std::to_string(w) + " x " + std::to_string(h) +
                                    " pixels of " + std::to_string(nc) + " channels");
   const double pixels = double(w) * double(h);
-  // Decoded at 8 bits with all its channels, then as BGR, then what the caller spends.
-  checkMemory(name, "", pixels * (double(nc) + 3 + 3 + bytesPerPixel),
+  // Read in its own format (the reader's buffer, converted from), decoded at 8 bits with all
+  // its channels, then as BGR, then what the caller spends.
+  checkMemory(name, "", pixels * (double(nc) * double(spec.format.size()) + double(nc) + 3 + 3 + bytesPerPixel),
               use + " a " + std::to_string(w) + " x " + std::to_string(h) + " photo");
   if (pixels > double(1 << 30)) throw InputError(name, "", "at most 2^30 pixels, got " + std::to_string(w) + " x " + std::to_string(h));
   cv::Mat raw(h, w, CV_8UC(std::min(nc, 4)));

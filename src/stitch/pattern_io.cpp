@@ -284,8 +284,11 @@ Pattern patternFromChartText(const std::string& text, const std::string& file) {
       while (*q == ' ') ++q;
       if (digits(h) && std::sscanf(q, " %4s", rowsWord) == 1 && std::string(rowsWord) == "rows" && w >= 1 && h >= 1 && w <= p.cols &&
           h <= p.rows) {
-        p.repeatCols = int(w);
-        p.repeatRows = int(h);
+        // Only a repeat that tiles the chart (the JSON form refuses any other).
+        Pattern stated = p;
+        stated.repeatCols = int(w);
+        stated.repeatRows = int(h);
+        if (stated.tiled(p.rows, p.cols) == stated) p = stated;
       }
     }
   }
