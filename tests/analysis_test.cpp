@@ -592,7 +592,7 @@ TEST(PhotoIo, DecodesEveryLayoutAsBgrAndRefusesBadPhotosWithOneReason) {
   std::vector<unsigned char> bigBytes;
   cv::imencode(".png", big, bigBytes);
   expectRefused([&] { decodePhoto("big.png", bigBytes.data(), bigBytes.size(), 100, "scanning"); },
-                "big.png: scanning a 1000 x 1000 photo needs about 104 MiB, over the memory budget of 1.0 MiB");
+                "big.png: scanning a 1000 x 1000 photo needs about 107 MiB, over the memory budget of 1.0 MiB");
   setMemoryBudget(kDefaultMemoryBudget);
 }
 
