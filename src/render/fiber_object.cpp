@@ -205,11 +205,11 @@ BuildEstimate estimateBuild(const Scene& sc, double voxelSizeMm) {
     const VisibleRows visible = visibleRows(sc, pattern, shape, obj.warp());
     for (int row = 0; row < pattern.rows; ++row) {
       if (!visible.seen[row]) continue;
-      const Centerline c(rowCenterline(pattern, shape, row));
+      const std::vector<Eigen::Vector3d> pts = rowCenterline(pattern, shape, row);
+      const Centerline c(pts);
       e.yarnLengthMm += c.length();
       e.longestBatchMm = std::max(e.longestBatchMm, c.length());
       if (sample.empty()) {
-        const std::vector<Eigen::Vector3d> pts = rowCenterline(pattern, shape, row);
         double len = 0;
         sample.push_back(pts[0]);
         for (size_t i = 1; i < pts.size() && len < kSampleMm; ++i) {
