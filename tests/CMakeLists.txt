@@ -19,6 +19,9 @@ target_link_libraries(volume_test PRIVATE knit_volume)
 knit_test(render_test render_test.cpp)
 target_link_libraries(render_test PRIVATE knit_render)
 
+knit_test(btf_test btf_test.cpp)
+target_link_libraries(btf_test PRIVATE knit_render)
+
 knit_test(curves_test curves_test.cpp)
 target_link_libraries(curves_test PRIVATE knit_render)
 

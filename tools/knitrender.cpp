@@ -1,12 +1,17 @@
 // knitrender SCENE.json [-o OUT.exr] [--png OUT.png] [--spp N] [--threads N] [--seed S] [--save-vdb GRIDS.vdb]
 //            [--variance VAR.exr] [--export-mitsuba DIR] [--curves] [--quiet]
+// knitrender --btf SPEC.json [-o BTF.npy|BTF.exr] [--png SHEET.png] [--spp N] [--threads N] [--seed S]
 // Renders a knitted patch end to end: pattern -> loops -> fibers -> voxels -> path tracing,
 // writing a float EXR (with spp, seed, time and scene hash) and a tone-mapped PNG beside it.
+// With --btf, captures the BTF of the material a spec names (render/btf.h, docs/btf-format.md):
+// the array, BTF.npy.json beside it that describes it, and a contact sheet PNG; finished views are
+// kept in BTF.npy.parts/ so that an interrupted capture resumes.
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <fstream>
 #include <optional>
 
 #include "core/atomic_file.h"
@@ -14,6 +19,7 @@
 #include "core/error.h"
 #include "core/output_paths.h"
 #include "progress_bar.h"
+#include "render/btf.h"
 #include "render/image_io.h"
 #include "render/integrator.h"
 #include "render/mitsuba_export.h"
@@ -29,7 +35,9 @@ int main(int argc, char** argv) {
   int spp = 0, threads = 0;
   uint64_t seed = 0;
   bool quiet = false;
-  app.add_option("scene", scenePath, "scene file (JSON, see docs/scene-format.md)")->required();
+  std::string btfPath;
+  app.add_option("scene", scenePath, "scene file (JSON, see docs/scene-format.md)");
+  app.add_option("--btf", btfPath, "capture the BTF of the material this spec names instead (docs/btf-format.md); -o takes .npy or .exr");
   app.add_option("-o,--output", outPath, "output EXR (default: the scene's name with .exr, in the current directory)");
   app.add_option("--png", pngPath, "tone-mapped PNG (default: the output path with .png)");
   app.add_option("--spp", spp, "samples per pixel (overrides integrator.spp)")->transform(integerIn(1, 1 << 20));
@@ -48,6 +56,89 @@ int main(int argc, char** argv) {
 
   ProgressBar::installInterruptHandler();
   ProgressBar bar(quiet);
+  if (scenePath.empty() == btfPath.empty()) {
+    std::fprintf(stderr, "knitrender: expected a scene file or --btf SPEC.json (one of them)\n");
+    return 2;
+  }
+  if (!btfPath.empty())
+    return runReportingErrors("knitrender", [&] {
+      if (curvesFlag || !vdbPath.empty() || !mitsubaDir.empty() || !varPath.empty())
+        throw InputError(btfPath, "--btf", "a capture writes the BTF array only; drop --curves, --save-vdb, --export-mitsuba and --variance");
+      if (outPath.empty()) outPath = fs::path(btfPath).stem().string() + ".npy";
+      if (pngPath.empty()) pngPath = fs::path(outPath).replace_extension(".png").string();
+      const std::string jsonPath = outPath + ".json";
+      const std::string partsPath = outPath + ".parts";
+      std::vector<RolePath> outputs = {{"-o", outPath}, {"--png", pngPath}, {"the description beside -o", jsonPath},
+                                       {"the finished views beside -o", partsPath}};
+      std::vector<RolePath> inputs = {{"the capture spec", btfPath}};
+      checkOutputs(inputs, outputs);
+      checkOutputExtension({"-o", outPath}, {".npy", ".exr"});
+      checkOutputExtension({"--png", pngPath}, {".png"});
+      BtfSpec spec = loadBtfSpec(btfPath);
+      for (const auto& f : spec.files) inputs.push_back({"a file the capture reads", f});
+      checkOutputs(inputs, outputs);
+      for (const auto& w : spec.scene.warnings) std::fprintf(stderr, "knitrender: warning: %s\n", w.c_str());
+      if (seedOption->count()) spec.seed = seed;
+      if (spp > 0) spec.spp = spp;
+      spec.hash = btfSpecHash(spec);
+      const BtfLayout layout = btfLayout(spec);
+      Scene scene = btfScene(spec, layout);
+      for (const auto& note : fitMemoryBudget(scene, false, false)) std::fprintf(stderr, "knitrender: warning: %s\n", note.c_str());
+      checkMemory(btfPath, "/texels", btfBytes(spec, layout), "the captured values and their variance");
+      for (const auto& o : outputs) if (o.path != partsPath) checkOutputWritable(o);
+      checkOutputFolderFillable({"the finished views beside -o", partsPath});
+
+      auto progress = [&](const std::string& stage, double f) { return bar.update(stage, f); };
+      BuildStats ps;
+      const FiberVolume volume = buildFiberVolume(scene, progress, &ps);
+      bar.finish();
+      BtfCaptureOptions co;
+      co.threads = threads;
+      co.progress = progress;
+      co.partsDir = partsPath;
+      BtfCaptureStats cs;
+      Btf btf;
+      try {
+        btf = captureBtf(spec, layout, scene, volume, co, &cs);
+      } catch (const Cancelled&) {
+        bar.finish();
+        std::fprintf(stderr, "knitrender: the finished views are kept in %s; the same command resumes the capture\n", partsPath.c_str());
+        throw;
+      }
+      bar.finish();
+      char hash[17];
+      std::snprintf(hash, sizeof hash, "%016llx", (unsigned long long)spec.hash);
+      AtomicFile out(outPath), png(pngPath), desc(jsonPath);
+      if (fs::path(outPath).extension() == ".exr" || fs::path(outPath).extension() == ".EXR")
+        out.write([&](const fs::path& temp) {
+          writeBtfExr(temp, btf, {{"knit:btf_spec", fs::path(btfPath).filename().string()}, {"knit:spec_hash", hash},
+                                  {"knit:btf_layout", "tile (view v, light l) at tile row v, tile column l"},
+                                  {"knit:texels", std::to_string(btf.nx) + "x" + std::to_string(btf.ny)},
+                                  {"Software", "knitrender --btf"}});
+        });
+      else
+        out.write([&](const fs::path& temp) { writeBtfNpy(temp, btf); });
+      png.write([&](const fs::path& temp) { writeBtfPreview(temp, btf, spec); });
+      desc.write([&](const fs::path& temp) {
+        std::ofstream os(temp);
+        os << btfDescription(spec, layout, scene, btf, cs, ps.voxelSizeMm);
+        if (!os.flush()) throw std::runtime_error("write failed");
+      });
+      if (ProgressBar::interrupted()) throw Cancelled{};
+      out.commit();
+      png.commit();
+      desc.commit();
+      std::error_code ec;
+      fs::remove_all(partsPath, ec);
+      if (!quiet)
+        std::fprintf(stderr,
+                     "%s: %d views x %d lights of %dx%d texels (%.3f x %.3f mm) of a %dx%d-stitch tile, cut from %dx%d "
+                     "stitches at %.3f mm voxels; %d views rendered in %.1f s, %d resumed\nwrote %s, %s and %s\n",
+                     btfPath.c_str(), btf.views, btf.lights, btf.nx, btf.ny, layout.texelX, layout.texelY, layout.tileCols,
+                     layout.tileRows, scene.object.cols, scene.object.rows, ps.voxelSizeMm, btf.views - cs.viewsResumed,
+                     cs.seconds, cs.viewsResumed, outPath.c_str(), jsonPath.c_str(), pngPath.c_str());
+      return 0;
+    }, [&] { bar.finish(); });
   return runReportingErrors("knitrender", [&] {
     if (outPath.empty()) outPath = fs::path(scenePath).stem().string() + ".exr";
     if (pngPath.empty()) pngPath = fs::path(outPath).replace_extension(".png").string();

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <optional>
+#include <stdexcept>
 #include <thread>
 
 #include "core/random.h"
@@ -310,7 +311,11 @@ struct Vertex {
   }
 };
 
-Rgb nextEvent(const Context& C, FiberVolume::Sampler* vol, const Vertex& v, Rng& rng) {
+// Next-event estimation toward every light. With `perSun`, each sun's contribution times
+// `beta` goes to its own entry (one path lights a texel for every light direction of a BTF
+// view) instead of the sum.
+Rgb nextEvent(const Context& C, FiberVolume::Sampler* vol, const Vertex& v, Rng& rng, Rgb* perSun = nullptr,
+              const Rgb& beta = Rgb::Ones()) {
   Rgb L = Rgb::Zero();
   const Vec3 offset = v.surface ? Vec3(v.n * 1e-3f) : v.fiberSurface ? Vec3(v.n * kFiberOffset) : Vec3::Zero();
   auto shadow = [&](const Vec3& wl, float dist) -> float {
@@ -319,11 +324,16 @@ Rgb nextEvent(const Context& C, FiberVolume::Sampler* vol, const Vertex& v, Rng&
     if (C.curves) return C.curves->occluded(r.o, r.d, 0.f, dist) ? 0.f : 1.f;
     return C.medium.transmittance(*vol, r, dist, rng);
   };
-  for (const LightSpec& l : C.scene.lights) {
+  for (size_t i = 0; i < C.scene.lights.size(); ++i) {
+    const LightSpec& l = C.scene.lights[i];
     if (l.type == LightSpec::Type::Sun) {
       Vec3 wl = l.direction.cast<float>();
       float pdf, f = v.f(C, wl, pdf, rng);
-      if (f > 0) L += f * shadow(wl, kInf) * l.color;
+      if (f <= 0) continue;
+      if (perSun)
+        perSun[i] += beta * (f * shadow(wl, kInf)) * l.color;
+      else
+        L += f * shadow(wl, kInf) * l.color;
     } else if (l.type == LightSpec::Type::Environment) {
       Vec3 wl = uniformSphere(rng);
       float pdf, f = v.f(C, wl, pdf, rng);
@@ -339,7 +349,7 @@ Rgb nextEvent(const Context& C, FiberVolume::Sampler* vol, const Vertex& v, Rng&
   return L;
 }
 
-Rgb tracePath(const Context& C, FiberVolume::Sampler* vol, Ray ray, Rng& rng, uint64_t& events) {
+Rgb tracePath(const Context& C, FiberVolume::Sampler* vol, Ray ray, Rng& rng, uint64_t& events, Rgb* perSun = nullptr) {
   Rgb L = Rgb::Zero(), beta = Rgb::Ones();
   bool fromCamera = true;
   float prevPdf = 0;
@@ -389,7 +399,7 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler* vol, Ray ray, Rng& rng, ui
     ++events;
 
     // Next-event estimation toward every light.
-    L += beta * nextEvent(C, vol, v, rng);
+    L += beta * nextEvent(C, vol, v, rng, perSun, beta);
 
     // Continue the path by sampling the phase function or the BRDF (weight f / pdf = 1;
     // the albedo was applied above).
@@ -538,6 +548,87 @@ Film renderCurves(const Scene& scene, const FiberCurves& curves, const RenderOpt
   C.curves = &curves;
   C.fiberBrdf = RoughSpecular(float(scene.object.roughness));
   return renderWith(scene, C, nullptr, opt, stats);
+}
+
+std::vector<Rgb> renderBtfView(const Scene& scene, const FiberVolume& volume, const BtfView& view, const RenderOptions& opt,
+                               std::vector<Rgb>* variance, RenderStats* stats) {
+  auto start = std::chrono::steady_clock::now();
+  for (const LightSpec& l : scene.lights)
+    if (l.type != LightSpec::Type::Sun) throw std::invalid_argument("renderBtfView: every light must be a sun");
+  const MajorantGrid grid = volume.majorants(opt.blockVoxels);
+  const Context C = makeContext(scene, grid);
+  const int nl = int(scene.lights.size()), nx = view.nx, ny = view.ny;
+  const int spp = opt.spp > 0 ? opt.spp : scene.integrator.spp;
+  const size_t plane = size_t(nx) * ny;
+  std::vector<Rgb> out(plane * nl, Rgb::Zero());
+  if (variance) variance->assign(plane * nl, Rgb::Zero());
+  const Vec3 d = -view.direction.normalized().cast<float>();
+  const float tBack = float(view.zStart / view.direction.normalized().z());
+
+  std::atomic<int> nextRow{0}, doneRows{0};
+  std::atomic<bool> stop{false};
+  std::atomic<uint64_t> events{0}, nonFinite{0};
+  auto worker = [&] {
+    FiberVolume::Sampler vol(volume);
+    uint64_t localEvents = 0, localNonFinite = 0;
+    std::vector<Rgb> perSun(nl);
+    std::vector<Eigen::Array3d> sum(nl), sum2(nl);
+    for (int y; !stop && (y = nextRow++) < ny;) {
+      for (int x = 0; x < nx; ++x) {
+        const size_t texel = size_t(y) * nx + x;
+        Rng rng(scene.integrator.seed, view.stream + texel);
+        std::fill(sum.begin(), sum.end(), Eigen::Array3d::Zero());
+        std::fill(sum2.begin(), sum2.end(), Eigen::Array3d::Zero());
+        int valid = 0;
+        for (int s = 0; s < spp && !stop; ++s) {
+          // A point of the texel on the plane z = 0, and the ray through it from above.
+          const float u = float(view.origin.x() + (x + rng.uniformF()) * view.texelX);
+          const float v = float(view.origin.y() + (ny - y - rng.uniformF()) * view.texelY);
+          const Vec3 p(u, v, 0.f);
+          std::fill(perSun.begin(), perSun.end(), Rgb::Zero());
+          tracePath(C, &vol, Ray{p - tBack * d, d}, rng, localEvents, perSun.data());
+          bool finite = true;
+          for (const Rgb& c : perSun) finite = finite && c.allFinite();
+          if (!finite) {
+            ++localNonFinite;
+            continue;
+          }
+          ++valid;
+          for (int l = 0; l < nl; ++l) {
+            const Eigen::Array3d c = perSun[l].cast<double>();
+            sum[l] += c;
+            sum2[l] += c.square();
+          }
+        }
+        for (int l = 0; l < nl && valid > 0; ++l) {
+          const Eigen::Array3d mean = sum[l] / valid;
+          out[l * plane + texel] = mean.cast<float>();
+          if (variance && valid > 1)
+            (*variance)[l * plane + texel] =
+                ((sum2[l] / valid - mean.square()).max(0.0) * (double(valid) / (valid - 1)) / valid).cast<float>();
+        }
+      }
+      ++doneRows;
+    }
+    events += localEvents;
+    nonFinite += localNonFinite;
+  };
+  int nThreads = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  std::vector<std::thread> pool = startThreads(nThreads, [&](int) { worker(); });
+  if (pool.empty()) worker();
+  while (doneRows < ny && !stop) {
+    if (opt.progress && !opt.progress("render", double(doneRows) / ny)) stop = true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  for (auto& t : pool) t.join();
+  if (stop) throw Cancelled{};
+  if (stats) {
+    stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    stats->paths = uint64_t(plane) * spp;
+    stats->scatterEvents = events;
+    stats->nonFinite = nonFinite;
+  }
+  return out;
 }
 
 }  // namespace knit

@@ -32,6 +32,7 @@ struct RenderStats {
   double seconds = 0;
   uint64_t paths = 0;
   uint64_t scatterEvents = 0;
+  uint64_t nonFinite = 0;  ///< samples left out of their mean for a non-finite value
 };
 
 /// Extinction per unit volume fraction and unit projected area (1/mm) of fibers of the
@@ -45,6 +46,26 @@ float fiberExtinctionScale(const YarnParams& yarn, double densityScale);
 float meanProjectedArea(const FiberObject& object);
 
 class FiberCurves;
+
+/// One view of a BTF capture (render/btf.h): parallel rays along -direction through the
+/// texels of a rectangle of the reference plane z = 0, each path lit by every sun of the
+/// scene at once.
+struct BtfView {
+  Eigen::Vector3d direction{0, 0, 1};  ///< unit, toward the viewer (z > 0)
+  Eigen::Vector2d origin{0, 0};        ///< the rectangle's lower left corner (mm)
+  double texelX = 0.1, texelY = 0.1;   ///< texel size (mm)
+  int nx = 1, ny = 1;                  ///< texels; row 0 at the top (largest y), as in a Film
+  double zStart = 10;                  ///< rays start where they cross this height, above the medium
+  uint64_t stream = 0;                 ///< texel t (row-major) draws from random stream `stream + t`
+};
+
+/// Radiance leaving each texel of the view toward the viewer under each of the scene's lights
+/// (which must all be suns), as [light][row][column]; a sun of irradiance 1 gives the BTF
+/// value L_o / E. Every path scatters once for all lights: its next-event estimate is kept
+/// per sun. Samples with a non-finite value for any light are left out of the mean (and
+/// counted in stats->nonFinite). `variance`, if set, receives the variance of each mean.
+std::vector<Rgb> renderBtfView(const Scene& scene, const FiberVolume& volume, const BtfView& view, const RenderOptions& options,
+                               std::vector<Rgb>* variance = nullptr, RenderStats* stats = nullptr);
 
 /// Renders the scene's medium. The image depends only on the scene, the seed and spp, never
 /// on the thread count. Throws knit::Cancelled if the progress callback returns false.
