@@ -23,6 +23,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "render/btf.h"
 #include "render/image_io.h"
 #include "render/scene.h"
 #include "stitch/pattern_io.h"
@@ -173,6 +174,70 @@ TEST_F(Cli, InterruptLeavesNoFile) {
   EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator()), 1);  // only the scene
 }
 
+TEST_F(Cli, BtfCaptureWritesTheArrayItsDescriptionAndASheetAndResumes) {
+  // The CI preset of scenes/btf: 6 directions, 8 texels along the seed stitch's 2 x 2 tile.
+  fs::copy_file(fs::path(SCENES_DIR) / "btf" / "ci.btf.json", dir / "ci.btf.json");
+  fs::copy_file(fs::path(SCENES_DIR) / "btf" / "seed.json", dir / "seed.json");
+  const std::string spec = (dir / "ci.btf.json").string();
+  Result r = run("--btf " + spec + " -o " + (dir / "ci.npy").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("6 views x 6 lights of 8x6 texels"), std::string::npos) << r.output;
+  std::ifstream npy(dir / "ci.npy", std::ios::binary);
+  std::string head(128, '\0');
+  npy.read(head.data(), 128);
+  EXPECT_EQ(head.substr(1, 5), "NUMPY");
+  EXPECT_NE(head.find("'shape': (6, 6, 6, 8, 3)"), std::string::npos) << head;
+  EXPECT_EQ(fs::file_size(dir / "ci.npy"), 128u + 6 * 6 * 6 * 8 * 3 * 4);
+  std::ifstream desc(dir / "ci.npy.json");
+  const std::string d((std::istreambuf_iterator<char>(desc)), {});
+  EXPECT_NE(d.find("\"direction_set\": \"fibonacci\""), std::string::npos) << d;
+  EXPECT_TRUE(fs::exists(dir / "ci.png"));
+  EXPECT_FALSE(fs::exists(dir / "ci.npy.parts"));
+  // The EXR atlas: lights across, views down.
+  r = run("--btf " + spec + " -q -o " + (dir / "ci.exr").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const knit::Film atlas = knit::readImage(dir / "ci.exr");
+  EXPECT_EQ(atlas.width, 6 * 8);
+  EXPECT_EQ(atlas.height, 6 * 6);
+  EXPECT_EQ(knit::readImageAttribute(dir / "ci.exr", "knit:texels"), "8x6");
+
+  // Bad input: one line, exit 2, nothing written.
+  for (const auto& [args, fragment] : std::vector<std::pair<std::string, std::string>>{
+           {"--btf " + spec + " --curves", "--btf"},
+           {"--btf " + spec + " " + spec, "one of them"},
+           {"--btf " + write("bad.btf.json", R"({"scene": "seed.json", "texel": 8})").string(), "/texel"},
+           {"--btf " + spec + " -o " + (dir / "ci.tif").string(), "-o"},
+       }) {
+    r = run(args + " -q");
+    EXPECT_EQ(r.code, 2) << args << ": " << r.output;
+    EXPECT_NE(r.output.find(fragment), std::string::npos) << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+  }
+  EXPECT_FALSE(fs::exists(dir / "bad.btf.npy"));
+
+  // Interrupted after its first views, the capture keeps them, and the same command resumes.
+  fs::remove(dir / "ci.npy");
+  const std::string cmd = std::string(KNITRENDER_EXE) + " --btf " + spec + " -q --spp 400 -o " + (dir / "ci.npy").string();
+  pid_t pid = fork();
+  if (pid == 0) {
+    execl("/bin/sh", "sh", "-c", ("exec " + cmd + " 2>/dev/null").c_str(), (char*)nullptr);
+    _exit(127);
+  }
+  const fs::path first = dir / "ci.npy.parts" / "view_000.bin";
+  for (int i = 0; i < 600 && !fs::exists(first); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  kill(pid, SIGINT);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 130);
+  EXPECT_FALSE(fs::exists(dir / "ci.npy"));
+  ASSERT_TRUE(fs::exists(first));
+  r = run("--btf " + spec + " --spp 400 -o " + (dir / "ci.npy").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(r.output.find(", 0 resumed"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "ci.npy.parts"));
+}
+
 TEST_F(Cli, KnityarnSamplesSetsThatGenerateAndRender) {
   Result r = run("sample --seed 5 -n 3 -o " + (dir / "sets").string(), KNITYARN_EXE);
   ASSERT_EQ(r.code, 0) << r.output;
@@ -231,19 +296,23 @@ TEST_F(Cli, RendersTheCurveReferenceAndRefusesGridsForIt) {
 }
 
 TEST_F(Cli, EveryExampleSceneIsValid) {
-  // Each scene in scenes/ parses and validates (rendering them is the README's job).
-  int n = 0;
-  for (const auto& e : fs::directory_iterator(SCENES_DIR)) {
+  // Each scene in scenes/ and each BTF capture spec (*.btf.json, scenes/btf) parses and
+  // validates (rendering them is the README's job).
+  int n = 0, specs = 0;
+  for (const auto& e : fs::recursive_directory_iterator(SCENES_DIR)) {
     if (e.path().extension() != ".json") continue;
+    const bool spec = e.path().stem().extension() == ".btf";
     try {
-      knit::Scene sc = knit::loadScene(e.path());
+      const knit::Scene sc = spec ? knit::loadBtfSpec(e.path()).scene : knit::loadScene(e.path());
       EXPECT_TRUE(sc.warnings.empty()) << e.path() << ": " << sc.warnings.front();
     } catch (const std::exception& ex) {
       ADD_FAILURE() << ex.what();
     }
     ++n;
+    specs += spec;
   }
   EXPECT_GE(n, 6);
+  EXPECT_GE(specs, 4);
 }
 
 TEST_F(Cli, KnitpatternConvertsBetweenForms) {
