@@ -103,6 +103,10 @@ add_dependencies(latent_test knitlatent)
 add_test(NAME latent_algorithm1 COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/latent/algorithm1_test.sh $<TARGET_FILE:knitbench>
          $<TARGET_FILE:knitlatent> ${CMAKE_CURRENT_BINARY_DIR}/latent_algorithm1)
 set_tests_properties(latent_algorithm1 PROPERTIES TIMEOUT 600)
+# The same on the neural BTF of knitrender's CI capture (training/latent/neuralbtf.py).
+add_test(NAME latent_algorithm1_btf COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/latent/algorithm1_test.sh $<TARGET_FILE:knitbench>
+         $<TARGET_FILE:knitlatent> ${CMAKE_CURRENT_BINARY_DIR}/latent_algorithm1_btf btf $<TARGET_FILE:knitrender>)
+set_tests_properties(latent_algorithm1_btf PROPERTIES TIMEOUT 600)
 
 # Yarn inference end to end: the CI dataset rendered, every network kind trained for two epochs
 # and exported (a fixture), then knityarn infer against PyTorch, OpenCV's dnn and bad input.

@@ -1,9 +1,11 @@
 #!/usr/bin/python3
-"""Algorithm 1 of Trunz et al. 2022 (Sec. 3.4) on a convolutional autoencoder of knit-fabric crops,
-with the baselines it is judged against.
+"""Algorithm 1 of Trunz et al. 2022 (Sec. 3.4) on an encoder-decoder, with the baselines it is judged
+against: a convolutional autoencoder of knit-fabric crops (--task fabric, fabricae.py), or the
+neural BTF of Rainer et al. 2019 on a BTF captured by knitrender (--task btf, neuralbtf.py).
 
   algorithm1.py --data KNITBENCH_SET --out DIR [--latent 32] [--epochs E] [--coverages 0.9,0.95,0.99]
                 [--scratch-sizes 12,16] [--m 2000] [--epoch-crops N] [--val-photos V] [--seed S]
+  algorithm1.py --task btf --data BTF.npy --out DIR [--pairs P] [--val-pairs Q] [--shapley-pairs S] ...
 
 1. The full model (--latent dimensions) is trained for E/2 epochs (`full`, snapshot `full_half.pt`).
 2. m latent codes of training crops are drawn; the decoder is exported to ONNX and
@@ -23,6 +25,10 @@ strip.png the reconstructions with the first 1, 2, 4, ... dimensions.
 
 Every run checkpoints each epoch and every step's output is kept, so a stopped run resumes where
 it stopped. Deterministic for a given seed and thread count.
+
+A task is the model and its data: new_net, epoch_batches and loss (training), val_mse, val_codes
+and decode_mse (held-out errors), example_latents and export_decoder (the Shapley analysis),
+prune and pruning_gap (step 6), strip (the reconstructions) and describe.
 """
 import argparse
 import json
@@ -37,6 +43,7 @@ import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import fabricae  # noqa: E402
+import neuralbtf  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -50,12 +57,77 @@ def fmt(s):
     return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60}:{s % 60:02d}"
 
 
+class FabricTask:
+    """The fabric autoencoder on a knitbench set (fabricae.py)."""
+    spec_keys = ("data", "latent", "epochs", "epoch_crops", "batch", "lr", "width", "val_photos", "seed", "threads")
+
+    def __init__(self, a):
+        self.a = a
+        self.data = fabricae.FabricSet(a.data, a.val_photos)
+        self.steps = a.epoch_crops // a.batch
+
+    def describe(self):
+        return {"train_photos": len(self.data.train), "val_crops": len(self.data.val)}
+
+    def summary(self):
+        return f"{len(self.data.train)} training photos, {len(self.data.val)} held-out crops of {self.a.val_photos} photos"
+
+    def new_net(self, latent):
+        return fabricae.FabricAE(latent, self.a.width)
+
+    def epoch_batches(self, epoch):
+        # The crops of an epoch depend on the epoch alone: every run sees the same data.
+        a = self.a
+        rng = np.random.default_rng([a.seed, epoch])
+        x = self.data.random_crops(a.epoch_crops, rng)
+        perm = torch.from_numpy(rng.permutation(len(x)))
+        return [x[perm[s * a.batch:(s + 1) * a.batch]] for s in range(self.steps)]
+
+    def loss(self, net, xb):
+        return ((net(xb) - xb) ** 2).mean()
+
+    def val_mse(self, net):
+        return fabricae.mse(net, self.data.val)
+
+    def val_codes(self, net):
+        return fabricae.encode_all(net, self.data.val)
+
+    def decode_mse(self, net, z):
+        return fabricae.decode_mse(net, z, self.data.val)
+
+    def example_latents(self, net):
+        """The m latent codes of the Shapley analysis: codes of m training crops, the same crops
+        for every network."""
+        x = self.data.random_crops(self.a.m, np.random.default_rng([self.a.seed, 1 << 20]))
+        return fabricae.encode_all(net, x).numpy().astype(np.float32)
+
+    def export_decoder(self, net, path):
+        fabricae.export_decoder(net, path)
+
+    def prune(self, net, keep, opt_state):
+        return fabricae.prune(net, keep, opt_state)
+
+    def pruning_gap(self, full, small, keep):
+        # At the moment of pruning the pruned network decodes what the full one decodes with the
+        # other dimensions at 0 (the baseline of the analysis).
+        with torch.no_grad():
+            zf = fabricae.encode_all(full, self.data.val[:64])
+            mask = torch.zeros(full.latent)
+            mask[list(keep)] = 1
+            return float((full.decode(zf * mask) - small(self.data.val[:64])).abs().max())
+
+    def strip(self, path, net, values):
+        return strip(path, net, values, self.data.val)
+
+    def extra_report(self, rows, full_rec, full_net):
+        return None
+
+
 class Runner:
-    def __init__(self, a, data):
-        self.a, self.data = a, data
+    def __init__(self, a, task):
+        self.a, self.task = a, task
         self.out = a.out
-        self.spec = {k: getattr(a, k) for k in ("data", "latent", "epochs", "epoch_crops", "batch", "lr", "width",
-                                                 "val_photos", "seed", "threads")}
+        self.spec = {k: getattr(a, k) for k in task.spec_keys}
         self.spec["data"] = os.path.abspath(self.spec["data"])
 
     def lr_at(self, step, total):
@@ -70,10 +142,10 @@ class Runner:
         a = self.a
         stop = a.epochs if stop is None else stop
         path = os.path.join(self.out, name + ".pt")
-        steps = a.epoch_crops // a.batch
+        steps = self.task.steps
         total = steps * a.epochs
         torch.manual_seed(a.seed)
-        net = fabricae.FabricAE(latent, a.width)
+        net = self.task.new_net(latent)
         opt = torch.optim.Adam(net.parameters(), lr=a.lr)
         record = {"name": name, "latent": latent, "first_epoch": first_epoch, "history": [], "seconds": 0.0}
         epoch = first_epoch
@@ -93,23 +165,18 @@ class Runner:
         t0 = time.time() - record["seconds"]
         started, start_epoch = time.time(), epoch
         while epoch < stop:
-            # The crops of an epoch depend on the epoch alone: every run sees the same data.
-            rng = np.random.default_rng([a.seed, epoch])
-            x = self.data.random_crops(a.epoch_crops, rng)
-            perm = torch.from_numpy(rng.permutation(len(x)))
             net.train()
             loss_sum = 0.0
-            for s in range(steps):
+            for s, batch in enumerate(self.task.epoch_batches(epoch)):
                 for g in opt.param_groups:
                     g["lr"] = self.lr_at(epoch * steps + s, total)
-                xb = x[perm[s * a.batch:(s + 1) * a.batch]]
-                loss = ((net(xb) - xb) ** 2).mean()
+                loss = self.task.loss(net, batch)
                 opt.zero_grad()
                 loss.backward()
                 opt.step()
                 loss_sum += float(loss)
             epoch += 1
-            val = fabricae.mse(net, self.data.val)
+            val = self.task.val_mse(net)
             record["history"].append({"epoch": epoch, "train_mse": loss_sum / steps, "val_mse": val})
             record["seconds"] = time.time() - t0
             self.save(path, net, opt, record, epoch, spec)
@@ -127,12 +194,6 @@ class Runner:
                    path + ".tmp")
         os.replace(path + ".tmp", path)
 
-    def example_latents(self, net):
-        """The m latent codes of the Shapley analysis: codes of m training crops, the same crops
-        for every network."""
-        x = self.data.random_crops(self.a.m, np.random.default_rng([self.a.seed, 1 << 20]))
-        return fabricae.encode_all(net, x).numpy().astype(np.float32)
-
     def analyse(self, net, stage):
         """Steps 2-4 for the network `net` at `stage` (half or end): values.json and curves.json."""
         a = self.a
@@ -142,9 +203,9 @@ class Runner:
         if os.path.exists(curves_path):
             return json.load(open(values_path)), json.load(open(curves_path))
         # Step 2: m latent codes of training crops.
-        z = self.example_latents(net)
+        z = self.task.example_latents(net)
         fabricae.save_npy(os.path.join(d, "latents.npy"), z)
-        fabricae.export_decoder(net, os.path.join(d, "decoder.onnx"))
+        self.task.export_decoder(net, os.path.join(d, "decoder.onnx"))
         # Step 3: the Shapley values through the ONNX Runtime C API.
         cmd = [a.knitlatent, "shapley", os.path.join(d, "decoder.onnx"), os.path.join(d, "latents.npy"),
                "--method", a.method, "--error", str(a.error), "--seed", str(a.seed), "--coverage", str(a.coverages[1 if len(a.coverages) > 1 else 0]),
@@ -157,14 +218,13 @@ class Runner:
         values = json.load(open(values_path))
         # Step 4: the held-out MSE with the first h dimensions of each order kept, the others at
         # the baseline 0; and with the latent codes reconstructed from p principal components.
-        xv = self.data.val
-        zv = fabricae.encode_all(net, xv)
+        zv = self.task.val_codes(net)
         n = zv.shape[1]
 
         def mse_keeping(order, h):
             mask = torch.zeros(n)
             mask[list(order[:h])] = 1
-            return fabricae.decode_mse(net, zv * mask, xv)
+            return self.task.decode_mse(net, zv * mask)
 
         shap_order = values["order"]
         curves = {"kept": list(range(n + 1)), "shapley": [mse_keeping(shap_order, h) for h in range(n + 1)]}
@@ -179,11 +239,11 @@ class Runner:
         for p in range(n + 1):
             v = torch.from_numpy(vt[:p].astype(np.float32))
             zc = zv - torch.from_numpy(mean)
-            pca.append(fabricae.decode_mse(net, torch.from_numpy(mean) + zc @ v.T @ v, xv))
+            pca.append(self.task.decode_mse(net, torch.from_numpy(mean) + zc @ v.T @ v))
         curves["pca"] = pca
         curves["pca_explained_variance"] = ((sv ** 2).cumsum() / (sv ** 2).sum()).tolist()
         curves["cumulative"] = values["cumulative"]
-        curves["val_crops"] = len(xv)
+        curves["val_examples"] = len(zv)
         fabricae.save_json(curves_path, curves)
         return values, curves
 
@@ -239,19 +299,25 @@ def strip(path, net, values, xv, count=4):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--data", required=True, help="a knitbench generate set (DIR/case_*/photo.png)")
+    ap.add_argument("--task", choices=("fabric", "btf"), default="fabric",
+                    help="fabric: the autoencoder of knitbench photos; btf: the neural BTF of a knitrender --btf capture")
+    ap.add_argument("--data", required=True, help="fabric: a knitbench generate set (DIR/case_*/photo.png); btf: BTF.npy")
     ap.add_argument("--out", required=True)
     ap.add_argument("--latent", type=int, default=32, help="initial latent size")
-    ap.add_argument("--epochs", type=int, default=30, help="epochs of a full training (the analysis is at half)")
-    ap.add_argument("--epoch-crops", type=int, default=4096, help="random training crops per epoch")
-    ap.add_argument("--batch", type=int, default=64)
-    ap.add_argument("--lr", type=float, default=2e-3)
-    ap.add_argument("--width", type=int, default=16, help="channels of the first convolution")
-    ap.add_argument("--val-photos", type=int, default=6, help="the last V photos of the set are held out")
-    ap.add_argument("--m", type=int, default=2000, help="example latent codes of the Shapley analysis (the seed's 2000)")
+    ap.add_argument("--epochs", type=int, default=None, help="epochs of a full training (the analysis is at half; fabric 30, btf 60)")
+    ap.add_argument("--epoch-crops", type=int, default=4096, help="fabric: random training crops per epoch")
+    ap.add_argument("--batch", type=int, default=None, help="crops (fabric, 64) or texels (btf, 32) per step")
+    ap.add_argument("--lr", type=float, default=None, help="Adam's learning rate (fabric 2e-3, btf 1e-3)")
+    ap.add_argument("--width", type=int, default=None, help="channels of the first convolution (fabric, 16) or the decoder's width (btf, 128)")
+    ap.add_argument("--val-photos", type=int, default=6, help="fabric: the last V photos of the set are held out")
+    ap.add_argument("--pairs", type=int, default=512, help="btf: random light and view pairs per texel and step")
+    ap.add_argument("--val-pairs", type=int, default=2048, help="btf: the pairs every error is measured at (all texels)")
+    ap.add_argument("--shapley-pairs", type=int, default=200, help="btf: the pairs each example code is decoded at for the Shapley values")
+    ap.add_argument("--m", type=int, default=None,
+                    help="example latent codes of the Shapley analysis (fabric: 2000 crops, the seed's 2000; btf: 100 texels, the seed's 100)")
     ap.add_argument("--method", default="permutation", help="knitlatent shapley --method")
     ap.add_argument("--error", type=float, default=0.01, help="knitlatent shapley --error")
-    ap.add_argument("--coverages", default="0.9,0.95,0.99", help="shares of the total contribution that choose k")
+    ap.add_argument("--coverages", default=None, help="shares of the total contribution that choose k (fabric 0.9,0.95,0.99; btf 0.95,0.99)")
     ap.add_argument("--prune-sizes", default="", help="further sizes pruned to (and trained from scratch), beside the coverages'")
     ap.add_argument("--scratch-sizes", default="", help="further latent sizes trained from scratch (e.g. 12,16)")
     ap.add_argument("--random-orders", type=int, default=8)
@@ -260,21 +326,28 @@ def main():
     ap.add_argument("--knitlatent", default=os.path.join(ROOT, "build", "tools", "knitlatent"))
     ap.add_argument("--quiet-shapley", action="store_true")
     a = ap.parse_args()
+    defaults = {"fabric": {"epochs": 30, "batch": 64, "lr": 2e-3, "width": 16, "m": 2000, "coverages": "0.9,0.95,0.99"},
+                "btf": {"epochs": 60, "batch": 32, "lr": 1e-3, "width": 128, "m": 100, "coverages": "0.95,0.99"}}[a.task]
+    for k, v in defaults.items():
+        if getattr(a, k) is None:
+            setattr(a, k, v)
     a.coverages = [float(c) for c in a.coverages.split(",") if c]
     a.prune_sizes = [int(k) for k in a.prune_sizes.split(",") if k]
     if any(not 1 <= k <= a.latent for k in a.prune_sizes):
         raise SystemExit(f"--prune-sizes {a.prune_sizes}: expected sizes in 1..{a.latent}")
     if not a.coverages or any(not 0 < c <= 1 for c in a.coverages):
         raise SystemExit(f"--coverages {a.coverages}: expected shares in (0, 1]")
-    if a.epochs < 2 or a.epoch_crops < a.batch:
+    if a.epochs < 2 or (a.task == "fabric" and a.epoch_crops < a.batch):
         raise SystemExit("--epochs must be at least 2 and --epoch-crops at least --batch")
+    if min(a.pairs, a.val_pairs, a.shapley_pairs, a.m, a.batch) < 1:
+        raise SystemExit("--pairs, --val-pairs, --shapley-pairs, --m and --batch must be at least 1")
     if not os.access(a.knitlatent, os.X_OK):
         raise SystemExit(f"{a.knitlatent}: knitlatent not found (build the project, or pass --knitlatent)")
     torch.set_num_threads(a.threads)
     os.makedirs(a.out, exist_ok=True)
-    data = fabricae.FabricSet(a.data, a.val_photos)
-    log(f"data: {len(data.train)} training photos, {len(data.val)} held-out crops of {a.val_photos} photos")
-    run = Runner(a, data)
+    task = FabricTask(a) if a.task == "fabric" else neuralbtf.BtfTask(a)
+    log(f"data: {task.summary()}")
+    run = Runner(a, task)
     half = a.epochs // 2
 
     # Steps 1-5: the full model to half-way, its analysis, the chosen k.
@@ -282,7 +355,7 @@ def main():
     if not os.path.exists(half_path):
         run.train("full", a.latent, stop=half)  # it continues to the end below
     ck = torch.load(half_path)
-    half_net = fabricae.FabricAE(a.latent, a.width)
+    half_net = task.new_net(a.latent)
     half_net.load_state_dict(ck["net"])
     t = time.time()
     values_half, curves_half = run.analyse(half_net, "half")
@@ -291,7 +364,7 @@ def main():
     ks = sorted(k for k in {k_at(values_half, c) for c in a.coverages} | set(a.prune_sizes) if k < a.latent)
     log(f"half-way: k = {ks} at coverages {a.coverages} (Shapley values in {shapley_seconds:.1f} s, "
         f"analysis {time.time() - t:.1f} s)")
-    strip_kept = strip(os.path.join(a.out, "strip.png"), half_net, values_half, data.val)
+    strip_kept = task.strip(os.path.join(a.out, "strip.png"), half_net, values_half)
 
     # The full model to the end, and its analysis.
     full_net, _, full_rec = run.train("full", a.latent)
@@ -306,22 +379,16 @@ def main():
         dk = os.path.join(a.out, f"scratch_k{k}_decoder")
         if os.path.exists(os.path.join(dk, "latents.npy")):
             return
-        net_k = fabricae.FabricAE(k, a.width)
+        net_k = task.new_net(k)
         net_k.load_state_dict(torch.load(os.path.join(a.out, f"scratch_k{k}.pt"))["net"])
         os.makedirs(dk, exist_ok=True)
-        fabricae.export_decoder(net_k, os.path.join(dk, "decoder.onnx"))
-        fabricae.save_npy(os.path.join(dk, "latents.npy"), run.example_latents(net_k))
+        task.export_decoder(net_k, os.path.join(dk, "decoder.onnx"))
+        fabricae.save_npy(os.path.join(dk, "latents.npy"), task.example_latents(net_k))
 
     for k in ks:
         keep = values_half["order"][:k]
-        small, opt_state = fabricae.prune(half_net, keep, ck["opt"])
-        # At the moment of pruning the pruned network decodes what the full one decodes with the
-        # other dimensions at 0 (the baseline of the analysis).
-        with torch.no_grad():
-            zf = fabricae.encode_all(half_net, data.val[:64])
-            mask = torch.zeros(a.latent)
-            mask[keep] = 1
-            gap = float((half_net.decode(zf * mask) - small(data.val[:64])).abs().max())
+        small, opt_state = task.prune(half_net, keep, ck["opt"])
+        gap = task.pruning_gap(half_net, small, keep)
         _, _, prec = run.train(f"pruned_k{k}", k, first_epoch=half, init=(small.state_dict(), opt_state))
         _, _, srec = run.train(f"scratch_k{k}", k)
         export_scratch(k)
@@ -351,7 +418,7 @@ def main():
     os.replace(os.path.join(a.out, "curves.csv.tmp"), os.path.join(a.out, "curves.csv"))
 
     report = {
-        "data": os.path.abspath(a.data), "train_photos": len(data.train), "val_crops": len(data.val),
+        "task": a.task, "data": os.path.abspath(a.data), **task.describe(),
         "latent": a.latent, "epochs": a.epochs, "epoch_crops": a.epoch_crops, "seed": a.seed,
         "full_mse": full_rec["val_mse"], "full_seconds": full_rec["seconds"],
         "half": {"k": {str(c): k_at(values_half, c) for c in a.coverages}, "order": values_half["order"],
@@ -363,6 +430,9 @@ def main():
         "rows": rows, "scratch_extra": {str(k): v for k, v in scratch_extra.items()},
         "strip_kept": strip_kept,
     }
+    compression = task.extra_report(rows, full_rec, full_net)
+    if compression is not None:
+        report["compression"] = compression
     fabricae.save_json(os.path.join(a.out, "report.json"), report)
     md = ["| share covered (half-way) | k | MSE pruned (Algorithm 1) | MSE from scratch | pruned vs scratch | pruned vs full |",
           "| --- | --- | --- | --- | --- | --- |"]
@@ -370,6 +440,12 @@ def main():
         md.append(f"| {100 * r['coverage']:.1f} % | {r['k']} | {r['pruned_mse']:.6f} | {r['scratch_mse']:.6f} | "
                   f"{100 * r['pruned_vs_scratch']:+.1f} % | {100 * r['pruned_vs_full']:+.1f} % |")
     md.append(f"| 100 % | {a.latent} (full) | {full_rec['val_mse']:.6f} | | | |")
+    if compression is not None:
+        md += ["", "| k | MSE | floats stored (latents + decoder) | ratio to the raw BTF | PCA components at that MSE | ratio to PCA |",
+               "| --- | --- | --- | --- | --- | --- |"]
+        for r in compression["rows"]:
+            md.append(f"| {r['k']} | {r['mse']:.6f} | {r['neural_floats']} | {r['ratio_raw']:.3g}x | {r['pca_components']} | "
+                      f"{r['ratio_pca']:.3g}x |")
     with open(os.path.join(a.out, "report.md.tmp"), "w") as f:
         f.write("\n".join(md) + "\n")
     os.replace(os.path.join(a.out, "report.md.tmp"), os.path.join(a.out, "report.md"))
