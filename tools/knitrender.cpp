@@ -1,6 +1,6 @@
 // knitrender SCENE.json [-o OUT.exr] [--png OUT.png] [--spp N] [--threads N] [--seed S] [--save-vdb GRIDS.vdb]
 //            [--variance VAR.exr] [--export-mitsuba DIR] [--curves] [--quiet]
-// knitrender --btf SPEC.json [-o BTF.npy|BTF.exr] [--png SHEET.png] [--spp N] [--threads N] [--seed S]
+// knitrender --btf SPEC.json [-o BTF.npy|BTF.exr] [--png SHEET.png] [--variance VAR.npy] [--spp N] [--threads N] [--seed S]
 // Renders a knitted patch end to end: pattern -> loops -> fibers -> voxels -> path tracing,
 // writing a float EXR (with spp, seed, time and scene hash) and a tone-mapped PNG beside it.
 // With --btf, captures the BTF of the material a spec names (render/btf.h, docs/btf-format.md):
@@ -62,17 +62,18 @@ int main(int argc, char** argv) {
   }
   if (!btfPath.empty())
     return runReportingErrors("knitrender", [&] {
-      if (curvesFlag || !vdbPath.empty() || !mitsubaDir.empty() || !varPath.empty())
-        throw InputError(btfPath, "--btf", "a capture writes the BTF array only; drop --curves, --save-vdb, --export-mitsuba and --variance");
+      if (curvesFlag || !vdbPath.empty() || !mitsubaDir.empty())
+        throw InputError(btfPath, "--btf", "a capture writes the BTF arrays only; drop --curves, --save-vdb and --export-mitsuba");
       if (outPath.empty()) outPath = fs::path(btfPath).stem().string() + ".npy";
       if (pngPath.empty()) pngPath = fs::path(outPath).replace_extension(".png").string();
       const std::string jsonPath = outPath + ".json";
       const std::string partsPath = outPath + ".parts";
       std::vector<RolePath> outputs = {{"-o", outPath}, {"--png", pngPath}, {"the description beside -o", jsonPath},
-                                       {"the finished views beside -o", partsPath}};
+                                       {"the finished views beside -o", partsPath}, {"--variance", varPath}};
       std::vector<RolePath> inputs = {{"the capture spec", btfPath}};
       checkOutputs(inputs, outputs);
       checkOutputExtension({"-o", outPath}, {".npy", ".exr"});
+      checkOutputExtension({"--variance", varPath}, {".npy"});
       checkOutputExtension({"--png", pngPath}, {".png"});
       BtfSpec spec = loadBtfSpec(btfPath);
       for (const auto& f : spec.files) inputs.push_back({"a file the capture reads", f});
@@ -85,7 +86,8 @@ int main(int argc, char** argv) {
       Scene scene = btfScene(spec, layout);
       for (const auto& note : fitMemoryBudget(scene, false, false)) std::fprintf(stderr, "knitrender: warning: %s\n", note.c_str());
       checkMemory(btfPath, "/texels", btfBytes(spec, layout), "the captured values and their variance");
-      for (const auto& o : outputs) if (o.path != partsPath) checkOutputWritable(o);
+      for (const auto& o : outputs)
+        if (o.path != partsPath) checkOutputWritable(o);
       checkOutputFolderFillable({"the finished views beside -o", partsPath});
 
       auto progress = [&](const std::string& stage, double f) { return bar.update(stage, f); };
@@ -109,6 +111,11 @@ int main(int argc, char** argv) {
       char hash[17];
       std::snprintf(hash, sizeof hash, "%016llx", (unsigned long long)spec.hash);
       AtomicFile out(outPath), png(pngPath), desc(jsonPath);
+      std::unique_ptr<AtomicFile> var;
+      if (!varPath.empty()) {
+        var = std::make_unique<AtomicFile>(varPath);
+        var->write([&](const fs::path& temp) { writeBtfNpy(temp, btf, true); });
+      }
       if (fs::path(outPath).extension() == ".exr" || fs::path(outPath).extension() == ".EXR")
         out.write([&](const fs::path& temp) {
           writeBtfExr(temp, btf, {{"knit:btf_spec", fs::path(btfPath).filename().string()}, {"knit:spec_hash", hash},
@@ -126,6 +133,7 @@ int main(int argc, char** argv) {
       });
       if (ProgressBar::interrupted()) throw Cancelled{};
       out.commit();
+      if (var) var->commit();
       png.commit();
       desc.commit();
       std::error_code ec;

@@ -276,6 +276,9 @@ Btf captureBtf(const BtfSpec& spec, const BtfLayout& L, const Scene& scene, cons
     fs::create_directories(opt.partsDir);
   }
   int rendered = 0;
+  // The fraction is of the views this run renders, so that the ETA is right for a resumed run.
+  const int todo = btf.views - st.viewsResumed;
+  const std::string stage = st.viewsResumed ? "btf (" + std::to_string(st.viewsResumed) + " views resumed)" : "btf";
   const auto t0 = std::chrono::steady_clock::now();
   for (int v = 0; v < btf.views; ++v) {
     if (done[v]) continue;
@@ -283,7 +286,7 @@ Btf captureBtf(const BtfSpec& spec, const BtfLayout& L, const Scene& scene, cons
     ro.threads = opt.threads;
     if (opt.progress)
       ro.progress = [&](const std::string&, double f) {
-        return opt.progress("btf", (st.viewsResumed + rendered + f) / btf.views);
+        return opt.progress(stage, (rendered + f) / todo);
       };
     RenderStats rs;
     std::vector<Rgb> variance;
@@ -299,14 +302,14 @@ Btf captureBtf(const BtfSpec& spec, const BtfLayout& L, const Scene& scene, cons
     st.nonFinite += rs.nonFinite;
     if (!opt.partsDir.empty()) writePart(partFile(opt.partsDir, v), spec.hash, v, btf);
     ++rendered;
-    if (opt.progress && !opt.progress("btf", double(st.viewsResumed + rendered) / btf.views)) throw Cancelled{};
+    if (opt.progress && !opt.progress(stage, double(rendered) / todo)) throw Cancelled{};
   }
   st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (stats) *stats = st;
   return btf;
 }
 
-void writeBtfNpy(const fs::path& file, const Btf& btf) {
+void writeBtfNpy(const fs::path& file, const Btf& btf, bool variance) {
   std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + std::to_string(btf.views) + ", " +
                        std::to_string(btf.lights) + ", " + std::to_string(btf.ny) + ", " + std::to_string(btf.nx) + ", 3), }";
   while ((10 + header.size() + 1) % 64) header += ' ';
@@ -317,7 +320,8 @@ void writeBtfNpy(const fs::path& file, const Btf& btf) {
   const char lenBytes[2] = {char(len & 0xff), char(len >> 8)};
   os.write(lenBytes, 2);
   os << header;
-  os.write(reinterpret_cast<const char*>(btf.values.data()), std::streamsize(btf.values.size() * sizeof(float)));
+  const std::vector<float>& a = variance ? btf.variance : btf.values;
+  os.write(reinterpret_cast<const char*>(a.data()), std::streamsize(a.size() * sizeof(float)));
   if (!os.flush()) throw std::runtime_error(file.string() + ": write failed");
 }
 

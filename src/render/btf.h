@@ -98,7 +98,7 @@ struct Btf {
 
 struct BtfCaptureOptions {
   int threads = 0;
-  ProgressFn progress;                 ///< stage "btf": the fraction of the views done
+  ProgressFn progress;                 ///< stage "btf" ("btf (N views resumed)"): the fraction of this run's views done
   std::filesystem::path partsDir;      ///< finished views are kept here; a rerun resumes from them
 };
 
@@ -120,8 +120,8 @@ Btf captureBtf(const BtfSpec& spec, const BtfLayout& layout, const Scene& scene,
 double btfBytes(const BtfSpec& spec, const BtfLayout& layout);
 
 /// NumPy .npy (version 1.0, little-endian float32, C order), shape (views, lights, rows,
-/// columns, 3).
-void writeBtfNpy(const std::filesystem::path& file, const Btf& btf);
+/// columns, 3): the values, or with `variance` the variance of each.
+void writeBtfNpy(const std::filesystem::path& file, const Btf& btf, bool variance = false);
 /// A float EXR atlas: the tile of (view v, light l) at tile column l, tile row v, with `meta`
 /// as string attributes.
 void writeBtfExr(const std::filesystem::path& file, const Btf& btf, const std::map<std::string, std::string>& meta);

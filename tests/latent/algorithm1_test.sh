@@ -19,8 +19,8 @@ rm -rf "$W"
 mkdir -p "$W"
 if [ "$TASK" = btf ]; then
   cp "$HERE/../../scenes/btf/ci.btf.json" "$HERE/../../scenes/btf/seed.json" "$W/"
-  "$5" --btf "$W/ci.btf.json" -o "$W/ci.npy" -q
-  ARGS=(--task btf --data "$W/ci.npy" --pairs 16 --val-pairs 36 --shapley-pairs 8 --m 40 --batch 16)
+  "$5" --btf "$W/ci.btf.json" -o "$W/ci.npy" --variance "$W/ci.var.npy" -q
+  ARGS=(--task btf --data "$W/ci.npy" --variance "$W/ci.var.npy" --pairs 16 --val-pairs 36 --shapley-pairs 8 --m 40 --batch 16)
   EPOCHS=20  # 3 steps an epoch on the 48 texels
 else
   "$KB" generate -o "$W/photos" --preset ci --count 3 --seed 4 -q
@@ -79,6 +79,8 @@ if "3" not in rep["scratch_extra"] and 3 not in [r["k"] for r in rep["rows"]]:
 if not os.path.exists(f"{d}/scratch_k3_decoder/decoder.onnx"):
     fail("no exported decoder of the from-scratch size 3")
 if rep["task"] == "btf":
+    if not rep["noise_mse"] > 0:
+        fail(f"no noise floor from the capture's variance: {rep['noise_mse']}")
     comp = rep["compression"]
     pca = comp["pca_mse"]
     if any(b > a + 1e-12 for a, b in zip(pca, pca[1:])) or pca[-1] > 1e-9:

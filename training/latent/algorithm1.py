@@ -312,6 +312,7 @@ def main():
     ap.add_argument("--val-photos", type=int, default=6, help="fabric: the last V photos of the set are held out")
     ap.add_argument("--pairs", type=int, default=512, help="btf: random light and view pairs per texel and step")
     ap.add_argument("--val-pairs", type=int, default=2048, help="btf: the pairs every error is measured at (all texels)")
+    ap.add_argument("--variance", default=None, help="btf: the capture's variance (knitrender --btf --variance), for its noise floor")
     ap.add_argument("--shapley-pairs", type=int, default=200, help="btf: the pairs each example code is decoded at for the Shapley values")
     ap.add_argument("--m", type=int, default=None,
                     help="example latent codes of the Shapley analysis (fabric: 2000 crops, the seed's 2000; btf: 100 texels, the seed's 100)")
@@ -440,6 +441,8 @@ def main():
         md.append(f"| {100 * r['coverage']:.1f} % | {r['k']} | {r['pruned_mse']:.6f} | {r['scratch_mse']:.6f} | "
                   f"{100 * r['pruned_vs_scratch']:+.1f} % | {100 * r['pruned_vs_full']:+.1f} % |")
     md.append(f"| 100 % | {a.latent} (full) | {full_rec['val_mse']:.6f} | | | |")
+    if report.get("noise_mse") is not None:
+        md.append(f"\nThe capture's own noise: MSE {report['noise_mse']:.6f} (what the noise-free BTF would score).")
     if compression is not None:
         md += ["", "| k | MSE | floats stored (latents + decoder) | ratio to the raw BTF | PCA components at that MSE | ratio to PCA |",
                "| --- | --- | --- | --- | --- | --- |"]

@@ -32,7 +32,7 @@ SLOPE = 0.01  # LeakyReLU
 
 
 class BtfSet:
-    def __init__(self, path, val_pairs, seed):
+    def __init__(self, path, val_pairs, seed, variance=None):
         desc_path = path + ".json"
         if not os.path.exists(desc_path):
             raise SystemExit(f"{desc_path}: missing (knitrender --btf writes it beside the array)")
@@ -60,6 +60,19 @@ class BtfSet:
         self.x = (flat - self.mean) / self.std
         rng = np.random.default_rng([seed, 3 << 20])
         self.val_pairs = torch.from_numpy(np.sort(rng.choice(self.P, size=min(val_pairs, self.P), replace=False)))
+        # The capture's own noise in the log domain (var / (1 + v)^2, the delta method) at the
+        # error pairs: the MSE a model that recovered the noise-free BTF would have against it.
+        self.noise_mse = None
+        if variance:
+            try:
+                var = np.load(variance)
+            except (OSError, ValueError) as e:
+                raise SystemExit(f"{variance}: not a readable .npy ({e})")
+            if var.shape != v.shape:
+                raise SystemExit(f"{variance}: shape {var.shape}, expected the BTF's {v.shape}")
+            var = var.transpose(2, 3, 0, 1, 4).reshape(self.T, self.P, 3)[:, self.val_pairs.numpy()]
+            lin = np.expm1(self.y[:, self.val_pairs].numpy())
+            self.noise_mse = float((var / (1 + lin) ** 2).mean())
 
     def values_bytes(self):
         return self.T * self.P * 3 * 4
@@ -135,17 +148,19 @@ class BtfTask:
 
     def __init__(self, a):
         self.a = a
-        self.data = BtfSet(a.data, a.val_pairs, a.seed)
+        self.data = BtfSet(a.data, a.val_pairs, a.seed, a.variance)
         self.steps = max(1, math.ceil(self.data.T / a.batch))
 
     def describe(self):
         d = self.data
         return {"texels": d.T, "pairs": d.P, "views": d.views, "lights": d.lights, "val_pairs": len(d.val_pairs),
+                "noise_mse": d.noise_mse,
                 "capture": {k: d.desc.get(k) for k in ("scene", "pattern", "texels", "texel_mm", "spp", "direction_set")}}
 
     def summary(self):
         d = self.data
-        return f"{d.T} texels x {d.P} pairs ({d.views} views x {d.lights} lights), errors at {len(d.val_pairs)} pairs"
+        noise = f", the capture's noise {d.noise_mse:.3g} (MSE, log domain)" if d.noise_mse is not None else ""
+        return f"{d.T} texels x {d.P} pairs ({d.views} views x {d.lights} lights), errors at {len(d.val_pairs)} pairs{noise}"
 
     def new_net(self, latent):
         return NeuralBtf(latent, self.data.x.shape[1], self.a.width)
