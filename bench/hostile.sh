@@ -127,6 +127,18 @@ check knitrender unbounded 2 "" "sed 's/\[64, 64\]/[16384, 16384]/' scene.json >
 check knitrender unbounded 2 "" "sed 's/\"voxel_size_mm\": 0.25/\"voxel_size_mm\": 0.01/; s/\[6, 4\]/[400, 400]/' scene.json > s.json ;; \$B/knitrender s.json -q -o o.exr"
 check knitrender unbounded 0 "o\.exr|o\.png" "sed 's/\"voxel_size_mm\": 0.25/\"voxel_size_mm\": \"auto\"/; s/\[64, 64\]/[256, 256]/' scene.json > s.json ;; \$B/knitrender s.json -q --max-memory 40M -o o.exr"
 check knitrender unbounded 2 "" "\$B/knitrender scene.json -q --curves --max-memory 1M -o o.exr"
+# BTF captures (knitrender --btf SPEC.json): the spec's outputs never overwrite it or its
+# scene, a spec that is not one is refused with its pointer, the arrays are budgeted.
+check knitrender data-loss 2 "" "echo '{\"scene\": \"scene.json\"}' > b.json ;; \$B/knitrender --btf b.json -q -o scene.npy --png scene.json"
+check knitrender data-loss 2 "" "echo '{\"scene\": \"scene.json\"}' > b.json ;; \$B/knitrender --btf b.json -q -o b.npy --variance b.npy"
+check knitrender data-loss 2 "" "echo '{\"scene\": \"scene.json\"}' > b.json ;; \$B/knitrender --btf b.json -q -o b.exr --png b.json"
+check knitrender crash 2 "" "echo '[]' > b.json ;; \$B/knitrender --btf b.json -q"
+check knitrender crash 2 "" "echo '{\"scene\": \"b.json\"}' > b.json ;; \$B/knitrender --btf b.json -q"
+check knitrender crash 2 "" "echo '{\"scene\": \".\"}' > b.json ;; \$B/knitrender --btf b.json -q"
+check knitrender silent 2 "" "echo '{\"scene\": \"scene.json\", \"spp\": 0}' > b.json ;; \$B/knitrender --btf b.json -q"
+check knitrender silent 2 "" "echo '{\"scene\": \"scene.json\", \"directions\": {\"fibonacci\": 3, \"max_theta_deg\": 90}}' > b.json ;; \$B/knitrender --btf b.json -q"
+check knitrender unbounded 2 "" "echo '{\"scene\": \"scene.json\", \"texels\": 512, \"spp\": 1}' > b.json ;; \$B/knitrender --btf b.json -q"
+check knitrender silent 0 "b\\.npy|b\\.npy\\.json|b\\.png" "echo '{\"scene\": \"scene.json\", \"directions\": {\"fibonacci\": 2}, \"texels\": 4, \"spp\": 1}' > b.json ;; \$B/knitrender --btf b.json -q"
 check knityarn unbounded 2 "" "\$B/knityarn generate /dev/zero -o o.bcc"
 check knityarn unbounded 2 "" "mkfifo f.json ;; \$B/knityarn generate f.json -o o.bcc"
 check knityarn unbounded 2 "" "\$B/knityarn generate yarn.json --length 1e6 -o o.bcc"
