@@ -47,6 +47,16 @@ Result run(const std::string& args, const char* exe = KNITRENDER_EXE) {
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
 }
 
+/// Starts `cmd` through sh (exec'd, so the pid is the tool's), its output to /dev/null.
+pid_t spawn(const std::string& cmd) {
+  pid_t pid = fork();
+  if (pid == 0) {
+    execl("/bin/sh", "sh", "-c", ("exec " + cmd + " >/dev/null 2>&1").c_str(), (char*)nullptr);
+    _exit(127);
+  }
+  return pid;
+}
+
 class Cli : public ::testing::Test {
  protected:
   fs::path dir;
@@ -159,11 +169,7 @@ TEST_F(Cli, InterruptLeavesNoFile) {
   // A long render interrupted with SIGINT exits non-zero and leaves no output or temporary.
   fs::path s = write("tiny.json", tiny());
   std::string cmd = std::string(KNITRENDER_EXE) + " " + s.string() + " -q --spp 100000 -o " + (dir / "t.exr").string();
-  pid_t pid = fork();
-  if (pid == 0) {
-    execl("/bin/sh", "sh", "-c", ("exec " + cmd + " 2>/dev/null").c_str(), (char*)nullptr);
-    _exit(127);
-  }
+  pid_t pid = spawn(cmd);
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
   kill(pid, SIGINT);
   int status = 0;
@@ -218,11 +224,7 @@ TEST_F(Cli, BtfCaptureWritesTheArrayItsDescriptionAndASheetAndResumes) {
   // Interrupted after its first views, the capture keeps them, and the same command resumes.
   fs::remove(dir / "ci.npy");
   const std::string cmd = std::string(KNITRENDER_EXE) + " --btf " + spec + " -q --spp 400 -o " + (dir / "ci.npy").string();
-  pid_t pid = fork();
-  if (pid == 0) {
-    execl("/bin/sh", "sh", "-c", ("exec " + cmd + " 2>/dev/null").c_str(), (char*)nullptr);
-    _exit(127);
-  }
+  pid_t pid = spawn(cmd);
   const fs::path first = dir / "ci.npy.parts" / "view_000.bin";
   for (int i = 0; i < 600 && !fs::exists(first); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   kill(pid, SIGINT);
@@ -753,15 +755,6 @@ TEST_F(Cli, NumbersAreReadExactlyOrRefusedWithTheKeyAndTheRange) {
 }
 
 namespace {
-/// Starts `cmd` through sh (exec'd, so the pid is the tool's), its output to /dev/null.
-pid_t spawn(const std::string& cmd) {
-  pid_t pid = fork();
-  if (pid == 0) {
-    execl("/bin/sh", "sh", "-c", ("exec " + cmd + " >/dev/null 2>&1").c_str(), (char*)nullptr);
-    _exit(127);
-  }
-  return pid;
-}
 /// The exit code of `pid` once it ends within `seconds` (-1 if killed by a signal), or -2
 /// when it did not (it is then killed); `took` gets the seconds waited.
 int waitExit(pid_t pid, double seconds, double* took = nullptr) {

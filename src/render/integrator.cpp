@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <functional>
 #include <cmath>
 #include <optional>
 #include <stdexcept>
@@ -447,6 +448,22 @@ float fiberExtinctionScale(const YarnParams& yarn, double densityScale) {
 
 namespace {
 
+// Runs `worker` on the options' threads (the calling thread alone where the system starts
+// none) while the calling thread reports done / total as the stage "render" every pollMs; a
+// progress callback that asks to stop sets `stop`, and Cancelled is thrown once the workers end.
+void runWorkers(const RenderOptions& opt, const std::function<void()>& worker, const std::atomic<int>& done, int total,
+                std::atomic<bool>& stop, int pollMs) {
+  const int nThreads = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  std::vector<std::thread> pool = startThreads(nThreads, [&](int) { worker(); });
+  if (pool.empty()) worker();
+  while (done < total && !stop) {
+    if (opt.progress && !opt.progress("render", double(done) / total)) stop = true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(pollMs));
+  }
+  for (auto& t : pool) t.join();
+  if (stop) throw Cancelled{};
+}
+
 Context makeContext(const Scene& scene, const MajorantGrid& grid) {
   Context C{scene,
             Camera(scene.camera),
@@ -513,18 +530,8 @@ Film renderWith(const Scene& scene, const Context& C, const FiberVolume* volume,
     }
     events += localEvents;
   };
-  int nThreads = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
-  // Workers take tiles from one counter, so any number of them gives the same image; where
-  // the system starts none, the calling thread renders alone.
-  std::vector<std::thread> pool = startThreads(nThreads, [&](int) { worker(); });
-  if (pool.empty()) worker();
-  // Report progress from the calling thread.
-  while (doneTiles < tiles && !stop) {
-    if (opt.progress && !opt.progress("render", double(doneTiles) / tiles)) stop = true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  for (auto& t : pool) t.join();
-  if (stop) throw Cancelled{};
+  // Workers take tiles from one counter, so any number of them gives the same image.
+  runWorkers(opt, worker, doneTiles, tiles, stop, 100);
   if (opt.progress) opt.progress("render", 1.0);
   if (stats) {
     stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -613,15 +620,7 @@ std::vector<Rgb> renderBtfView(const Scene& scene, const FiberVolume& volume, co
     events += localEvents;
     nonFinite += localNonFinite;
   };
-  int nThreads = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
-  std::vector<std::thread> pool = startThreads(nThreads, [&](int) { worker(); });
-  if (pool.empty()) worker();
-  while (doneRows < ny && !stop) {
-    if (opt.progress && !opt.progress("render", double(doneRows) / ny)) stop = true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  for (auto& t : pool) t.join();
-  if (stop) throw Cancelled{};
+  runWorkers(opt, worker, doneRows, ny, stop, 20);
   if (stats) {
     stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     stats->paths = uint64_t(plane) * spp;

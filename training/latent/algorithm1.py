@@ -304,13 +304,14 @@ def main():
     ap.add_argument("--data", required=True, help="fabric: a knitbench generate set (DIR/case_*/photo.png); btf: BTF.npy")
     ap.add_argument("--out", required=True)
     ap.add_argument("--latent", type=int, default=32, help="initial latent size")
-    ap.add_argument("--epochs", type=int, default=None, help="epochs of a full training (the analysis is at half; fabric 30, btf 60)")
+    ap.add_argument("--epochs", type=int, default=None, help="epochs of a full training (the analysis is at half; fabric 30, btf 20)")
     ap.add_argument("--epoch-crops", type=int, default=4096, help="fabric: random training crops per epoch")
     ap.add_argument("--batch", type=int, default=None, help="crops (fabric, 64) or texels (btf, 32) per step")
     ap.add_argument("--lr", type=float, default=None, help="Adam's learning rate (fabric 2e-3, btf 1e-3)")
     ap.add_argument("--width", type=int, default=None, help="channels of the first convolution (fabric, 16) or the decoder's width (btf, 128)")
     ap.add_argument("--val-photos", type=int, default=6, help="fabric: the last V photos of the set are held out")
     ap.add_argument("--pairs", type=int, default=512, help="btf: random light and view pairs per texel and step")
+    ap.add_argument("--encoder-pairs", type=int, default=2048, help="btf: the pairs of each ABRDF the encoder reads (a fixed random subset)")
     ap.add_argument("--val-pairs", type=int, default=2048, help="btf: the pairs every error is measured at (all texels)")
     ap.add_argument("--variance", default=None, help="btf: the capture's variance (knitrender --btf --variance), for its noise floor")
     ap.add_argument("--shapley-pairs", type=int, default=200, help="btf: the pairs each example code is decoded at for the Shapley values")
@@ -328,7 +329,7 @@ def main():
     ap.add_argument("--quiet-shapley", action="store_true")
     a = ap.parse_args()
     defaults = {"fabric": {"epochs": 30, "batch": 64, "lr": 2e-3, "width": 16, "m": 2000, "coverages": "0.9,0.95,0.99"},
-                "btf": {"epochs": 60, "batch": 32, "lr": 1e-3, "width": 128, "m": 100, "coverages": "0.95,0.99"}}[a.task]
+                "btf": {"epochs": 20, "batch": 32, "lr": 1e-3, "width": 128, "m": 100, "coverages": "0.95,0.99"}}[a.task]
     for k, v in defaults.items():
         if getattr(a, k) is None:
             setattr(a, k, v)
@@ -340,8 +341,8 @@ def main():
         raise SystemExit(f"--coverages {a.coverages}: expected shares in (0, 1]")
     if a.epochs < 2 or (a.task == "fabric" and a.epoch_crops < a.batch):
         raise SystemExit("--epochs must be at least 2 and --epoch-crops at least --batch")
-    if min(a.pairs, a.val_pairs, a.shapley_pairs, a.m, a.batch) < 1:
-        raise SystemExit("--pairs, --val-pairs, --shapley-pairs, --m and --batch must be at least 1")
+    if min(a.pairs, a.encoder_pairs, a.val_pairs, a.shapley_pairs, a.m, a.batch) < 1:
+        raise SystemExit("--pairs, --encoder-pairs, --val-pairs, --shapley-pairs, --m and --batch must be at least 1")
     if not os.access(a.knitlatent, os.X_OK):
         raise SystemExit(f"{a.knitlatent}: knitlatent not found (build the project, or pass --knitlatent)")
     torch.set_num_threads(a.threads)

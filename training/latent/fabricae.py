@@ -112,19 +112,22 @@ def prune(net, keep, opt_state=None):
     and decoder columns of `keep` (in that order), and the Adam moments sliced the same way so
     that training resumes where it was."""
     keep_t = torch.tensor(list(keep), dtype=torch.long)
-    small = FabricAE(len(keep), net.width)
-    state = net.state_dict()
-    new_state = {k: (v.index_select(PRUNED_PARAMS[k], keep_t) if k in PRUNED_PARAMS else v).clone()
-                 for k, v in state.items()}
-    small.load_state_dict(new_state)
+    return sliced(net, FabricAE(len(keep), net.width), {k: (axis, keep_t) for k, axis in PRUNED_PARAMS.items()}, opt_state)
+
+
+def sliced(net, small, axes, opt_state=None):
+    """`small` loaded with net's parameters, those named in `axes` cut to the indices given
+    (name -> (axis, indices)), and the Adam moments of opt_state cut the same way."""
+    state = {k: (v.index_select(*axes[k]) if k in axes else v).clone() for k, v in net.state_dict().items()}
+    small.load_state_dict(state)
     if opt_state is None:
         return small, None
     names = [n for n, _ in net.named_parameters()]
     opt_state = {"state": {i: dict(s) for i, s in opt_state["state"].items()}, "param_groups": opt_state["param_groups"]}
     for i, n in enumerate(names):
-        if n in PRUNED_PARAMS and i in opt_state["state"]:
+        if n in axes and i in opt_state["state"]:
             for m in ("exp_avg", "exp_avg_sq"):
-                opt_state["state"][i][m] = opt_state["state"][i][m].index_select(PRUNED_PARAMS[n], keep_t).clone()
+                opt_state["state"][i][m] = opt_state["state"][i][m].index_select(*axes[n]).clone()
     return small, opt_state
 
 

@@ -7,11 +7,13 @@ Bonn dome) is one example. As the seed did after Rainer et al. (Sec. 4.1 of the 
 values are log-transformed, y = log(1 + v), and the encoder's input is whitened: each of its
 dimensions standardized by its mean and deviation over the texels.
 
-Network: encoder linear (pairs x 3) -> 256 -> 128 (LeakyReLU 0.01), linear to the latent z;
+Network: encoder linear (a fixed random subset of --encoder-pairs pairs x 3, whitened) -> 256 ->
+128 (LeakyReLU 0.01), linear to the latent z;
 decoder linear (z, light x, light y, view x, view y) -> 128, three LeakyReLU layers of 128, linear
 to RGB in the log domain: the decoder is queried per direction pair, with the directions'
 projections on the sample plane (Rainer et al. 2019). MSE loss in the log domain on a random
-set of pairs per texel and step; Adam. The latent baseline is 0 (Sec. 3.3): pruning keeps the
+set of pairs per texel and step, an epoch passing over every texel's pairs once in expectation;
+Adam. The latent baseline is 0 (Sec. 3.3): pruning keeps the
 encoder rows and the decoder's first-layer columns of the kept dimensions (the direction columns
 stay), so the pruned network decodes what the full one decodes with the others at 0.
 
@@ -28,11 +30,13 @@ import numpy as np
 import torch
 import torch.nn as nn
 
+import fabricae
+
 SLOPE = 0.01  # LeakyReLU
 
 
 class BtfSet:
-    def __init__(self, path, val_pairs, seed, variance=None):
+    def __init__(self, path, val_pairs, seed, variance=None, encoder_pairs=2048):
         desc_path = path + ".json"
         if not os.path.exists(desc_path):
             raise SystemExit(f"{desc_path}: missing (knitrender --btf writes it beside the array)")
@@ -54,12 +58,15 @@ class BtfSet:
         self.y = torch.from_numpy(np.ascontiguousarray(y.transpose(2, 3, 0, 1, 4).reshape(self.T, self.P, 3)))
         vi, li = np.meshgrid(np.arange(V), np.arange(L), indexing="ij")
         self.coords = torch.from_numpy(np.concatenate([dirs[li.ravel()][:, :2], dirs[vi.ravel()][:, :2]], 1).astype(np.float32))
-        flat = self.y.reshape(self.T, -1)
+        rng = np.random.default_rng([seed, 3 << 20])
+        self.val_pairs = torch.from_numpy(np.sort(rng.choice(self.P, size=min(val_pairs, self.P), replace=False)))
+        # The encoder reads each ABRDF at a fixed random subset of the pairs, whitened.
+        rng = np.random.default_rng([seed, 5 << 20])
+        self.enc_pairs = torch.from_numpy(np.sort(rng.choice(self.P, size=min(encoder_pairs, self.P), replace=False)))
+        flat = self.y[:, self.enc_pairs].reshape(self.T, -1)
         self.mean = flat.mean(0)
         self.std = flat.std(0, unbiased=False).clamp_min(1e-3)
         self.x = (flat - self.mean) / self.std
-        rng = np.random.default_rng([seed, 3 << 20])
-        self.val_pairs = torch.from_numpy(np.sort(rng.choice(self.P, size=min(val_pairs, self.P), replace=False)))
         # The capture's own noise in the log domain (var / (1 + v)^2, the delta method) at the
         # error pairs: the MSE a model that recovered the noise-free BTF would have against it.
         self.noise_mse = None
@@ -115,18 +122,7 @@ def prune(net, keep, opt_state=None):
     keep_t = torch.tensor(list(keep), dtype=torch.long)
     cols = torch.cat([keep_t, torch.arange(n, n + 4)])
     axes = {"to_z.weight": (0, keep_t), "to_z.bias": (0, keep_t), "dec_in.weight": (1, cols)}
-    small = NeuralBtf(len(keep), net.inputs, net.width)
-    state = {k: (v.index_select(*axes[k]) if k in axes else v).clone() for k, v in net.state_dict().items()}
-    small.load_state_dict(state)
-    if opt_state is None:
-        return small, None
-    names = [n_ for n_, _ in net.named_parameters()]
-    opt_state = {"state": {i: dict(s) for i, s in opt_state["state"].items()}, "param_groups": opt_state["param_groups"]}
-    for i, name in enumerate(names):
-        if name in axes and i in opt_state["state"]:
-            for m in ("exp_avg", "exp_avg_sq"):
-                opt_state["state"][i][m] = opt_state["state"][i][m].index_select(*axes[name]).clone()
-    return small, opt_state
+    return fabricae.sliced(net, NeuralBtf(len(keep), net.inputs, net.width), axes, opt_state)
 
 
 class ShapleyDecoder(nn.Module):
@@ -144,12 +140,15 @@ class ShapleyDecoder(nn.Module):
 
 class BtfTask:
     """What algorithm1.py's Runner needs of a model and its data."""
-    spec_keys = ("data", "latent", "epochs", "batch", "lr", "width", "pairs", "val_pairs", "shapley_pairs", "seed", "threads")
+    spec_keys = ("data", "latent", "epochs", "batch", "lr", "width", "pairs", "encoder_pairs", "val_pairs", "shapley_pairs",
+                 "seed", "threads")
 
     def __init__(self, a):
         self.a = a
-        self.data = BtfSet(a.data, a.val_pairs, a.seed, a.variance)
-        self.steps = max(1, math.ceil(self.data.T / a.batch))
+        self.data = BtfSet(a.data, a.val_pairs, a.seed, a.variance, a.encoder_pairs)
+        # An epoch passes over the data once in expectation: P / pairs rounds over the texels.
+        self.rounds = max(1, math.ceil(self.data.P / a.pairs))
+        self.steps = self.rounds * max(1, math.ceil(self.data.T / a.batch))
 
     def describe(self):
         d = self.data
@@ -166,16 +165,15 @@ class BtfTask:
         return NeuralBtf(latent, self.data.x.shape[1], self.a.width)
 
     def epoch_batches(self, epoch):
-        """Every texel once per epoch in batches, each texel at --pairs random pairs: the same for
-        every run (drawn from the epoch's seed)."""
+        """P / pairs rounds over the texels in batches, each texel at --pairs random pairs a round:
+        the same for every run (drawn from the epoch's seed)."""
         a, d = self.a, self.data
         rng = np.random.default_rng([a.seed, epoch])
-        perm = torch.from_numpy(rng.permutation(d.T))
-        out = []
-        for s in range(self.steps):
-            t = perm[s * a.batch:(s + 1) * a.batch]
-            out.append((t, torch.from_numpy(rng.integers(0, d.P, size=(len(t), a.pairs)))))
-        return out
+        for _ in range(self.rounds):
+            perm = torch.from_numpy(rng.permutation(d.T))
+            for s in range(0, d.T, a.batch):
+                t = perm[s:s + a.batch]
+                yield t, torch.from_numpy(rng.integers(0, d.P, size=(len(t), a.pairs)))
 
     def loss(self, net, batch):
         t, pairs = batch
