@@ -188,8 +188,8 @@ BtfView btfView(const BtfSpec& spec, const BtfLayout& L, int v) {
   view.texelY = L.texelY;
   view.nx = L.nx;
   view.ny = L.ny;
-  // Above every fiber: the envelope and the flyaways' reach (the 2 mm the medium's clip allows).
-  view.zStart = L.zTop + 2.5;
+  // Above the yarn envelope and the ground; renderBtfView starts rays above the medium's top too.
+  view.zStart = L.zTop + 0.5;
   view.stream = uint64_t(v) * uint64_t(L.nx) * uint64_t(L.ny);
   return view;
 }

@@ -570,7 +570,10 @@ std::vector<Rgb> renderBtfView(const Scene& scene, const FiberVolume& volume, co
   std::vector<Rgb> out(plane * nl, Rgb::Zero());
   if (variance) variance->assign(plane * nl, Rgb::Zero());
   const Vec3 d = -view.direction.normalized().cast<float>();
-  const float tBack = float(view.zStart / view.direction.normalized().z());
+  // Rays start above the view's height and above all of the medium (long hairs can reach
+  // beyond any height the view names).
+  const double mediumTop = grid.maxDensity.empty() ? view.zStart : grid.origin.z() + grid.cellSize * grid.dims.z();
+  const float tBack = float((std::max(view.zStart, mediumTop) + 1e-3) / view.direction.normalized().z());
 
   std::atomic<int> nextRow{0}, doneRows{0};
   std::atomic<bool> stop{false};

@@ -55,7 +55,7 @@ struct BtfView {
   Eigen::Vector2d origin{0, 0};        ///< the rectangle's lower left corner (mm)
   double texelX = 0.1, texelY = 0.1;   ///< texel size (mm)
   int nx = 1, ny = 1;                  ///< texels; row 0 at the top (largest y), as in a Film
-  double zStart = 10;                  ///< rays start where they cross this height, above the medium
+  double zStart = 10;                  ///< rays start where they cross this height (or the medium's top, if higher)
   uint64_t stream = 0;                 ///< texel t (row-major) draws from random stream `stream + t`
 };
 
