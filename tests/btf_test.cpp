@@ -12,6 +12,7 @@
 
 #include "core/error.h"
 #include "render/btf.h"
+#include "render/fiber_object.h"
 
 using namespace knit;
 namespace fs = std::filesystem;
@@ -177,6 +178,55 @@ TEST(BtfValues, RowZeroIsTheTilesTopAndColumnZeroItsLeft) {
       if (inside) EXPECT_GT(out[y * 6 + x][0], 0.01f) << x << "," << y;
       else EXPECT_EQ(out[y * 6 + x][0], 0.f) << x << "," << y;
     }
+}
+
+TEST(BtfValues, TheTopViewOfAKnitTileIsWhatARenderFromFarAboveSees) {
+  // The capture's per-light estimator against the renderer's own camera on a real fiber
+  // medium: the tile seen from straight above under a sun from straight above, by
+  // renderBtfView, and by renderScene through a camera 2 m above the tile whose image covers
+  // it, each pixel one texel. Tile means agree within 4 standard errors, and texel by texel
+  // the two images correlate.
+  BtfSpec spec;
+  spec.scene = loadScene("data/tiny.json");
+  spec.directions = {Eigen::Vector3d::UnitZ(), fibonacciDirections(3, 60)[2]};
+  spec.texels = 8;
+  spec.spp = 48;
+  const BtfLayout L = btfLayout(spec);
+  const Scene scene = btfScene(spec, L);
+  const FiberVolume volume = buildFiberVolume(scene);
+  RenderOptions ro;
+  ro.threads = 2;
+  std::vector<Rgb> var;
+  const std::vector<Rgb> btf = renderBtfView(scene, volume, btfView(spec, L, 0), ro, &var);
+
+  Scene top = scene;
+  const Eigen::Vector2d c = L.origin + 0.5 * Eigen::Vector2d(L.nx * L.texelX, L.ny * L.texelY);
+  top.camera.position = Eigen::Vector3d(c.x(), c.y(), 2000);
+  top.camera.target = Eigen::Vector3d(c.x(), c.y(), 0);
+  top.camera.width = L.nx;
+  top.camera.height = L.ny;
+  top.camera.fovDeg = 2 * std::atan(0.5 * L.ny * L.texelY / 2000) * 180 / M_PI;
+  top.lights = {scene.lights[0]};
+  top.integrator.spp = 192;
+  top.integrator.seed = 11;
+  Film variance;
+  ro.variance = &variance;
+  const Film film = renderScene(top, volume, ro);
+  const int n = L.nx * L.ny;
+  double a = 0, va = 0, b = 0, vb = 0, ab = 0, aa = 0, bb = 0;
+  for (int t = 0; t < n; ++t) {
+    const double x = btf[t][0], y = film.pixels[t][0];  // light 0, texel t; pixel t
+    a += x / n;
+    b += y / n;
+    va += var[t][0] / (double(n) * n);
+    vb += variance.pixels[t][0] / (double(n) * n);
+    ab += x * y;
+    aa += x * x;
+    bb += y * y;
+  }
+  EXPECT_NEAR(a, b, 4 * std::sqrt(va + vb)) << "capture " << a << ", render " << b;
+  const double corr = (ab / n - a * b) / std::sqrt((aa / n - a * a) * (bb / n - b * b));
+  EXPECT_GT(corr, 0.5) << "texel by texel";
 }
 
 TEST(BtfCapture, AnInterruptedCaptureResumesToTheSameValues) {
