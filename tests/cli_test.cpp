@@ -226,7 +226,9 @@ TEST_F(Cli, BtfCaptureWritesTheArrayItsDescriptionAndASheetAndResumes) {
   const std::string cmd = std::string(KNITRENDER_EXE) + " --btf " + spec + " -q --spp 400 -o " + (dir / "ci.npy").string();
   pid_t pid = spawn(cmd);
   const fs::path first = dir / "ci.npy.parts" / "view_000.bin";
-  for (int i = 0; i < 600 && !fs::exists(first); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  // Up to 5 minutes for the first view (the sanitizer build under a parallel suite is slow);
+  // five more views of 400 spp are still to render when the signal comes.
+  for (int i = 0; i < 6000 && !fs::exists(first); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   kill(pid, SIGINT);
   int status = 0;
   waitpid(pid, &status, 0);
