@@ -106,7 +106,13 @@ set_tests_properties(latent_algorithm1 PROPERTIES TIMEOUT 600)
 # The same on the neural BTF of knitrender's CI capture (training/latent/neuralbtf.py).
 add_test(NAME latent_algorithm1_btf COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/latent/algorithm1_test.sh $<TARGET_FILE:knitbench>
          $<TARGET_FILE:knitlatent> ${CMAKE_CURRENT_BINARY_DIR}/latent_algorithm1_btf btf $<TARGET_FILE:knitrender>)
-set_tests_properties(latent_algorithm1_btf PROPERTIES TIMEOUT 600)
+set_tests_properties(latent_algorithm1_btf PROPERTIES TIMEOUT 600 FIXTURES_SETUP neural_btf_models)
+# The exported neural BTFs read back by the C++ side (src/neural/neural_btf.h).
+add_executable(neural_btf_test neural_btf_test.cpp)
+target_link_libraries(neural_btf_test PRIVATE knit_neural GTest::gtest_main)
+target_compile_definitions(neural_btf_test PRIVATE NEURAL_BTF_RUN="${CMAKE_CURRENT_BINARY_DIR}/latent_algorithm1_btf/run")
+gtest_discover_tests(neural_btf_test WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR} DISCOVERY_TIMEOUT 60
+                     PROPERTIES FIXTURES_REQUIRED neural_btf_models)
 
 # Yarn inference end to end: the CI dataset rendered, every network kind trained for two epochs
 # and exported (a fixture), then knityarn infer against PyTorch, OpenCV's dnn and bad input.

@@ -432,6 +432,14 @@ def main():
         "rows": rows, "scratch_extra": {str(k): v for k, v in scratch_extra.items()},
         "strip_kept": strip_kept,
     }
+    # The models as their consumer reads them (btf: knitrender's neural BTF), the full one and
+    # each pruned one.
+    if hasattr(task, "export_model"):
+        task.export_model(full_net, os.path.join(a.out, f"model_k{a.latent}"))
+        for r in rows:
+            net_k = task.new_net(r["k"])
+            net_k.load_state_dict(torch.load(os.path.join(a.out, f"pruned_k{r['k']}.pt"))["net"])
+            task.export_model(net_k, os.path.join(a.out, f"model_k{r['k']}"))
     compression = task.extra_report(rows, full_rec, full_net)
     if compression is not None:
         report["compression"] = compression

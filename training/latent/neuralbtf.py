@@ -138,6 +138,18 @@ class ShapleyDecoder(nn.Module):
         return self.net.decode(z[:, None, :].expand(-1, c.shape[1], -1), c).flatten(1)
 
 
+class QueryDecoder(nn.Module):
+    """The decoder as the renderer queries it: [batch, n + 4] (the latent code, the light's and
+    the view's projections on the sample plane) -> [batch, 3] RGB in the log domain."""
+
+    def __init__(self, net):
+        super().__init__()
+        self.net = net
+
+    def forward(self, x):
+        return self.net.dec(self.net.dec_in(x))
+
+
 class BtfTask:
     """What algorithm1.py's Runner needs of a model and its data."""
     spec_keys = ("data", "latent", "epochs", "batch", "lr", "width", "pairs", "encoder_pairs", "val_pairs", "shapley_pairs",
@@ -267,6 +279,39 @@ class BtfTask:
         im.save(path + ".tmp.png")
         os.replace(path + ".tmp.png", path)
         return hs
+
+    def export_model(self, net, out):
+        """A neural BTF as knitrender reads it (src/neural/neural_btf.h): decoder.onnx (a
+        QueryDecoder), latents.npy (a code per texel, row-major from the tile's top row),
+        btf.json (the tile, the texels, the transform) and check.json (queries and the values
+        PyTorch gives them, for the C++ side's test)."""
+        d = self.data
+        os.makedirs(out, exist_ok=True)
+        net.eval()
+        path = os.path.join(out, "decoder.onnx")
+        torch.onnx.export(QueryDecoder(net), torch.zeros(2, net.latent + 4), path + ".tmp", opset_version=13,
+                          input_names=["query"], output_names=["log_rgb"],
+                          dynamic_axes={"query": {0: "batch"}, "log_rgb": {0: "batch"}}, do_constant_folding=True)
+        os.replace(path + ".tmp", path)
+        z = self.val_codes(net)
+        fabricae.save_npy(os.path.join(out, "latents.npy"), z.numpy().astype(np.float32))
+        desc = {"format": "knit-neural-btf-1", "latent": net.latent, "texels": [d.nx, d.ny],
+                "texel_mm": d.desc.get("texel_mm"), "tile_stitches": d.desc.get("tile_stitches"),
+                "value": "expm1 of the decoder's output: L_o / E as the capture stores it",
+                "query": "latent code, light x, light y, view x, view y (unit directions toward the light and the viewer)",
+                "capture": {k: d.desc.get(k) for k in ("scene", "pattern", "spp", "direction_set", "spec_hash")}}
+        fabricae.save_json(os.path.join(out, "btf.json"), desc)
+        rng = np.random.default_rng([self.a.seed, 6 << 20])
+        texels = rng.integers(0, d.T, size=32)
+        dirs = rng.normal(size=(32, 2, 3))
+        dirs[:, :, 2] = np.abs(dirs[:, :, 2]) + 0.2
+        dirs /= np.linalg.norm(dirs, axis=2, keepdims=True)
+        x = torch.cat([z[texels], torch.from_numpy(dirs[:, :, :2].reshape(32, 4).astype(np.float32))], 1)
+        with torch.no_grad():
+            rgb = torch.expm1(QueryDecoder(net)(x)).clamp_min(0).numpy()
+        fabricae.save_json(os.path.join(out, "check.json"), [
+            {"texel": int(t), "light": dirs[i, 0].tolist(), "view": dirs[i, 1].tolist(), "rgb": rgb[i].tolist()}
+            for i, t in enumerate(texels)])
 
     def extra_report(self, rows, full_rec, full_net):
         """Compression against the raw BTF and against PCA of the log ABRDF matrix (texels x
