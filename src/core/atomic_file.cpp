@@ -1,5 +1,7 @@
 #include "atomic_file.h"
 
+#include "core/hash.h"
+
 #include <signal.h>
 #include <sys/stat.h>
 #include <time.h>
@@ -40,8 +42,7 @@ std::string temporaryPrefix(const fs::path& target) {
   const std::string stem = target.stem().string(), ext = target.extension().string();
   const size_t fixed = 1 + 4 + kMaxPidDigits + ext.size();
   if (fixed + stem.size() <= kMaxNameBytes) return "." + stem + ".tmp";
-  uint64_t h = 1469598103934665603ull;  // FNV-1a of the file name
-  for (unsigned char c : target.filename().string()) h = (h ^ c) * 1099511628211ull;
+  const uint64_t h = fnv1a(target.filename().string());
   char hash[18];
   std::snprintf(hash, sizeof hash, "~%016llx", (unsigned long long)h);
   const size_t room = kMaxNameBytes > fixed + 17 ? kMaxNameBytes - fixed - 17 : 0;

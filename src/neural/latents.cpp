@@ -9,6 +9,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/npy.h"
 
 namespace knit {
 namespace {
@@ -94,20 +95,10 @@ LatentMatrix readLatents(const std::filesystem::path& file) {
 }
 
 void writeNpy(const std::filesystem::path& file, const LatentMatrix& m) {
-  std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + std::to_string(m.rows) + ", " +
-                       std::to_string(m.cols) + "), }";
-  // Pad with spaces so that magic + length + header + '\n' is a multiple of 64 bytes.
-  while ((10 + header.size() + 1) % 64) header += ' ';
-  header += '\n';
   AtomicFile out(file);
   {
     std::ofstream os(out.tempPath(), std::ios::binary);
-    os.write("\x93NUMPY\x01\x00", 8);
-    const uint16_t len = uint16_t(header.size());
-    const char lenBytes[2] = {char(len & 0xff), char(len >> 8)};
-    os.write(lenBytes, 2);
-    os << header;
-    os.write(reinterpret_cast<const char*>(m.values.data()), std::streamsize(m.values.size() * sizeof(float)));
+    writeNpyFloat32(os, {m.rows, m.cols}, m.values.data());
     if (!os) throw std::runtime_error(file.string() + ": write failed");
   }
   out.commit();

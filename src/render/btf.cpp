@@ -10,6 +10,8 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/hash.h"
+#include "core/npy.h"
 #include "core/json_object.h"
 #include "core/text_file.h"
 #include "render/image_io.h"
@@ -19,14 +21,6 @@ namespace fs = std::filesystem;
 using json = nlohmann::json;
 
 namespace {
-uint64_t fnv1a(const std::string& s, uint64_t h = 1469598103934665603ull) {
-  for (unsigned char c : s) {
-    h ^= c;
-    h *= 1099511628211ull;
-  }
-  return h;
-}
-
 Eigen::Vector3d fromAngles(double thetaDeg, double phiDeg) {
   const double t = thetaDeg * M_PI / 180, p = phiDeg * M_PI / 180;
   return Eigen::Vector3d(std::sin(t) * std::cos(p), std::sin(t) * std::sin(p), std::cos(t));
@@ -277,7 +271,7 @@ Btf captureBtf(const BtfSpec& spec, const BtfLayout& L, const Scene& scene, cons
   }
   int rendered = 0;
   // The fraction is of the views this run renders, so that the ETA is right for a resumed run.
-  const int todo = btf.views - st.viewsResumed;
+  const int toRender = btf.views - st.viewsResumed;
   const std::string stage = st.viewsResumed ? "btf (" + std::to_string(st.viewsResumed) + " views resumed)" : "btf";
   const auto t0 = std::chrono::steady_clock::now();
   for (int v = 0; v < btf.views; ++v) {
@@ -286,7 +280,7 @@ Btf captureBtf(const BtfSpec& spec, const BtfLayout& L, const Scene& scene, cons
     ro.threads = opt.threads;
     if (opt.progress)
       ro.progress = [&](const std::string&, double f) {
-        return opt.progress(stage, (rendered + f) / todo);
+        return opt.progress(stage, (rendered + f) / toRender);
       };
     RenderStats rs;
     std::vector<Rgb> variance;
@@ -302,7 +296,7 @@ Btf captureBtf(const BtfSpec& spec, const BtfLayout& L, const Scene& scene, cons
     st.nonFinite += rs.nonFinite;
     if (!opt.partsDir.empty()) writePart(partFile(opt.partsDir, v), spec.hash, v, btf);
     ++rendered;
-    if (opt.progress && !opt.progress(stage, double(rendered) / todo)) throw Cancelled{};
+    if (opt.progress && !opt.progress(stage, double(rendered) / toRender)) throw Cancelled{};
   }
   st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (stats) *stats = st;
@@ -310,18 +304,9 @@ Btf captureBtf(const BtfSpec& spec, const BtfLayout& L, const Scene& scene, cons
 }
 
 void writeBtfNpy(const fs::path& file, const Btf& btf, bool variance) {
-  std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + std::to_string(btf.views) + ", " +
-                       std::to_string(btf.lights) + ", " + std::to_string(btf.ny) + ", " + std::to_string(btf.nx) + ", 3), }";
-  while ((10 + header.size() + 1) % 64) header += ' ';
-  header += '\n';
   std::ofstream os(file, std::ios::binary);
-  os.write("\x93NUMPY\x01\x00", 8);
-  const uint16_t len = uint16_t(header.size());
-  const char lenBytes[2] = {char(len & 0xff), char(len >> 8)};
-  os.write(lenBytes, 2);
-  os << header;
-  const std::vector<float>& a = variance ? btf.variance : btf.values;
-  os.write(reinterpret_cast<const char*>(a.data()), std::streamsize(a.size() * sizeof(float)));
+  writeNpyFloat32(os, {size_t(btf.views), size_t(btf.lights), size_t(btf.ny), size_t(btf.nx), 3},
+                  (variance ? btf.variance : btf.values).data());
   if (!os.flush()) throw std::runtime_error(file.string() + ": write failed");
 }
 

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/hash.h"
 #include "core/json_object.h"
 #include "core/text_file.h"
 #include "stitch/pattern_io.h"
@@ -171,12 +172,6 @@ LightSpec readLight(Obj o) {
     l.color = o.rgb("radiance", l.color, kLarge);
   }
   return l;
-}
-
-uint64_t fnv1a(const std::string& s) {
-  uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : s) { h ^= c; h *= 1099511628211ull; }
-  return h;
 }
 
 }  // namespace
