@@ -28,3 +28,7 @@ target_link_libraries(chart_csv PRIVATE knit_evaluation CLI11::CLI11)
 # The build's memory estimate against what it used (bench/budget-estimate.sh).
 add_executable(budget_estimate budget_estimate.cpp)
 target_link_libraries(budget_estimate PRIVATE knit_render)
+
+# The BTF surface against the volume at several distances (bench/btf-lod.sh).
+add_executable(btf_lod btf_lod.cpp)
+target_link_libraries(btf_lod PRIVATE knit_render knit_neural knit_evaluation CLI11::CLI11)

@@ -139,6 +139,17 @@ check knitrender silent 2 "" "echo '{\"scene\": \"scene.json\", \"spp\": 0}' > b
 check knitrender silent 2 "" "echo '{\"scene\": \"scene.json\", \"directions\": {\"fibonacci\": 3, \"max_theta_deg\": 90}}' > b.json ;; \$B/knitrender --btf b.json -q"
 check knitrender unbounded 2 "" "echo '{\"scene\": \"scene.json\", \"texels\": 512, \"spp\": 1}' > b.json ;; \$B/knitrender --btf b.json -q"
 check knitrender silent 0 "b\\.npy|b\\.npy\\.json|b\\.png" "echo '{\"scene\": \"scene.json\", \"directions\": {\"fibonacci\": 2}, \"texels\": 4, \"spp\": 1}' > b.json ;; \$B/knitrender --btf b.json -q"
+# Neural BTF surfaces (a knit_patch's btf key, btf_surface objects): a model folder that is
+# not one, a tile of another material, an unknown level of detail, a decoder that is not ONNX.
+M="$ROOT/models/btf/stockinette_smooth"
+edit() { echo "python3 -c \"import json; s = json.load(open('scene.json')); $1; json.dump(s, open('scene.json', 'w'))\""; }
+check knitrender silent 2 "" "$(edit "s['objects'][0]['btf'] = {'model': 'nowhere'}") ;; \$B/knitrender scene.json -q"
+check knitrender silent 2 "" "$(edit "s['objects'][0]['btf'] = {'model': '$M', 'lod': 'far'}") ;; \$B/knitrender scene.json -q"
+check knitrender silent 2 "" "$(edit "s['objects'][0]['stitch_width_mm'] = 4.0; s['objects'][0]['btf'] = {'model': '$M', 'lod': 'surface'}") ;; \$B/knitrender scene.json -q"
+check knitrender crash 2 "" "mkdir m && cp $M/btf.json $M/latents.npy m/ && echo junk > m/decoder.onnx && $(edit "s['objects'].append({'type': 'btf_surface', 'model': 'm'})") ;; \$B/knitrender scene.json -q"
+check knitrender silent 2 "" "$(edit "s['objects'].append({'type': 'btf_surface', 'model': '$M', 'stitches': [0, 3]})") ;; \$B/knitrender scene.json -q"
+check knitrender silent 2 "" "$(edit "s['objects'].append({'type': 'btf_surface', 'model': '$M'})") ;; \$B/knitrender scene.json -q --curves"
+check knitrender silent 0 "o\\.exr|o\\.png" "$(edit "s['objects'].append({'type': 'btf_surface', 'model': '$M', 'position_mm': [30, 0], 'stitches': [4, 4]})") ;; \$B/knitrender scene.json -q -o o.exr"
 check knityarn unbounded 2 "" "\$B/knityarn generate /dev/zero -o o.bcc"
 check knityarn unbounded 2 "" "mkfifo f.json ;; \$B/knityarn generate f.json -o o.bcc"
 check knityarn unbounded 2 "" "\$B/knityarn generate yarn.json --length 1e6 -o o.bcc"

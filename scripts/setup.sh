@@ -20,7 +20,7 @@ PKGS=(
   slurm-wlm munge          # knitfarm's Slurm backend and its single-node test cluster
   fonts-dejavu-core        # labels of knitfarm's contact sheets
   python3-onnx             # the test suite's ONNX decoders (tests/latent/make_decoders.py)
-  python3-torch python3-torchvision python3-pil   # training/yarn (CPU; /usr/bin/python3 only)
+  python3-torch python3-torchvision python3-pil libopenblas0-pthread   # training/yarn (CPU; /usr/bin/python3 only)
   unzip                    # scripts/install-onnxruntime.sh
   clang-14 libclang-rt-14-dev llvm-14   # scripts/fuzz.sh: libFuzzer, the sanitizers' runtimes, llvm-symbolizer
 )

@@ -21,6 +21,9 @@ target_link_libraries(render_test PRIVATE knit_render)
 
 knit_test(btf_test btf_test.cpp)
 target_link_libraries(btf_test PRIVATE knit_render)
+knit_test(btf_surface_test btf_surface_test.cpp)
+target_link_libraries(btf_surface_test PRIVATE knit_render knit_neural)
+target_compile_definitions(btf_surface_test PRIVATE SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
 
 knit_test(curves_test curves_test.cpp)
 target_link_libraries(curves_test PRIVATE knit_render)

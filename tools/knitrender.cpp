@@ -19,7 +19,10 @@
 #include "core/error.h"
 #include "core/output_paths.h"
 #include "progress_bar.h"
+#include "core/budget.h"
+#include "neural/neural_btf.h"
 #include "render/btf.h"
+#include "render/btf_surface.h"
 #include "render/image_io.h"
 #include "render/integrator.h"
 #include "render/mitsuba_export.h"
@@ -174,10 +177,43 @@ int main(int argc, char** argv) {
       throw InputError(scenePath, "--curves", "explicit curves have no voxel grids to save or export; drop --save-vdb and --export-mitsuba");
     if (!mitsubaDir.empty())
       if (const std::string why = mitsubaExportRefusal(scene); !why.empty()) throw InputError(scenePath, "--export-mitsuba", why);
+    // A patch with a neural BTF is drawn as its surface or as a volume by its level of detail
+    // (render/btf_surface.h).
+    // btf_surface objects are drawn beside it. Each model's decoder runs on one ONNX Runtime
+    // thread per render thread.
+    std::shared_ptr<const NeuralBtf> btfModel;
+    std::optional<LevelOfDetail> lod;
+    std::vector<BtfSurface> surfaceList;
+    surfaceList.reserve(scene.surfaces.size() + 1);
+    for (const BtfSurfaceSpec& b : scene.surfaces) {
+      if (curvesFlag || !mitsubaDir.empty())
+        throw InputError(scenePath, b.pointer, "--curves and --export-mitsuba draw the fiber object alone; drop the btf_surface or the option");
+      surfaceList.push_back(btfSurfaceFor(b, std::make_shared<const NeuralBtf>(b.model, 1)));
+    }
+    bool surface = false;  // the knit patch is drawn as its BTF surface
+    if (!scene.object.btf.model.empty()) {
+      btfModel = std::make_shared<const NeuralBtf>(scene.object.btf.model, 1);
+      lod = chooseLevelOfDetail(scene, btfModel->texelX(), btfModel->texelY());
+      if (lod->surface) {
+        if (curvesFlag || !vdbPath.empty() || !mitsubaDir.empty())
+          throw InputError(scenePath, scene.object.pointer + "/btf/lod",
+                           "the patch is drawn as its BTF surface, which has no fibers or voxels for --curves, --save-vdb or "
+                           "--export-mitsuba; set \"lod\": \"volume\"");
+        surfaceList.push_back(btfSurfaceFor(scene, btfModel));
+        surface = true;
+      }
+    }
+    std::vector<const BtfSurface*> surfaces;
+    for (const BtfSurface& b : surfaceList) surfaces.push_back(&b);
     // The film, the fibers and the medium are estimated against the memory budget before any
-    // of them is built; "auto" voxels are coarsened to fit.
-    for (const auto& note : fitMemoryBudget(scene, curvesFlag, !varPath.empty()))
-      std::fprintf(stderr, "knitrender: warning: %s\n", note.c_str());
+    // of them is built; "auto" voxels are coarsened to fit. A BTF surface holds the film alone.
+    if (surface) {
+      const double pixels = double(scene.camera.width) * scene.camera.height;
+      checkMemory(scenePath, "/camera/resolution", pixels * (12.0 * (varPath.empty() ? 1 : 2) + 20.0), "the film");
+    } else {
+      for (const auto& note : fitMemoryBudget(scene, curvesFlag, !varPath.empty()))
+        std::fprintf(stderr, "knitrender: warning: %s\n", note.c_str());
+    }
     // Every output can be created where it is to go (its folder exists and takes new files,
     // the name fits, no link loops), so that a long render is never lost to its path.
     for (const auto& o : std::vector<RolePath>{{"-o", outPath}, {"--png", pngPath}, {"--variance", varPath}, {"--save-vdb", vdbPath}})
@@ -191,7 +227,7 @@ int main(int argc, char** argv) {
     std::optional<FiberCurves> curves;
     if (curvesFlag)
       curves.emplace(buildFiberCurves(scene, progress, &ps));
-    else
+    else if (!surface)
       volume.emplace(buildFiberVolume(scene, progress, &ps));
     double buildSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     bar.finish();
@@ -214,7 +250,9 @@ int main(int argc, char** argv) {
     RenderStats rs;
     Film varianceFilm;
     if (!varPath.empty()) ro.variance = &varianceFilm;
-    Film film = curves ? renderCurves(scene, *curves, ro, &rs) : renderScene(scene, *volume, ro, &rs);
+    Film film = surface ? renderSurfaces(scene, surfaces, ro, &rs)
+                : curves  ? renderCurves(scene, *curves, ro, &rs)
+                          : renderScene(scene, *volume, ro, &rs, surfaces);
     bar.finish();
 
     char hash[17];
@@ -225,10 +263,11 @@ int main(int argc, char** argv) {
         {"knit:spp", std::to_string(scene.integrator.spp)},
         {"knit:seed", std::to_string(scene.integrator.seed)},
         {"knit:render_time_s", std::to_string(rs.seconds)},
-        {"knit:voxel_size_mm", curves ? std::string("curves") : std::to_string(ps.voxelSizeMm)},
+        {"knit:voxel_size_mm", curves ? std::string("curves") : surface ? std::string("BTF surface") : std::to_string(ps.voxelSizeMm)},
         {"Software", "knitrender"},
     };
     // Write everything to temporaries first, then rename, so no half file is ever visible.
+    if (lod) meta["knit:lod"] = describeLevelOfDetail(*lod);
     AtomicFile exr(outPath), png(pngPath);
     exr.write([&](const fs::path& temp) { writeExr(temp, film, meta); });
     // The PNG carries what identifies the image but not the time, so equal renders give equal bytes.
@@ -254,7 +293,14 @@ int main(int argc, char** argv) {
     if (vdb) vdb->commit();
     if (mitsuba) mitsuba->commit();
 
-    if (!quiet && curves) {
+    if (!quiet && lod) std::fprintf(stderr, "%s: %s\n", scenePath.c_str(), describeLevelOfDetail(*lod).c_str());
+    if (!quiet && surface) {
+      std::fprintf(stderr, "%s: %dx%d stitches (%s) as the BTF surface of %s (%d latent dimensions, %dx%d texels), render %.2f s "
+                   "(%.2f Msamples/s)\nwrote %s and %s\n",
+                   scenePath.c_str(), scene.object.cols, scene.object.rows, scene.object.patternName.c_str(),
+                   scene.object.btf.model.string().c_str(), btfModel->latent(), btfModel->nx(), btfModel->ny(), rs.seconds,
+                   rs.paths / rs.seconds * 1e-6, outPath.c_str(), pngPath.c_str());
+    } else if (!quiet && curves) {
       std::fprintf(stderr,
                    "%s: %dx%d stitches (%s), %zu fibers (%zu flyaways) as %zu curve segments (%.1f MiB), build %.2f s, "
                    "render %.2f s (%.2f Msamples/s)\nwrote %s and %s\n",

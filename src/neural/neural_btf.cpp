@@ -27,6 +27,10 @@ NeuralBtf::NeuralBtf(const std::filesystem::path& dir, int threads) {
     throw InputError(name, "/texel_mm", "expected [x, y], two positive sizes in mm");
   nx_ = int(jsonInteger(t[0], name, "/texels/0", 1, 1 << 16));
   ny_ = int(jsonInteger(t[1], name, "/texels/1", 1, 1 << 16));
+  const nlohmann::json& ts = j.contains("tile_stitches") ? j["tile_stitches"] : nlohmann::json();
+  if (!ts.is_array() || ts.size() != 2) throw InputError(name, "/tile_stitches", "expected [columns, rows] of the tile");
+  tileCols_ = int(jsonInteger(ts[0], name, "/tile_stitches/0", 1, 1 << 16));
+  tileRows_ = int(jsonInteger(ts[1], name, "/tile_stitches/1", 1, 1 << 16));
   texelX_ = mm[0].get<double>();
   texelY_ = mm[1].get<double>();
   decoder_ = std::make_unique<OnnxModel>(dir / "decoder.onnx", threads);

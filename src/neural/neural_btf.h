@@ -28,6 +28,8 @@ class NeuralBtf {
   int ny() const { return ny_; }
   double texelX() const { return texelX_; }  ///< mm
   double texelY() const { return texelY_; }
+  int tileCols() const { return tileCols_; }  ///< stitches across and up the tile (one pattern repeat)
+  int tileRows() const { return tileRows_; }
 
   struct Query {
     int texel = 0;                ///< row * nx + column, row 0 at the tile's top
@@ -40,7 +42,7 @@ class NeuralBtf {
  private:
   std::unique_ptr<OnnxModel> decoder_;
   std::vector<float> codes_;  ///< texels x latent
-  int latent_ = 0, nx_ = 0, ny_ = 0;
+  int latent_ = 0, nx_ = 0, ny_ = 0, tileCols_ = 1, tileRows_ = 1;
   double texelX_ = 0, texelY_ = 0;
 };
 

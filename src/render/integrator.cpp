@@ -272,6 +272,26 @@ struct Context {
   int maxDepth, rrDepth;
   const FiberCurves* curves = nullptr;  // set: fibers are explicit curves, not the medium
   RoughSpecular fiberBrdf{0.25f};
+  std::vector<const BtfSurface*> surfaces;  // patches drawn as BTF surfaces
+};
+
+/// The BTF queries of a batch of samples, per surface: each with the weight its value is
+/// multiplied by and the sample it adds to.
+struct SurfaceBatch {
+  struct Queue {
+    std::vector<BtfQuery> queries;
+    std::vector<Rgb> weights;
+    std::vector<uint32_t> samples;
+  };
+  std::vector<Queue> queues;  // one per surface of the context
+  void clear(size_t surfaces) {
+    queues.resize(surfaces);
+    for (Queue& q : queues) {
+      q.queries.clear();
+      q.weights.clear();
+      q.samples.clear();
+    }
+  }
 };
 
 constexpr float kFiberOffset = 1e-4f;  // mm off a fiber surface for the next ray (fibers are ~0.01 mm)
@@ -280,6 +300,20 @@ float intersectGround(const Context& C, const Ray& r) {
   if (!C.ground || r.d.z() == 0) return kInf;
   float t = (C.groundZ - r.o.z()) / r.d.z();
   return t > 1e-4f ? t : kInf;
+}
+
+/// The ray's crossing of a BTF surface's rectangle, if any, and which surface it is.
+float intersectSurface(const Context& C, const Ray& r, const BtfSurface** hit = nullptr) {
+  if (C.surfaces.empty() || r.d.z() == 0) return kInf;
+  const float t = -r.o.z() / r.d.z();
+  if (!(t > 1e-4f)) return kInf;
+  const Vec3 p = r.at(t);
+  for (const BtfSurface* s : C.surfaces)
+    if (p.x() >= s->lo.x() && p.x() <= s->hi.x() && p.y() >= s->lo.y() && p.y() <= s->hi.y()) {
+      if (hit) *hit = s;
+      return t;
+    }
+  return kInf;
 }
 
 /// Scattering at a vertex: the phase function of the medium or the ground's Lambertian BRDF
@@ -321,9 +355,9 @@ Rgb nextEvent(const Context& C, FiberVolume::Sampler* vol, const Vertex& v, Rng&
   const Vec3 offset = v.surface ? Vec3(v.n * 1e-3f) : v.fiberSurface ? Vec3(v.n * kFiberOffset) : Vec3::Zero();
   auto shadow = [&](const Vec3& wl, float dist) -> float {
     Ray r{v.x + offset, wl};
-    if (intersectGround(C, r) < dist) return 0.f;
+    if (intersectGround(C, r) < dist || intersectSurface(C, r) < dist) return 0.f;
     if (C.curves) return C.curves->occluded(r.o, r.d, 0.f, dist) ? 0.f : 1.f;
-    return C.medium.transmittance(*vol, r, dist, rng);
+    return vol ? C.medium.transmittance(*vol, r, dist, rng) : 1.f;
   };
   for (size_t i = 0; i < C.scene.lights.size(); ++i) {
     const LightSpec& l = C.scene.lights[i];
@@ -350,7 +384,37 @@ Rgb nextEvent(const Context& C, FiberVolume::Sampler* vol, const Vertex& v, Rng&
   return L;
 }
 
-Rgb tracePath(const Context& C, FiberVolume::Sampler* vol, Ray ray, Rng& rng, uint64_t& events, Rgb* perSun = nullptr) {
+/// A path that meets the BTF surface from above at x ends there: the light each light sends
+/// to x (suns and spheres sampled toward them, the environment uniformly over the upper
+/// hemisphere) times the BTF value, queued in `batch` for `sample` (render/btf_surface.h).
+void queueSurface(const Context& C, const BtfSurface& surface, const Vec3& x, const Vec3& wo, const Rgb& beta, Rng& rng,
+                  SurfaceBatch& batch, uint32_t sample) {
+  const int texel = surface.texelAt(x.x(), x.y());
+  SurfaceBatch::Queue& q = batch.queues[std::find(C.surfaces.begin(), C.surfaces.end(), &surface) - C.surfaces.begin()];
+  auto queue = [&](const Vec3& wl, const Rgb& w) {
+    if (wl.z() <= 0) return;
+    q.queries.push_back({texel, wl, wo});
+    q.weights.push_back(w);
+    q.samples.push_back(sample);
+  };
+  for (const LightSpec& l : C.scene.lights) {
+    if (l.type == LightSpec::Type::Sun) {
+      queue(l.direction.cast<float>(), beta * l.color);
+    } else if (l.type == LightSpec::Type::Environment) {
+      Vec3 wl = uniformSphere(rng);
+      wl.z() = std::abs(wl.z());  // uniform on the upper hemisphere: pdf 1 / (2 pi)
+      queue(wl, beta * l.color * float(2 * M_PI));
+    }
+  }
+  for (const SphereLight& s : C.spheres) {
+    Vec3 wl;
+    float dist, pl = s.sample(x, rng, wl, dist);
+    queue(wl, beta * s.L / pl);
+  }
+}
+
+Rgb tracePath(const Context& C, FiberVolume::Sampler* vol, Ray ray, Rng& rng, uint64_t& events, Rgb* perSun = nullptr,
+              SurfaceBatch* batch = nullptr, uint32_t sample = 0) {
   Rgb L = Rgb::Zero(), beta = Rgb::Ones();
   bool fromCamera = true;
   float prevPdf = 0;
@@ -362,7 +426,9 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler* vol, Ray ray, Rng& rng, ui
       float t;
       if (s.intersect(ray, t) && t < tLight) { tLight = t; hitLight = &s; }
     }
-    float tLimit = std::min(tGround, tLight), tHit;
+    const BtfSurface* surface = nullptr;
+    const float tSurface = intersectSurface(C, ray, &surface);
+    float tLimit = std::min({tGround, tLight, tSurface}), tHit;
     Vertex v;
     v.wi = -ray.d;
     FiberCurves::Hit fiber;
@@ -373,7 +439,7 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler* vol, Ray ray, Rng& rng, ui
       v.n = fiber.normal;
       v.fdir = fiber.tangent;
       beta *= fiber.hasAlbedo ? Rgb(fiber.albedo.array()) : C.medium.albedo;
-    } else if (!C.curves && C.medium.sampleCollision(*vol, ray, tLimit, rng, tHit, v.fdir)) {
+    } else if (vol && C.medium.sampleCollision(*vol, ray, tLimit, rng, tHit, v.fdir)) {
       v.x = ray.at(tHit);
       v.surface = false;
       Eigen::Matrix3f T;
@@ -381,6 +447,13 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler* vol, Ray ray, Rng& rng, ui
         v.sggx = vol->directionTensor(v.x, T) ? C.medium.phase.sggxMixed(T) : Sggx::fiber(v.fdir, C.medium.phase.g);
       Vec3 voxelAlbedo;
       beta *= vol->albedo(v.x, voxelAlbedo) ? Rgb(voxelAlbedo.array()) : C.medium.albedo;
+    } else if (tSurface < tLight && tSurface < tGround) {
+      // The BTF surface: lit from above; its underside is black.
+      if (ray.d.z() < 0 && batch && ++depth <= C.maxDepth) {
+        ++events;
+        queueSurface(C, *surface, ray.at(tSurface), -ray.d, beta, rng, *batch, sample);
+      }
+      break;
     } else if (tLight < tGround) {
       float w = fromCamera ? 1.f : powerHeuristic(prevPdf, hitLight->pdf(ray.o));
       L += beta * w * hitLight->L;
@@ -456,9 +529,14 @@ void runWorkers(const RenderOptions& opt, const std::function<void()>& worker, c
   const int nThreads = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
   std::vector<std::thread> pool = startThreads(nThreads, [&](int) { worker(); });
   if (pool.empty()) worker();
-  while (done < total && !stop) {
-    if (opt.progress && !opt.progress("render", double(done) / total)) stop = true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(pollMs));
+  // Progress every pollMs; the end is noticed within a millisecond, so a short render is
+  // not held to the poll's period.
+  for (auto last = std::chrono::steady_clock::now() - std::chrono::milliseconds(pollMs); done < total && !stop;) {
+    if (std::chrono::steady_clock::now() - last >= std::chrono::milliseconds(pollMs)) {
+      if (opt.progress && !opt.progress("render", double(done) / total)) stop = true;
+      last = std::chrono::steady_clock::now();
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   for (auto& t : pool) t.join();
   if (stop) throw Cancelled{};
@@ -506,8 +584,55 @@ Film renderWith(const Scene& scene, const Context& C, const FiberVolume* volume,
     std::optional<FiberVolume::Sampler> vol;
     if (volume) vol.emplace(*volume);
     uint64_t localEvents = 0;
+    SurfaceBatch batch;
+    std::vector<Rgb> samples, values;
     for (int tile; !stop && (tile = nextTile++) < tiles;) {
       int x0 = (tile % tilesX) * kTile, y0 = (tile / tilesX) * kTile;
+      if (!C.surfaces.empty()) {
+        // The tile's samples are traced first and the BTF queries they reach decoded in
+        // batches of whole pixels (about kBatch queries), then each pixel's mean is formed as
+        // below. A tile's batches are the same for any thread count.
+        constexpr int kBatch = 16384;
+        const int group = std::max(1, kBatch / spp);
+        std::vector<std::pair<int, int>> pixels;
+        for (int y = y0; y < std::min(y0 + kTile, H); ++y)
+          for (int x = x0; x < std::min(x0 + kTile, W); ++x) pixels.push_back({x, y});
+        for (size_t g0 = 0; g0 < pixels.size() && !stop; g0 += group) {
+          const size_t n = std::min(pixels.size() - g0, size_t(group));
+          samples.assign(n * spp, Rgb::Zero());
+          batch.clear(C.surfaces.size());
+          for (size_t i = 0; i < n; ++i) {
+            const auto [x, y] = pixels[g0 + i];
+            Rng rng(scene.integrator.seed, uint64_t(y) * W + x);
+            for (int s = 0; s < spp; ++s) {
+              Ray r = C.camera.generate(x + rng.uniformF(), y + rng.uniformF());
+              samples[i * spp + s] = tracePath(C, vol ? &*vol : nullptr, r, rng, localEvents, nullptr, &batch, uint32_t(i * spp + s));
+            }
+          }
+          for (size_t k = 0; k < C.surfaces.size(); ++k) {
+            const SurfaceBatch::Queue& q = batch.queues[k];
+            if (q.queries.empty()) continue;
+            C.surfaces[k]->evaluate(q.queries, values);
+            for (size_t i = 0; i < q.queries.size(); ++i) samples[q.samples[i]] += q.weights[i] * values[i];
+          }
+          for (size_t i = 0; i < n; ++i) {
+            const auto [x, y] = pixels[g0 + i];
+            Eigen::Array3d sum = Eigen::Array3d::Zero(), sum2 = Eigen::Array3d::Zero();
+            for (int s = 0; s < spp; ++s) {
+              const Rgb& L = samples[i * spp + s];
+              if (!L.allFinite()) continue;
+              sum += L.cast<double>();
+              sum2 += L.cast<double>().square();
+            }
+            const Eigen::Array3d mean = sum / spp;
+            film.at(x, y) = mean.cast<float>();
+            if (variance && spp > 1)
+              variance->at(x, y) = ((sum2 / spp - mean.square()).max(0.0) * (double(spp) / (spp - 1)) / spp).cast<float>();
+          }
+        }
+        ++doneTiles;
+        continue;
+      }
       for (int y = y0; y < std::min(y0 + kTile, H); ++y)
         for (int x = x0; x < std::min(x0 + kTile, W); ++x) {
           Rng rng(scene.integrator.seed, uint64_t(y) * W + x);
@@ -543,9 +668,35 @@ Film renderWith(const Scene& scene, const Context& C, const FiberVolume* volume,
 
 }  // namespace
 
-Film renderScene(const Scene& scene, const FiberVolume& volume, const RenderOptions& opt, RenderStats* stats) {
+Film renderScene(const Scene& scene, const FiberVolume& volume, const RenderOptions& opt, RenderStats* stats,
+                 const std::vector<const BtfSurface*>& surfaces) {
   const MajorantGrid grid = volume.majorants(opt.blockVoxels);
-  return renderWith(scene, makeContext(scene, grid), &volume, opt, stats);
+  Context C = makeContext(scene, grid);
+  for (const BtfSurface* s : surfaces) {
+    if (!s || !s->evaluate) throw std::invalid_argument("renderScene: a surface has no BTF");
+    C.surfaces.push_back(s);
+  }
+  return renderWith(scene, C, &volume, opt, stats);
+}
+
+int BtfSurface::texelAt(double x, double y) const {
+  const double u = x - tileOrigin.x(), v = y - tileOrigin.y();
+  const double w = nx * texelX, h = ny * texelY;
+  const int col = std::clamp(int(std::floor((u - w * std::floor(u / w)) / texelX)), 0, nx - 1);
+  const int rowUp = std::clamp(int(std::floor((v - h * std::floor(v / h)) / texelY)), 0, ny - 1);
+  return (ny - 1 - rowUp) * nx + col;
+}
+
+Film renderSurfaces(const Scene& scene, const std::vector<const BtfSurface*>& surfaces, const RenderOptions& opt,
+                    RenderStats* stats) {
+  MajorantGrid none;
+  none.origin.setZero();
+  Context C = makeContext(scene, none);
+  for (const BtfSurface* s : surfaces) {
+    if (!s || !s->evaluate) throw std::invalid_argument("renderSurfaces: a surface has no BTF");
+    C.surfaces.push_back(s);
+  }
+  return renderWith(scene, C, nullptr, opt, stats);
 }
 
 Film renderCurves(const Scene& scene, const FiberCurves& curves, const RenderOptions& opt, RenderStats* stats) {

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <functional>
 #include <vector>
 
 #include "core/progress.h"
@@ -67,10 +68,42 @@ struct BtfView {
 std::vector<Rgb> renderBtfView(const Scene& scene, const FiberVolume& volume, const BtfView& view, const RenderOptions& options,
                                std::vector<Rgb>* variance = nullptr, RenderStats* stats = nullptr);
 
-/// Renders the scene's medium. The image depends only on the scene, the seed and spp, never
-/// on the thread count. Throws knit::Cancelled if the progress callback returns false.
+/// A query of a BTF surface: the texel hit (row-major from the tile's top row) and the unit
+/// directions toward the light and the viewer.
+struct BtfQuery {
+  int texel = 0;
+  Eigen::Vector3f light, view;
+};
+
+/// A knit patch drawn as a surface instead of a volume (render/btf_surface.h): the rectangle
+/// [lo, hi] of the reference plane z = 0, facing +z, covered by the tiles of a BTF whose texel
+/// (0, 0) lies at the top left of the tile with lower left corner `tileOrigin`. `evaluate`
+/// gives the BTF value L_o / E (cosine included, docs/btf-format.md) of each query, many at
+/// once, and may be called from several threads. The BTF holds the material's self-shadowing,
+/// masking and interreflection, so a path that meets the surface ends there: its radiance is
+/// the BTF times the light arriving from each light (next-event estimation alone). The surface
+/// is opaque to every other ray and shadow ray; its underside is black.
+struct BtfSurface {
+  Eigen::Vector2d lo{0, 0}, hi{0, 0};
+  Eigen::Vector2d tileOrigin{0, 0};
+  int nx = 1, ny = 1;
+  double texelX = 1, texelY = 1;  ///< mm
+  std::function<void(const std::vector<BtfQuery>&, std::vector<Rgb>&)> evaluate;
+  /// The texel under the point (x, y) of the plane, the tiles repeated in both directions.
+  int texelAt(double x, double y) const;
+};
+
+/// Renders the scene with BTF surfaces (and the scene's ground and lights) and no medium: its
+/// knit patch drawn as its surface, or the scene's btf_surface objects. The surfaces' queries
+/// are decoded in batches of a pixel tile's samples.
+Film renderSurfaces(const Scene& scene, const std::vector<const BtfSurface*>& surfaces, const RenderOptions& options,
+                    RenderStats* stats = nullptr);
+
+/// Renders the scene's medium, with the BTF surfaces beside it. The image depends only on the
+/// scene, the seed and spp, never on the thread count. Throws knit::Cancelled if the progress
+/// callback returns false.
 Film renderScene(const Scene& scene, const FiberVolume& volume, const RenderOptions& options,
-                 RenderStats* stats = nullptr);
+                 RenderStats* stats = nullptr, const std::vector<const BtfSurface*>& surfaces = {});
 
 /// Renders the scene with its fibers as explicit curves (fiber_curves.h) instead of the voxel
 /// medium: the reference representation. Fiber hits scatter by the rough specular reflector

@@ -1,5 +1,6 @@
 #include "render/scene.h"
 
+#include <cmath>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -99,6 +100,41 @@ void readStraightYarn(Obj o, Scene& sc) {
   readFiberCommon(o, sc);
 }
 
+/// The "model" key of a BTF: a folder with the files training/latent/neuralbtf.py exports.
+std::filesystem::path readBtfModel(Obj& o, Scene& sc) {
+  if (!o.has("model")) o.fail(o.path("model"), "expected the neural BTF's model folder (training/latent: model_k*/)");
+  std::filesystem::path m = o.str("model", "");
+  if (m.is_relative()) m = sc.file.parent_path() / m;
+  for (const char* f : {"btf.json", "decoder.onnx", "latents.npy"}) {
+    if (!std::filesystem::is_regular_file(m / f))
+      o.fail(o.path("model"), "expected a neural BTF folder with " + std::string(f) + ", '" + (m / f).string() + "' does not exist");
+    sc.files.push_back(m / f);
+  }
+  return m;
+}
+
+void readBtfSurface(Obj o, Scene& sc) {
+  o.str("type", "btf_surface");
+  BtfSurfaceSpec b;
+  b.pointer = o.path("").substr(0, o.path("").size() - 1);
+  b.model = readBtfModel(o, sc);
+  if (o.has("position_mm")) {
+    const json& v = o.raw("position_mm");
+    if (!v.is_array() || v.size() != 2 || !v[0].is_number() || !v[1].is_number() || !std::isfinite(v[0].get<double>()) ||
+        !std::isfinite(v[1].get<double>()))
+      o.fail(o.path("position_mm"), "expected [x, y], the lower left corner in mm");
+    b.originMm = Eigen::Vector2d(v[0].get<double>(), v[1].get<double>());
+  }
+  if (o.has("stitches")) {
+    const json& st = o.raw("stitches");
+    if (!st.is_array() || st.size() != 2 || !st[0].is_number_integer() || !st[1].is_number_integer())
+      o.fail(o.path("stitches"), "expected [columns, rows] as two integers");
+    b.cols = int(jsonInteger(st[0], sc.file.string(), o.path("stitches") + "/0", 1, 100000, "columns"));
+    b.rows = int(jsonInteger(st[1], sc.file.string(), o.path("stitches") + "/1", 1, 100000, "rows"));
+  }
+  sc.surfaces.push_back(b);
+}
+
 void readPatch(Obj o, Scene& sc) {
   FiberObject& p = sc.object;
   o.str("type", "knit_patch");
@@ -141,6 +177,15 @@ void readPatch(Obj o, Scene& sc) {
       stripe.albedo = so.rgb("albedo", stripe.albedo, 1.0);
       p.stripes.push_back(stripe);
     }
+  }
+  if (o.has("btf")) {
+    Obj bo(o.raw("btf"), o.path("btf"), sc.file.string());
+    p.btf.model = readBtfModel(bo, sc);
+    const std::string lod = bo.str("lod", "auto", {"auto", "volume", "surface"});
+    p.btf.mode = lod == "volume" ? FiberObject::BtfLod::Mode::Volume
+                 : lod == "surface" ? FiberObject::BtfLod::Mode::Surface
+                                    : FiberObject::BtfLod::Mode::Auto;
+    p.btf.switchTexels = bo.num("switch_texels", p.btf.switchTexels, 0, 1e6, true);
   }
   readFiberCommon(o, sc);
 }
@@ -248,17 +293,19 @@ Scene parseScene(const std::string& text, const std::filesystem::path& file) {
     std::string ptr = "/objects/" + std::to_string(i);
     const json& o = objs[i];
     if (!o.is_object() || !o.contains("type") || !o["type"].is_string())
-      throw InputError(fname, ptr + "/type", "expected an object with a type: knit_patch, straight_yarn or ground");
+      throw InputError(fname, ptr + "/type", "expected an object with a type: knit_patch, straight_yarn, btf_surface or ground");
     std::string type = o["type"].get<std::string>();
     if (type == "knit_patch" || type == "straight_yarn") {
       if (++fiberObjects > 1) throw InputError(fname, ptr, "expected a single knit_patch or straight_yarn per scene");
       if (type == "knit_patch") readPatch(Obj(o, ptr, fname), sc);
       else readStraightYarn(Obj(o, ptr, fname), sc);
+    } else if (type == "btf_surface") {
+      readBtfSurface(Obj(o, ptr, fname), sc);
     } else if (type == "ground") {
       if (++grounds > 1) throw InputError(fname, ptr, "expected at most one ground per scene");
       readGround(Obj(o, ptr, fname), sc);
     } else {
-      throw InputError(fname, ptr + "/type", "expected knit_patch, straight_yarn or ground, got '" + type + "'");
+      throw InputError(fname, ptr + "/type", "expected knit_patch, straight_yarn, btf_surface or ground, got '" + type + "'");
     }
   }
   if (fiberObjects == 0) top.fail("/objects", "expected one object of type knit_patch or straight_yarn");

@@ -78,12 +78,28 @@ struct FiberObject {
   double voxelSizeMm = 0;         ///< 0 = auto (from the camera's pixel footprint)
   double densityScale = 1;        ///< multiplies the physical extinction
 
+  /// knit_patch: the material's neural BTF as its far level of detail (render/btf_surface.h).
+  struct BtfLod {
+    std::filesystem::path model;  ///< the model folder (empty: none, the patch is always a volume)
+    enum class Mode { Auto, Volume, Surface } mode = Mode::Auto;
+    double switchTexels = 1;      ///< auto: the surface where a pixel covers at least this many BTF texels
+  } btf;
+
   Pattern pattern() const { return repeat.tiled(rows, cols); }
   /// The in-plane displacement of the hand-knit irregularity (identity when there is none).
   PatchWarp warp() const { return PatchWarp(irregularity, rows, cols, stitchWidthMm, stitchHeightMm); }
   LoopShape loopShape() const { return loopShapeFor(stitchWidthMm, stitchHeightMm, yarn.yarnRadius()); }
   /// Centre of the object (mm): the patch's middle, or the origin for a straight yarn.
   Eigen::Vector3d centre() const;
+};
+
+/// A btf_surface object: a patch of a knit material drawn as the textured surface of its neural
+/// BTF (render/btf_surface.h), on the plane z = 0 beside the scene's fiber object.
+struct BtfSurfaceSpec {
+  std::string pointer;          ///< its JSON pointer in the scene file, for errors
+  std::filesystem::path model;  ///< the model folder (training/latent: model_k*/)
+  Eigen::Vector2d originMm{0, 0};  ///< its lower left corner, where a tile starts
+  int cols = 12, rows = 12;     ///< size in stitches (of the BTF's tile)
 };
 
 struct GroundSpec {
@@ -100,6 +116,7 @@ struct Scene {
   FilmSpec film;
   IntegratorSpec integrator;
   FiberObject object;
+  std::vector<BtfSurfaceSpec> surfaces;
   GroundSpec ground;
   uint64_t hash = 0;   ///< FNV-1a hash of the scene file's canonical JSON
   std::vector<std::string> warnings;  ///< e.g. yarn parameters outside Table 5.B.1
