@@ -106,11 +106,9 @@ int main(int argc, char** argv) {
            "auto_build_s,auto_render_s,surface_s,speedup_vs_auto,volume_rel_rmse,auto_rel_rmse,auto_mean_rel,surface_rel_rmse,"
            "surface_mean_rel,reference_s\n";
     char vname[96];
-    std::snprintf(vname, sizeof vname, "volume, %.3f mm voxels (its noise)", voxelMm);
-    ChartSeries eVol{vname, {}, {}, true}, eAuto{"volume, auto voxels", {}, {}, true},
-        eSurf{"BTF surface", {}, {}, true};
-    ChartSeries tVol{std::string(vname).substr(0, std::string(vname).find(" (")), {}, {}, true},
-        tAuto{"volume, auto voxels", {}, {}, true}, tSurf{"BTF surface", {}, {}, true};
+    std::snprintf(vname, sizeof vname, "volume %.3f mm", voxelMm);
+    ChartSeries eVol{vname, {}, {}, true}, eAuto{"volume auto", {}, {}, true}, eSurf{"BTF surface", {}, {}, true};
+    ChartSeries tVol{vname, {}, {}, true}, tAuto{"volume auto", {}, {}, true}, tSurf{"BTF surface", {}, {}, true};
     double eMax = 0, tMax = 0;
     std::fprintf(stderr, "%6s %8s %7s %7s %8s %8s %8s %7s %8s %8s %8s %8s\n", "width", "foot mm", "texels", "repeats", "volume s",
                  "auto s", "surf s", "speedup", "vol err", "auto err", "surf err", "surf mean");
@@ -177,7 +175,7 @@ int main(int argc, char** argv) {
     }
     std::ofstream(fs::path(outDir) / "btf_lod.csv") << csv.str();
     ChartSpec es;
-    es.title = "BTF surface and volume against the volume at " + std::to_string(refSpp) + " spp (pixels that see the patch)";
+    es.title = "Error at " + std::to_string(spp) + " spp against the volume at " + std::to_string(refSpp) + " spp";
     es.xLabel = "pixel footprint at the patch's nearest point (BTF texels)";
     es.yLabel = "RMSE / mean of the reference";
     es.logX = true;
@@ -185,7 +183,7 @@ int main(int argc, char** argv) {
     es.yMax = 1.15 * eMax;
     writeChart(fs::path(outDir) / "btf_lod_error.png", es, {eVol, eAuto, eSurf});
     ChartSpec ts = es;
-    ts.title = "Seconds per image at " + std::to_string(spp) + " spp (labels: the surface's speed-up on the auto volume)";
+    ts.title = "Seconds per image at " + std::to_string(spp) + " spp (labels: speed-up on the auto volume)";
     ts.yLabel = "seconds";
     ts.yMax = 1.15 * tMax;
     writeChart(fs::path(outDir) / "btf_lod_time.png", ts, {tVol, tAuto, tSurf});

@@ -113,7 +113,8 @@ set_tests_properties(latent_algorithm1_btf PROPERTIES TIMEOUT 600 FIXTURES_SETUP
 # The exported neural BTFs read back by the C++ side (src/neural/neural_btf.h).
 add_executable(neural_btf_test neural_btf_test.cpp)
 target_link_libraries(neural_btf_test PRIVATE knit_neural GTest::gtest_main)
-target_compile_definitions(neural_btf_test PRIVATE NEURAL_BTF_RUN="${CMAKE_CURRENT_BINARY_DIR}/latent_algorithm1_btf/run")
+target_compile_definitions(neural_btf_test PRIVATE NEURAL_BTF_RUN="${CMAKE_CURRENT_BINARY_DIR}/latent_algorithm1_btf/run"
+                          MODELS_BTF_DIR="${CMAKE_SOURCE_DIR}/models/btf")
 gtest_discover_tests(neural_btf_test WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR} DISCOVERY_TIMEOUT 60
                      PROPERTIES FIXTURES_REQUIRED neural_btf_models)
 

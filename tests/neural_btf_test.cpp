@@ -15,10 +15,10 @@
 using namespace knit;
 namespace fs = std::filesystem;
 
-TEST(NeuralBtf, GivesPyTorchsValuesForTheSameQueries) {
-  int models = 0;
-  for (const auto& e : fs::directory_iterator(NEURAL_BTF_RUN)) {
-    if (e.path().filename().string().rfind("model_k", 0) != 0) continue;
+/// The model's values for the queries of its check.json, against those PyTorch gave.
+void expectPyTorchsValues(const fs::path& dir) {
+  {
+    const auto& e = fs::directory_entry(dir);
     const NeuralBtf btf(e.path(), 1);
     const nlohmann::json check = nlohmann::json::parse(std::ifstream(e.path() / "check.json"));
     std::vector<NeuralBtf::Query> q;
@@ -38,9 +38,26 @@ TEST(NeuralBtf, GivesPyTorchsValuesForTheSameQueries) {
         const double want = check[i]["rgb"][c];
         EXPECT_NEAR(out[i][c], want, 1e-5 + 1e-4 * want) << e.path() << " query " << i;
       }
+  }
+}
+
+TEST(NeuralBtf, GivesPyTorchsValuesForTheSameQueries) {
+  int models = 0;
+  for (const auto& e : fs::directory_iterator(NEURAL_BTF_RUN)) {
+    if (e.path().filename().string().rfind("model_k", 0) != 0) continue;
+    expectPyTorchsValues(e.path());
     ++models;
   }
   EXPECT_GE(models, 2) << "the full model and at least one pruned one";
+}
+
+TEST(NeuralBtf, CommittedModelsGivePyTorchsValues) {
+  int models = 0;
+  for (const auto& e : fs::directory_iterator(MODELS_BTF_DIR)) {
+    expectPyTorchsValues(e.path());
+    ++models;
+  }
+  EXPECT_GE(models, 1);
 }
 
 TEST(NeuralBtf, AFolderThatIsNotAModelIsBadInput) {

@@ -17,6 +17,8 @@ shift 2
 MATERIALS=("$@")
 [ ${#MATERIALS[@]} -gt 0 ] || MATERIALS=(stockinette_smooth garter_hairy seed)
 mkdir -p "$CAP" "$RUN"
+# PyTorch's threads do the parallel work; OpenBLAS's own threads beneath them only contend.
+export OPENBLAS_NUM_THREADS=1
 for m in "${MATERIALS[@]}"; do
   if [ ! -f "$CAP/$m.npy" ]; then
     "$ROOT/build/tools/knitrender" --btf "$ROOT/scenes/btf/$m.btf.json" -o "$CAP/$m.npy" --variance "$CAP/$m.var.npy"
