@@ -4,6 +4,7 @@
 // and the committed stockinette model (models/btf) against the volume it was captured from.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <memory>
 
@@ -120,6 +121,41 @@ TEST(BtfSurface, RendersTheSameForAnyThreadCount) {
   two.threads = 2;
   const Film a = renderSurfaces(s, {&surf}, one), b = renderSurfaces(s, {&surf}, two);
   for (size_t i = 0; i < a.pixels.size(); ++i) ASSERT_TRUE((a.pixels[i] == b.pixels[i]).all()) << "pixel " << i;
+}
+
+TEST(BtfSurface, NonFiniteSamplesAreLeftOutOfTheMeanAndCounted) {
+  // Under a sun alone every sample of the Lambertian BTF is the closed form a E cos(theta) / pi
+  // exactly; one texel of the tile gives NaN. Pixels of 1.17 mm over texels of 1 mm: every pixel
+  // has finite samples, and its mean over them must be the closed form, not darkened by the
+  // samples left out; the count must be the number of NaN values the BTF gave.
+  Scene s = topDown(20, 16, 200, 8, 24, 16);
+  LightSpec sun;
+  sun.direction = Eigen::Vector3d(0.3, -0.2, 0.93).normalized();
+  sun.color = Rgb(1.0f, 0.5f, 0.25f);
+  s.lights = {sun};
+  BtfSurface surf = lambertian({0, 0}, {40, 32});
+  auto nanGiven = std::make_shared<std::atomic<uint64_t>>(0);
+  surf.evaluate = [nanGiven](const std::vector<BtfQuery>& q, std::vector<Rgb>& out) {
+    out.resize(q.size());
+    for (size_t i = 0; i < q.size(); ++i) {
+      out[i] = kAlbedo * float(std::max(0.f, q[i].light.z()) / M_PI);
+      if (q[i].texel == 5) {
+        out[i] = Rgb::Constant(std::nanf(""));
+        ++*nanGiven;
+      }
+    }
+  };
+  RenderOptions ro;
+  ro.threads = 2;
+  RenderStats stats;
+  const Film img = renderSurfaces(s, {&surf}, ro, &stats);
+  const Eigen::Array3d want = kAlbedo.cast<double>() / M_PI * sun.color.cast<double>() * sun.direction.z();
+  EXPECT_GT(stats.nonFinite, stats.paths / 40);
+  EXPECT_LT(stats.nonFinite, stats.paths / 4);
+  EXPECT_EQ(stats.nonFinite, nanGiven->load());
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x)
+      for (int c = 0; c < 3; ++c) ASSERT_NEAR(img.at(x, y)[c], want[c], 1e-5 * want[c]) << "pixel " << x << ", " << y;
 }
 
 TEST(BtfSurface, TexelsFollowTheCapturesLayoutAndRepeat) {

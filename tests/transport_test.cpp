@@ -1,6 +1,8 @@
 // Light transport against known answers: transmittance through a homogeneous fiber slab
-// equals Beer-Lambert with the direction-dependent extinction of Jakob et al. 2010, and an
-// albedo-1 medium in a uniform environment returns the environment (the furnace test).
+// equals Beer-Lambert with the direction-dependent extinction of Jakob et al. 2010; an
+// albedo-1 medium in a uniform environment returns the environment, alone and above a white
+// ground (the furnace tests); the diffuse ground under an environment, a sun and sphere lights
+// (next-event estimation and BRDF sampling joined by MIS) is its closed form per pixel.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -86,4 +88,144 @@ TEST_P(Transport, FurnaceAlbedoOneMediumReturnsTheEnvironment) {
   o.threads = 2;
   Stats st = imageStats(renderScene(sc, v, o));
   EXPECT_NEAR(st.mean, 1.0, 4 * st.stderr_ + 1e-3) << "stderr " << st.stderr_;
+}
+
+TEST_P(Transport, FurnaceAboveAWhiteGroundReturnsTheEnvironment) {
+  // A white Lambertian ground reflects a uniform radiance field unchanged, and an albedo-1
+  // medium keeps it uniform: every pixel, on the medium, on the ground beside it or through
+  // both, expects exactly the environment's 1, however often light goes between them.
+  Scene sc = slabScene(1.0f, 24, 64, GetParam());
+  sc.camera.fovDeg = 6.0;  // the 6 mm box and the ground around it
+  sc.ground.enabled = true;
+  sc.ground.heightMm = -1.5;
+  sc.ground.albedo = Rgb(1, 1, 1);
+  FiberVolume v = FiberVolume::uniformBox(0.05, Eigen::Vector3f(-3, -3, -1), Eigen::Vector3f(3, 3, 1), 0.02f,
+                                          Eigen::Vector3f(1, 0.3f, 0.2f));
+  RenderOptions o;
+  o.threads = 2;
+  Stats st = imageStats(renderScene(sc, v, o));
+  EXPECT_NEAR(st.mean, 1.0, 4 * st.stderr_ + 1e-3) << "stderr " << st.stderr_;
+}
+
+namespace {
+
+/// A camera straight down on the ground z = 0 of albedo a, from height h; no medium.
+Scene groundScene(const Rgb& albedo, int res, int spp) {
+  Scene sc;
+  sc.camera.position = Eigen::Vector3d(0, 0, 200);
+  sc.camera.target = Eigen::Vector3d(0, 0, 0);
+  sc.camera.up = Eigen::Vector3d(0, 1, 0);
+  sc.camera.fovDeg = 6.0;
+  sc.camera.width = sc.camera.height = res;
+  sc.integrator.spp = spp;
+  sc.integrator.seed = 9;
+  sc.ground.enabled = true;
+  sc.ground.heightMm = 0;
+  sc.ground.albedo = albedo;
+  return sc;
+}
+
+/// Where the camera ray through pixel (x + 0.5, y + 0.5) meets the plane z = 0.
+Eigen::Vector3d groundPoint(const Scene& s, int x, int y) {
+  const CameraSpec& c = s.camera;
+  const Eigen::Vector3d fwd = (c.target - c.position).normalized(), right = fwd.cross(c.up).normalized(), up = right.cross(fwd);
+  const double t = std::tan(c.fovDeg * M_PI / 360.0);
+  const Eigen::Vector3d d = fwd + (2 * (x + 0.5) / c.width - 1) * t * right + (1 - 2 * (y + 0.5) / c.height) * t * up;
+  return c.position - c.position.z() / d.z() * d;
+}
+
+/// Mean z^2 and mean z of the image against want(x, y) per pixel and channel, each z the
+/// pixel's error over the standard error of its mean.
+template <class Want>
+std::pair<double, double> zStats(const Film& img, const Film& var, Want want) {
+  double z2 = 0, zSum = 0;
+  int n = 0;
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x) {
+      const Eigen::Array3d w = want(x, y);
+      for (int c = 0; c < 3; ++c) {
+        const double z = (img.at(x, y)[c] - w[c]) / std::sqrt(var.at(x, y)[c]);
+        z2 += z * z;
+        zSum += z;
+        ++n;
+      }
+    }
+  return {z2 / n, zSum / n};
+}
+
+}  // namespace
+
+TEST(Ground, IsLambertianUnderAnEnvironmentAndASun) {
+  // Radiance a L under an environment L (its lower half hidden by the ground itself), and
+  // a E cos(theta) / pi under a sun, which next-event estimation gives exactly.
+  const Rgb a(0.7f, 0.5f, 0.3f);
+  Scene sc = groundScene(a, 16, 64);
+  LightSpec env;
+  env.type = LightSpec::Type::Environment;
+  env.color = Rgb(1.0f, 2.0f, 0.5f);
+  sc.lights = {env};
+  RenderOptions o;
+  o.threads = 2;
+  Film var;
+  o.variance = &var;
+  const Film img = renderSurfaces(sc, {}, o);
+  double sum[3] = {0, 0, 0}, sumVar[3] = {0, 0, 0};
+  for (size_t i = 0; i < img.pixels.size(); ++i)
+    for (int c = 0; c < 3; ++c) sum[c] += img.pixels[i][c], sumVar[c] += var.pixels[i][c];
+  const double n = double(img.pixels.size());
+  for (int c = 0; c < 3; ++c)
+    EXPECT_NEAR(sum[c] / n, a[c] * env.color[c], 4 * std::sqrt(sumVar[c]) / n + 1e-6) << "channel " << c;
+
+  LightSpec sun;
+  sun.direction = Eigen::Vector3d(0.4, -0.3, 0.8).normalized();
+  sun.color = Rgb(2.0f, 1.0f, 0.5f);
+  sc.lights = {sun};
+  const Film lit = renderSurfaces(sc, {}, o);
+  for (const Rgb& p : lit.pixels)
+    for (int c = 0; c < 3; ++c) ASSERT_NEAR(p[c], a[c] * sun.color[c] * sun.direction.z() / M_PI, 1e-5);
+}
+
+TEST(SphereLight, DiffuseGroundUnderSpheresIsTheClosedForm) {
+  // Irradiance from a sphere of radiance L and angular radius alpha wholly above the horizon:
+  // E = pi L sin^2(alpha) cos(theta_c), so the ground's radiance is a L sin^2(alpha) cos(theta_c)
+  // per pixel. A small far sphere is found almost only by light sampling, a large near one by
+  // the BRDF's samples as well: the MIS weights must add up to one for both.
+  const Rgb a(0.8f, 0.6f, 0.4f);
+  Scene sc = groundScene(a, 16, 64);
+  LightSpec small, large;
+  small.type = large.type = LightSpec::Type::Sphere;
+  small.position = Eigen::Vector3d(40, 10, 60);
+  small.radius = 2;
+  small.color = Rgb(300, 200, 100);
+  large.position = Eigen::Vector3d(0, 60, 40);  // out of the camera's view, half-angle up to 48 degrees
+  large.radius = 30;
+  large.color = Rgb(1.0f, 1.5f, 2.0f);
+  // And a sphere 70 m away that subtends 0.008 degrees: 1 - cos(alpha) is 1e-8, below float's
+  // resolution of 1, so its pdf and its samples must not be computed from cos(alpha).
+  LightSpec far = small;
+  far.position = Eigen::Vector3d(30e3, 20e3, 60e3);
+  far.radius = 10;
+  far.color = Rgb(4e7f, 3e7f, 2e7f);
+  for (const std::vector<LightSpec>& lights : {std::vector<LightSpec>{small}, std::vector<LightSpec>{large},
+                                               std::vector<LightSpec>{small, large}, std::vector<LightSpec>{far}}) {
+    sc.lights = lights;
+    RenderOptions o;
+    o.threads = 2;
+    Film var;
+    o.variance = &var;
+    const Film img = renderSurfaces(sc, {}, o);
+    const auto [z2, zMean] = zStats(img, var, [&](int x, int y) {
+      const Eigen::Vector3d p = groundPoint(sc, x, y);
+      Eigen::Array3d want = Eigen::Array3d::Zero();
+      for (const LightSpec& l : lights) {
+        const Eigen::Vector3d toC = l.position - p;
+        want += a.cast<double>() * l.color.cast<double>() * (l.radius * l.radius / toC.squaredNorm()) * toC.normalized().z();
+      }
+      return want;
+    });
+    // Each z is a t variable of 63 degrees of freedom (E z^2 = 63/61); 768 of them.
+    EXPECT_GT(z2, 0.8) << lights.size() << " spheres, first of radius " << lights[0].radius;
+    EXPECT_LT(z2, 1.3) << lights.size() << " spheres, first of radius " << lights[0].radius;
+    EXPECT_LT(std::abs(zMean), 4 / std::sqrt(768.0)) << lights.size() << " spheres, first of radius " << lights[0].radius;
+  }
 }

@@ -264,6 +264,7 @@ int main(int argc, char** argv) {
         {"knit:seed", std::to_string(scene.integrator.seed)},
         {"knit:render_time_s", std::to_string(rs.seconds)},
         {"knit:voxel_size_mm", curves ? std::string("curves") : surface ? std::string("BTF surface") : std::to_string(ps.voxelSizeMm)},
+        {"knit:nonfinite_samples", std::to_string(rs.nonFinite)},
         {"Software", "knitrender"},
     };
     // Write everything to temporaries first, then rename, so no half file is ever visible.
@@ -315,6 +316,9 @@ int main(int argc, char** argv) {
                    volume->activeVoxelCount(), volume->memoryBytes() / 1048576.0, buildSeconds, rs.seconds,
                    rs.paths / rs.seconds * 1e-6, outPath.c_str(), pngPath.c_str());
     }
+    if (!quiet && rs.nonFinite > 0)
+      std::fprintf(stderr, "%s: %llu of %llu samples were not finite and were left out of their pixels' means (knit:nonfinite_samples)\n",
+                   scenePath.c_str(), (unsigned long long)rs.nonFinite, (unsigned long long)rs.paths);
     if (!quiet && ps.relaxed) {
       {
         const double r = ps.relax.contactRadius, envelope = scene.object.yarn.yarnRadius();

@@ -63,27 +63,36 @@ struct SphereLight {
   float r;
   Rgb L;
   bool intersect(const Ray& ray, float& t) const {
+    // The discriminant as r^2 - |oc - (oc . d) d|^2 (pbrt-v4's Sphere::BasicIntersect), not
+    // b^2 - (|oc|^2 - r^2), which cancels in float when the ray starts far from a small sphere.
     Vec3 oc = ray.o - c;
-    float b = oc.dot(ray.d), cc = oc.squaredNorm() - r * r, disc = b * b - cc;
+    float b = oc.dot(ray.d), disc = r * r - (oc - b * ray.d).squaredNorm();
     if (disc < 0) return false;
     float s = std::sqrt(disc), t0 = -b - s, t1 = -b + s;
     t = t0 > 1e-4f ? t0 : (t1 > 1e-4f ? t1 : kInf);
     return t < kInf;
   }
-  float cosMax(const Vec3& x) const {
-    float d2 = (x - c).squaredNorm();
-    return d2 <= r * r ? -1.f : std::sqrt(std::max(0.f, 1 - r * r / d2));
+  /// 1 - cos(theta_max) of the cone the sphere subtends from x, written sin^2 / (1 + cos) so
+  /// that it keeps its precision where the sphere is small or far (1 - cos itself cancels to
+  /// 0 in float below about 0.03 degrees, and the pdf would be infinite); 2, the whole sphere
+  /// of directions, from inside.
+  float oneMinusCosMax(const Vec3& x) const {
+    const float d2 = (x - c).squaredNorm();
+    if (d2 <= r * r) return 2.f;
+    const float sin2 = r * r / d2;
+    return sin2 / (1 + std::sqrt(std::max(0.f, 1 - sin2)));
   }
   float pdf(const Vec3& x) const {
-    float cm = cosMax(x);
-    return cm <= -1.f ? kInv4Pi : float(1.0 / (2 * M_PI * (1 - cm)));
+    const float omc = oneMinusCosMax(x);
+    return omc >= 2.f ? kInv4Pi : float(1.0 / (2 * M_PI * omc));
   }
   /// Direction toward the sphere and the distance to its surface.
   float sample(const Vec3& x, Rng& rng, Vec3& wl, float& dist) const {
-    float cm = cosMax(x);
     Vec3 axis = (c - x).normalized(), t, b;
     orthonormalBasis(axis, t, b);
-    float cosT = 1 - rng.uniformF() * (1 - cm), sinT = std::sqrt(std::max(0.f, 1 - cosT * cosT));
+    // 1 - cos(theta) uniform in [0, 1 - cos(theta_max)], and sin^2 = (1 - cos)(1 + cos).
+    const float omcT = rng.uniformF() * oneMinusCosMax(x);
+    const float cosT = 1 - omcT, sinT = std::sqrt(std::max(0.f, omcT * (2 - omcT)));
     float phi = float(2 * M_PI) * rng.uniformF();
     wl = (cosT * axis + sinT * std::cos(phi) * t + sinT * std::sin(phi) * b).normalized();
     Ray ray{x, wl};
@@ -579,13 +588,26 @@ Film renderWith(const Scene& scene, const Context& C, const FiberVolume* volume,
   const int tilesX = (W + kTile - 1) / kTile, tilesY = (H + kTile - 1) / kTile, tiles = tilesX * tilesY;
   std::atomic<int> nextTile{0}, doneTiles{0};
   std::atomic<bool> stop{false};
-  std::atomic<uint64_t> events{0};
+  std::atomic<uint64_t> events{0}, nonFinite{0};
   auto worker = [&] {
     std::optional<FiberVolume::Sampler> vol;
     if (volume) vol.emplace(*volume);
     uint64_t localEvents = 0;
     SurfaceBatch batch;
     std::vector<Rgb> samples, values;
+    uint64_t localNonFinite = 0;
+    // A pixel's mean over its n finite samples, and the variance of that mean: the unbiased
+    // sample variance over n, divided by n. A non-finite sample is left out of both sum and
+    // count (dividing by spp instead would darken the pixel by the fraction left out), and
+    // counted; a pixel with no finite sample stays black.
+    auto store = [&](int x, int y, const Eigen::Array3d& sum, const Eigen::Array3d& sum2, int n) {
+      localNonFinite += uint64_t(spp - n);
+      if (n == 0) return;
+      const Eigen::Array3d mean = sum / n;
+      film.at(x, y) = mean.cast<float>();
+      if (variance && n > 1)
+        variance->at(x, y) = ((sum2 / n - mean.square()).max(0.0) * (double(n) / (n - 1)) / n).cast<float>();
+    };
     for (int tile; !stop && (tile = nextTile++) < tiles;) {
       int x0 = (tile % tilesX) * kTile, y0 = (tile / tilesX) * kTile;
       if (!C.surfaces.empty()) {
@@ -618,16 +640,15 @@ Film renderWith(const Scene& scene, const Context& C, const FiberVolume* volume,
           for (size_t i = 0; i < n; ++i) {
             const auto [x, y] = pixels[g0 + i];
             Eigen::Array3d sum = Eigen::Array3d::Zero(), sum2 = Eigen::Array3d::Zero();
+            int n = 0;
             for (int s = 0; s < spp; ++s) {
               const Rgb& L = samples[i * spp + s];
               if (!L.allFinite()) continue;
+              ++n;
               sum += L.cast<double>();
               sum2 += L.cast<double>().square();
             }
-            const Eigen::Array3d mean = sum / spp;
-            film.at(x, y) = mean.cast<float>();
-            if (variance && spp > 1)
-              variance->at(x, y) = ((sum2 / spp - mean.square()).max(0.0) * (double(spp) / (spp - 1)) / spp).cast<float>();
+            store(x, y, sum, sum2, n);
           }
         }
         ++doneTiles;
@@ -637,23 +658,22 @@ Film renderWith(const Scene& scene, const Context& C, const FiberVolume* volume,
         for (int x = x0; x < std::min(x0 + kTile, W); ++x) {
           Rng rng(scene.integrator.seed, uint64_t(y) * W + x);
           Eigen::Array3d sum = Eigen::Array3d::Zero(), sum2 = Eigen::Array3d::Zero();
+          int n = 0;
           for (int s = 0; s < spp; ++s) {
             if ((s & 63) == 63 && stop) break;  // cancelled: the image is discarded
             Ray r = C.camera.generate(x + rng.uniformF(), y + rng.uniformF());
             Rgb L = tracePath(C, vol ? &*vol : nullptr, r, rng, localEvents);
             if (!L.allFinite()) continue;
+            ++n;
             sum += L.cast<double>();
             sum2 += L.cast<double>().square();
           }
-          const Eigen::Array3d mean = sum / spp;
-          film.at(x, y) = mean.cast<float>();
-          // Variance of the pixel's mean: the unbiased sample variance over spp.
-          if (variance && spp > 1)
-            variance->at(x, y) = ((sum2 / spp - mean.square()).max(0.0) * (double(spp) / (spp - 1)) / spp).cast<float>();
+          store(x, y, sum, sum2, n);
         }
       ++doneTiles;
     }
     events += localEvents;
+    nonFinite += localNonFinite;
   };
   // Workers take tiles from one counter, so any number of them gives the same image.
   runWorkers(opt, worker, doneTiles, tiles, stop, 100);
@@ -662,6 +682,7 @@ Film renderWith(const Scene& scene, const Context& C, const FiberVolume* volume,
     stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     stats->paths = uint64_t(W) * H * spp;
     stats->scatterEvents = events;
+    stats->nonFinite = nonFinite;
   }
   return film;
 }

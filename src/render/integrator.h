@@ -100,8 +100,10 @@ Film renderSurfaces(const Scene& scene, const std::vector<const BtfSurface*>& su
                     RenderStats* stats = nullptr);
 
 /// Renders the scene's medium, with the BTF surfaces beside it. The image depends only on the
-/// scene, the seed and spp, never on the thread count. Throws knit::Cancelled if the progress
-/// callback returns false.
+/// scene, the seed and spp, never on the thread count. A sample with a non-finite value is left
+/// out of its pixel's mean, which is taken over the finite samples alone, and counted in
+/// stats->nonFinite (as in renderSurfaces and renderCurves). Throws knit::Cancelled if the
+/// progress callback returns false.
 Film renderScene(const Scene& scene, const FiberVolume& volume, const RenderOptions& options,
                  RenderStats* stats = nullptr, const std::vector<const BtfSurface*>& surfaces = {});
 
