@@ -1,7 +1,10 @@
 // Regression image tests (as Mitsuba 3 tests its renders): small scenes rendered at 1024 spp
-// with another seed are compared per pixel with committed high-sample references
+// (the curves at 4096) with another seed are compared per pixel with committed high-sample references
 // (tests/data/regression/NAME.ref.exr, their per-pixel variance NAME.var.exr, both made by
-// scripts/make-references.sh) by a z-test. A changed image fails and says where.
+// scripts/make-references.sh) by a z-test. A changed image fails and says where. The scenes
+// cover the fiber microflake (stockinette), SGGX with colour (a relaxed garter patch),
+// sggx_diffuse with colour stripes under a sphere light (a rib), a straight yarn's flyaways,
+// and the explicit-curve reference (NAME_curves: rendered with renderCurves).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -55,19 +58,28 @@ Verdict zTest(const Film& test, double nTest, const Film& ref, const Film& refVa
 
 constexpr int kTestSpp = 1024;
 
-Film renderTest(const Scene& sc) {
-  FiberVolume v = buildFiberVolume(sc);
+bool isCurves(const std::string& name) { return name.size() > 7 && name.compare(name.size() - 7, 7, "_curves") == 0; }
+
+// The curves are tested at 4x the samples: their sub-pixel fibers are aliased, so a pixel's
+// noise is about twice the medium's at the same spp (docs/PERFORMANCE.md, voxels against the
+// curve reference), and a sample costs a quarter as much; at 1024 spp a 5% darker thin yarn
+// was detected by 17 failing pixels against a limit of 17.
+int testSpp(bool curves) { return curves ? 4 * kTestSpp : kTestSpp; }
+
+Film renderTest(const Scene& sc, bool curves) {
   RenderOptions o;
   o.threads = 2;
-  o.spp = kTestSpp;
+  o.spp = testSpp(curves);
+  if (curves) return renderCurves(sc, buildFiberCurves(sc), o);
+  FiberVolume v = buildFiberVolume(sc);
   return renderScene(sc, v, o);
 }
 
-Verdict compare(const Film& test, const std::string& base) {
+Verdict compare(const Film& test, const std::string& base, bool curves) {
   Film ref = readImage(base + ".ref.exr"), refVar = readImage(base + ".var.exr");
   const double nRef = std::stod(readImageAttribute(base + ".ref.exr", "knit:spp"));
   if (ref.width != test.width || ref.height != test.height) return {false, "reference size differs"};
-  return zTest(test, kTestSpp, ref, refVar, nRef);
+  return zTest(test, testSpp(curves), ref, refVar, nRef);
 }
 
 class Regression : public ::testing::TestWithParam<std::string> {};
@@ -78,7 +90,7 @@ TEST_P(Regression, MatchesTheReferenceImage) {
   const std::string base = "data/regression/" + GetParam();
   Scene sc = loadScene(base + ".json");
   sc.integrator.seed = 2;  // independent of the reference's samples
-  Verdict v = compare(renderTest(sc), base);
+  Verdict v = compare(renderTest(sc, isCurves(GetParam())), base, isCurves(GetParam()));
   EXPECT_TRUE(v.pass) << v.report;
   RecordProperty("report", v.report);
 }
@@ -89,9 +101,11 @@ TEST_P(Regression, DetectsAFivePercentChangeOfAlbedo) {
   Scene sc = loadScene(base + ".json");
   sc.integrator.seed = 2;
   sc.object.albedo *= 0.95f;
-  Verdict v = compare(renderTest(sc), base);
+  for (auto& stripe : sc.object.stripes) stripe.albedo *= 0.95f;
+  Verdict v = compare(renderTest(sc, isCurves(GetParam())), base, isCurves(GetParam()));
   EXPECT_FALSE(v.pass) << v.report;
   RecordProperty("report", v.report);
 }
 
-INSTANTIATE_TEST_SUITE_P(Scenes, Regression, ::testing::Values("stockinette", "straight_yarn"));
+INSTANTIATE_TEST_SUITE_P(Scenes, Regression, ::testing::Values("stockinette", "straight_yarn", "relaxed_sggx", "stripes_sphere",
+                                                                "straight_yarn_curves"));
