@@ -28,12 +28,13 @@ static void BM_Build(benchmark::State& state) {
   const double voxel = state.range(1) / 1000.0;
   Scene s = scene(closeUp, voxel);
   BuildStats st;
-  size_t voxels = 0, bytes = 0;
+  size_t voxels = 0, bytes = 0, openPeak = 0;
   double renderSeconds = 0;
   for (auto _ : state) {
     FiberVolume v = buildFiberVolume(s, {}, &st);
     voxels = v.activeVoxelCount();
     bytes = v.memoryBytes();
+    openPeak = v.peakOpenBlocks();
     RenderOptions o;
     o.spp = 1;
     o.threads = 2;
@@ -45,6 +46,8 @@ static void BM_Build(benchmark::State& state) {
   state.counters["voxels"] = double(voxels);
   state.counters["grid_MiB"] = double(bytes) / 1048576.0;
   state.counters["rows_built"] = double(st.rows - st.rowsCulled);
+  // The voxelizer's accumulation blocks open at once (FiberVolume::finalizeUnreached).
+  state.counters["open_blocks_MiB"] = double(openPeak) * FiberVolume::accumulatorBytesPerBlock(false) / 1048576.0;
   state.counters["render_1spp_s"] = renderSeconds;
 }
 // {close-up?, voxel size in micrometers (0 = auto)}

@@ -128,6 +128,10 @@ TEST(EndToEnd, RowsOutsideTheViewAreNotBuilt) {
   FiberVolume v = buildFiberVolume(sc, {}, &whole);
   EXPECT_EQ(whole.rowsCulled, 0);
   EXPECT_NEAR(v.totalVolume(), whole.fiberVolumeMm3, 0.02 * whole.fiberVolumeMm3);  // nothing clipped
+  // Built a row at a time, with the blocks no later row reaches finalized after each: the
+  // accumulators open at once are those of a few of the 20 rows (a row's loops reach into the
+  // rows on either side of it).
+  EXPECT_LT(double(v.peakOpenBlocks()), 0.25 * double(v.leafCount()));
 }
 
 TEST(EndToEnd, RelaxedPatchKeepsItsYarnApart) {

@@ -166,3 +166,74 @@ TEST(Volume, AlbedoGridIsTheVolumeWeightedMeanOfItsFibers) {
   plain.finalize();
   EXPECT_FALSE(plain.hasAlbedo());
 }
+
+TEST(Volume, BlocksFinalizedOnceUnreachedGiveTheSameGrids) {
+  // Eight copies of the bent yarn stacked 1 mm apart in y, each reaching into its neighbours'
+  // voxel blocks (the yarn is 1.4 mm across), with an albedo each and direction tensors: the
+  // rows of a patch. Built with the blocks that no later copy reaches finalized after every
+  // copy (reach: the later copies' bounding boxes), the grids are bit for bit those of one
+  // finalize at the end, while the accumulators open at once are those of a few copies.
+  const FiberSet base = bentYarn();
+  const int copies = 8;
+  std::vector<FiberSet> rows(copies, base);
+  std::vector<Eigen::AlignedBox3f> boxes(copies);
+  for (int r = 0; r < copies; ++r)
+    for (auto& f : rows[r])
+      for (auto& p : f.points) {
+        p.y() += float(r);
+        boxes[r].extend(p);
+      }
+  auto albedo = [](int r) { return Eigen::Vector3f(0.1f + 0.1f * r, 0.5f, 0.9f - 0.1f * r); };
+  const Eigen::Vector3f lo = Eigen::Vector3f::Constant(-1e9f), hi = Eigen::Vector3f::Constant(1e9f);
+  const double h = 0.1;
+  FiberVolume once(h, true), streamed(h, true);
+  size_t peakAfterFlush = 0;
+  for (int r = 0; r < copies; ++r) {
+    once.addFibers(rows[r], lo, hi, albedo(r));
+    streamed.addFibers(rows[r], lo, hi, albedo(r));
+    streamed.finalizeUnreached(std::vector<Eigen::AlignedBox3f>(boxes.begin() + r + 1, boxes.end()));
+    peakAfterFlush = std::max(peakAfterFlush, streamed.openBlocks());
+  }
+  once.finalize();
+  streamed.finalize();
+  EXPECT_EQ(streamed.openBlocks(), 0u);
+  ASSERT_EQ(streamed.activeVoxelCount(), once.activeVoxelCount());
+  ASSERT_EQ(streamed.mixedVoxelCount(), once.mixedVoxelCount());
+  ASSERT_GT(once.mixedVoxelCount(), 0u);
+  EXPECT_EQ(streamed.totalVolume(), once.totalVolume());
+  // Every voxel of the bounds: density, direction, tensor and albedo identical.
+  Eigen::Vector3f wlo, whi;
+  once.worldBounds(wlo, whi);
+  FiberVolume::Sampler a(once), b(streamed);
+  size_t compared = 0;
+  for (float z = wlo.z() + 0.05f; z < whi.z(); z += 0.1f)
+    for (float y = wlo.y() + 0.05f; y < whi.y(); y += 0.1f)
+      for (float x = wlo.x() + 0.05f; x < whi.x(); x += 0.1f) {
+        const Eigen::Vector3f p(x, y, z);
+        Eigen::Vector3f da, db, ca, cb;
+        const float va = a.lookup(p, da), vb = b.lookup(p, db);
+        ASSERT_EQ(va, vb) << x << " " << y << " " << z;
+        if (va <= 0) continue;
+        ++compared;
+        ASSERT_EQ(da, db);
+        Eigen::Matrix3f ta, tb;
+        const bool ha = a.directionTensor(p, ta), hb = b.directionTensor(p, tb);
+        ASSERT_EQ(ha, hb);
+        if (ha) ASSERT_EQ(ta, tb);
+        ASSERT_TRUE(a.albedo(p, ca) && b.albedo(p, cb));
+        ASSERT_EQ(ca, cb);
+      }
+  EXPECT_EQ(compared, once.activeVoxelCount());
+  // Each copy meets only its neighbours: at most three copies' blocks are open at once.
+  EXPECT_GT(streamed.peakOpenBlocks(), 0u);
+  EXPECT_LT(double(streamed.peakOpenBlocks()), 3.5 / copies * double(once.leafCount()));
+  EXPECT_LT(peakAfterFlush, streamed.peakOpenBlocks());
+  // A box that was too small is an error, not a silently wrong voxel.
+  FiberVolume wrong(h);
+  wrong.addFibers(rows[0]);
+  wrong.finalizeUnreached({});
+  EXPECT_EQ(wrong.openBlocks(), 0u);
+  EXPECT_THROW(wrong.addFibers(rows[0]), std::logic_error);
+  wrong.finalize();
+  EXPECT_THROW(wrong.addFibers(rows[7]), std::logic_error);
+}

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <type_traits>
 
 #include "core/budget.h"
 #include "core/random.h"
@@ -71,11 +72,14 @@ VisibleRows visibleRows(const Scene& sc, const Pattern& pattern, const LoopShape
 }
 
 // The patch pipeline up to the fibers: hands each batch of fibers (a straight yarn, or one
-// row of a patch) to sink(fibers, lo, hi) with the box outside which they are not needed
+// row of a patch) to sink(fibers, lo, hi, row) with the box outside which they are not needed
 // (unbounded for a straight yarn) and its row (-1 for a straight yarn), and fills st; the
-// sink's time counts as secondsVoxelize.
+// sink's time counts as secondsVoxelize. With `reach`, a patch's rows are first bounded,
+// before any is handed on: reach[row] holds every point of the row's fibers that lies in the
+// clip box (empty for a row not built).
 template <class Sink>
-void forEachFiberBatch(const Scene& sc, const ProgressFn& progress, BuildStats& st, Sink&& sink) {
+void forEachFiberBatch(const Scene& sc, const ProgressFn& progress, BuildStats& st, std::vector<Eigen::AlignedBox3f>* reach,
+                       Sink&& sink) {
   const FiberObject& obj = sc.object;
   FlyawayStats fly;
 
@@ -120,16 +124,46 @@ void forEachFiberBatch(const Scene& sc, const ProgressFn& progress, BuildStats& 
         st.relax = relaxed->stats;
       }
     }
+    auto rowPoints = [&](int row) {
+      std::vector<Eigen::Vector3d> points = relaxed ? relaxed->rowCenterline(row) : rowCenterline(pattern, shape, row);
+      if (!warp.identity())
+        for (auto& q : points) q.head<2>() = warp.apply(q.head<2>());
+      return points;
+    };
+    if (reach) {
+      // deformAlong puts a straight fiber's point (x, y, z) at C(z) + x N + y B, C(z) a convex
+      // combination of two centerline points and N, B orthonormal: within the distance
+      // sqrt(x^2 + y^2) of the centerline's bounding box. The straight yarn is generated
+      // here and again when the row is built (the same seed), which costs a second yarn
+      // generation but no memory.
+      reach->assign(pattern.rows, Eigen::AlignedBox3f());
+      const Eigen::AlignedBox3d clip(clipLo, clipHi);
+      for (int row = 0; row < pattern.rows; ++row) {
+        if (!rowSeen[row]) continue;
+        const std::vector<Eigen::Vector3d> points = rowPoints(row);
+        Eigen::AlignedBox3d box;
+        for (const auto& q : points) box.extend(q);
+        auto t0 = std::chrono::steady_clock::now();
+        const FiberSet straight = generateYarn(obj.yarn, Centerline(points).length(), deriveSeed(obj.yarn.seed, uint64_t(row)));
+        st.secondsYarn += since(t0);
+        double rho2 = 0;
+        for (const auto& f : straight)
+          for (const auto& q : f.points) rho2 = std::max(rho2, double(q.x()) * q.x() + double(q.y()) * q.y());
+        // 1 um more for the points' rounding to float.
+        const double pad = std::sqrt(rho2) + 1e-3;
+        box.min().array() -= pad;
+        box.max().array() += pad;
+        box = box.intersection(clip);
+        if (!box.isEmpty()) (*reach)[row] = box.cast<float>();
+      }
+    }
     for (int row = 0; row < pattern.rows; ++row) {
       if (progress && !progress("build", double(row) / pattern.rows)) throw Cancelled{};
       if (!rowSeen[row]) {
         ++st.rowsCulled;
         continue;
       }
-      std::vector<Eigen::Vector3d> points = relaxed ? relaxed->rowCenterline(row) : rowCenterline(pattern, shape, row);
-      if (!warp.identity())
-        for (auto& q : points) q.head<2>() = warp.apply(q.head<2>());
-      Centerline centerline(std::move(points));
+      Centerline centerline(rowPoints(row));
       auto t0 = std::chrono::steady_clock::now();
       FiberSet straight = generateYarn(obj.yarn, centerline.length(), deriveSeed(obj.yarn.seed, uint64_t(row)), &fly);
       st.secondsYarn += since(t0);
@@ -147,14 +181,21 @@ void forEachFiberBatch(const Scene& sc, const ProgressFn& progress, BuildStats& 
 
 // Lays the scene's fibers into a representation (the voxel medium or the curves): each row
 // with its stripe's albedo where the patch is striped, then finish(target).
+// The voxel medium finalizes, after each row, the blocks that no later row reaches, so its
+// accumulators are those of a few rows at a time (FiberVolume::finalizeUnreached).
 template <class Target, class Finish>
 void layFibers(const Scene& sc, const ProgressFn& progress, BuildStats& st, Target& target, Finish&& finish) {
+  constexpr bool streamed = std::is_same_v<Target, FiberVolume>;
   const bool striped = sc.object.kind == FiberObject::Kind::KnitPatch && !sc.object.stripes.empty();
-  forEachFiberBatch(sc, progress, st, [&](const FiberSet& fibers, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, int row) {
+  std::vector<Eigen::AlignedBox3f> reach;
+  forEachFiberBatch(sc, progress, st, streamed ? &reach : nullptr,
+                    [&](const FiberSet& fibers, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, int row) {
     if (striped)
       target.addFibers(fibers, lo, hi, sc.object.rowAlbedo(row).matrix());
     else
       target.addFibers(fibers, lo, hi);
+    if constexpr (streamed)
+      if (row >= 0 && !reach.empty()) target.finalizeUnreached(std::vector<Eigen::AlignedBox3f>(reach.begin() + row + 1, reach.end()));
   });
   auto t0 = std::chrono::steady_clock::now();
   finish(target);
@@ -195,6 +236,9 @@ BuildEstimate estimateBuild(const Scene& sc, double voxelSizeMm) {
   // build. Loops that share blocks with their neighbours make this an upper estimate.
   constexpr double kSampleMm = 12;  // one to three stitches of a patch's loops
   std::vector<Eigen::Vector3d> sample;
+  std::vector<Eigen::AlignedBox3d> rowBoxes;  // the built rows' centerlines
+  std::vector<double> rowLengths;
+  Eigen::AlignedBox3d clip;
   if (obj.kind == FiberObject::Kind::StraightYarn) {
     e.yarnLengthMm = e.longestBatchMm = obj.lengthMm;
     const double len = std::min(obj.lengthMm, kSampleMm);
@@ -207,6 +251,10 @@ BuildEstimate estimateBuild(const Scene& sc, double voxelSizeMm) {
       if (!visible.seen[row]) continue;
       const std::vector<Eigen::Vector3d> pts = rowCenterline(pattern, shape, row);
       const Centerline c(pts);
+      Eigen::AlignedBox3d box;
+      for (const auto& q : pts) box.extend(q);
+      rowBoxes.push_back(box);
+      rowLengths.push_back(c.length());
       e.yarnLengthMm += c.length();
       e.longestBatchMm = std::max(e.longestBatchMm, c.length());
       if (sample.empty()) {
@@ -218,10 +266,15 @@ BuildEstimate estimateBuild(const Scene& sc, double voxelSizeMm) {
         }
       }
     }
+    clip = Eigen::AlignedBox3d(visible.clipLo, visible.clipHi);
   }
   if (sample.size() < 2 || e.yarnLengthMm <= 0) return e;
   const Centerline centerline(std::move(sample));
-  const FiberSet fibers = deformAlong(generateYarn(obj.yarn, centerline.length(), obj.yarn.seed), centerline);
+  const FiberSet straight = generateYarn(obj.yarn, centerline.length(), obj.yarn.seed);
+  double rho2 = 0;  // the fibers' largest distance from the yarn's axis
+  for (const auto& f : straight)
+    for (const auto& q : f.points) rho2 = std::max(rho2, double(q.x()) * q.x() + double(q.y()) * q.y());
+  const FiberSet fibers = deformAlong(straight, centerline);
   double vertices = 0;
   for (const auto& f : fibers) vertices += double(f.points.size());
   const double perMm = 1.0 / centerline.length();
@@ -231,8 +284,38 @@ BuildEstimate estimateBuild(const Scene& sc, double voxelSizeMm) {
   e.curvesBytes = e.fiberVertices * kCurveBytesPerVertex;
   if (voxelSizeMm > 0) {
     const bool tensors = obj.phaseFunction == FiberObject::PhaseFunction::Sggx || obj.phaseFunction == FiberObject::PhaseFunction::SggxDiffuse;
-    e.blocks = double(FiberVolume::touchedBlocks(fibers, voxelSizeMm)) * perMm * e.yarnLengthMm;
-    e.mediumBytes = e.blocks * FiberVolume::peakBytesPerBlock(!obj.stripes.empty(), tensors);
+    const double blocksPerMm = double(FiberVolume::touchedBlocks(fibers, voxelSizeMm)) * perMm;
+    e.blocks = blocksPerMm * e.yarnLengthMm;
+    // The accumulators open at once (layFibers): a row's own, and those of the earlier rows
+    // whose reach (the centerline's box widened by the fibers' distance from the axis, and by
+    // a block for the blocks two boxes share) meets that of the row or a later one.
+    double openMm = e.yarnLengthMm;
+    if (!rowBoxes.empty()) {
+      const double widen = std::sqrt(rho2) + FiberVolume::blockSide() * voxelSizeMm;
+      for (auto& b : rowBoxes) {
+        b.min().array() -= widen;
+        b.max().array() += widen;
+        b = b.intersection(clip);
+      }
+      const size_t n = rowBoxes.size();
+      std::vector<size_t> lastMet(n);
+      for (size_t i = 0; i < n; ++i) {
+        lastMet[i] = i;
+        for (size_t j = i + 1; j < n; ++j)
+          if (!rowBoxes[i].intersection(rowBoxes[j]).isEmpty()) lastMet[i] = j;
+      }
+      openMm = 0;
+      for (size_t r = 0; r < n; ++r) {
+        double mm = rowLengths[r];
+        for (size_t i = 0; i < r; ++i)
+          if (lastMet[i] >= r) mm += rowLengths[i];
+        openMm = std::max(openMm, mm);
+      }
+    }
+    e.openBlocks = std::min(e.blocks, blocksPerMm * openMm);
+    const bool albedo = !obj.stripes.empty();
+    e.mediumBytes = e.blocks * FiberVolume::gridBytesPerBlock(albedo, tensors) +
+                    e.openBlocks * FiberVolume::accumulatorBytesPerBlock(albedo);
   }
   return e;
 }

@@ -40,8 +40,9 @@ struct BuildEstimate {
   double longestBatchMm = 0;   ///< the longest row (the fibers held at once by the medium's build)
   double fiberVertices = 0;    ///< of the whole object
   double blocks = 0;           ///< accumulation blocks the fibers touch
+  double openBlocks = 0;       ///< of them, the most whose accumulators are held at once
   double batchBytes = 0;       ///< one row's fibers, straight and deformed
-  double mediumBytes = 0;      ///< the voxel build's peak (FiberVolume::peakBytesPerBlock)
+  double mediumBytes = 0;      ///< the voxel build's peak: every block's grids, the open blocks' accumulators
   double curvesBytes = 0;      ///< explicit curves: buffers and Embree's BVH
 };
 /// Bytes per fiber vertex of the explicit curves (FiberCurves' 16-byte vertices, index and
@@ -57,7 +58,9 @@ BuildEstimate estimateBuild(const Scene& scene, double voxelSizeMm);
 std::vector<std::string> fitMemoryBudget(Scene& scene, bool curves, bool variance);
 
 /// Builds and finalizes the object's voxel medium. A patch is built one row at a time, each
-/// row from its own seed derived from the yarn seed, so memory stays bounded by one row;
+/// row from its own seed derived from the yarn seed, so the fibers held are one row's; after
+/// each row the voxel blocks that no later row reaches are finalized, so the accumulators
+/// held are those of the few rows whose fibers meet (FiberVolume::finalizeUnreached);
 /// rows none of whose stitches (widened by one stitch, for the shadows they cast) is in the
 /// camera's view are not generated, and fibers outside the box around the visible stitches
 /// (widened likewise, and 2 mm more for flyaways) are not voxelized.

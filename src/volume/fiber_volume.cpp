@@ -54,6 +54,16 @@ struct FiberVolume::Impl {
   bool colored = false;
   uint64_t lastColorKey = ~0ull;
   ColorBlock* lastColor = nullptr;
+  std::unordered_set<uint64_t> finalized;  // blocks whose voxels are final (finalizeUnreached)
+  bool finished = false;                   // finalize() was called
+  bool added = false;                      // fibers were added
+  size_t peakOpen = 0;
+
+  void makeGrids(double voxelSize);
+  // Builds the grids' voxels of every open block for which keep(origin) is false, frees its
+  // accumulator and marks it finalized.
+  template <class Keep>
+  void finalizeBlocks(double voxelSize, bool keepTensors, Keep&& keep);
 
   Accum& voxel(int64_t i, int64_t j, int64_t k) {
     int64_t bx = floorDiv(i, kBlock), by = floorDiv(j, kBlock), bz = floorDiv(k, kBlock);
@@ -61,8 +71,11 @@ struct FiberVolume::Impl {
     if (key != lastKey) {
       auto it = blocks.find(key);
       if (it == blocks.end()) {
+        if (finalized.count(key))
+          throw std::logic_error("FiberVolume: fibers added into a block already finalized (a reach box of finalizeUnreached was too small)");
         it = blocks.emplace(key, std::make_unique<Block>()).first;
         blockOrder.emplace_back(key, openvdb::Coord(int(bx * kBlock), int(by * kBlock), int(bz * kBlock)));
+        peakOpen = std::max(peakOpen, blocks.size());
       }
       lastKey = key;
       last = it->second.get();
@@ -88,7 +101,7 @@ void FiberVolume::addFibers(const FiberSet& fibers) {
 
 void FiberVolume::addFibers(const FiberSet& fibers, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi,
                             const Eigen::Vector3f& albedo) {
-  if (!impl_->colored && !impl_->blocks.empty())
+  if (!impl_->colored && impl_->added)
     throw std::logic_error("FiberVolume: fibers with an albedo after fibers without one");
   impl_->colored = true;
   addFibersImpl(fibers, lo, hi, &albedo);
@@ -101,6 +114,8 @@ void FiberVolume::addFibers(const FiberSet& fibers, const Eigen::Vector3f& clipL
 
 void FiberVolume::addFibersImpl(const FiberSet& fibers, const Eigen::Vector3f& clipLo, const Eigen::Vector3f& clipHi,
                                 const Eigen::Vector3f* albedo) {
+  if (impl_->finished) throw std::logic_error("FiberVolume::addFibers after finalize");
+  impl_->added = true;
   const double inv = 1.0 / voxelSize_;
   const Eigen::Vector3d lo = clipLo.cast<double>() * inv, hi = clipHi.cast<double>() * inv;
   for (const Fiber& f : fibers) {
@@ -167,48 +182,69 @@ size_t FiberVolume::touchedBlocks(const FiberSet& fibers, double voxelSizeMm) {
   return keys.size();
 }
 
-double FiberVolume::peakBytesPerBlock(bool albedo, bool tensors) {
+double FiberVolume::accumulatorBytesPerBlock(bool albedo) {
+  // The block, its hash-map node (about 64 bytes) and its insertion-order entry (16 bytes,
+  // doubled for the vector's growth).
+  double b = sizeof(Block) + 64 + 40;
+  if (albedo) b += sizeof(ColorBlock) + 64;
+  return b;
+}
+
+double FiberVolume::gridBytesPerBlock(bool albedo, bool tensors) {
   constexpr double voxels = kBlock * kBlock * kBlock;
-  // The block and its hash-map node and insertion-order entry; the leaves of the density
-  // (float) and orientation (Vec3s) grids, each with its value mask (64 bytes) and node
-  // overhead (about 100 bytes); albedo sums and grid, tensor grids where kept.
-  double b = sizeof(Block) + 64 + 40 + (voxels * 4 + 164) + (voxels * 12 + 164);
-  if (albedo) b += sizeof(ColorBlock) + 64 + (voxels * 12 + 164);
+  // The leaves of the density (float) and orientation (Vec3s) grids, each with its value mask
+  // (64 bytes) and node overhead (about 100 bytes); the albedo and tensor grids where kept;
+  // the block's key in the set of finalized blocks (about 32 bytes).
+  double b = (voxels * 4 + 164) + (voxels * 12 + 164) + 32;
+  if (albedo) b += voxels * 12 + 164;
   if (tensors) b += 2 * (voxels * 12 + 164);
   return b;
 }
 
-void FiberVolume::finalize() {
-  auto xform = openvdb::math::Transform::createLinearTransform(voxelSize_);
-  impl_->density = openvdb::FloatGrid::create(0.0f);
-  impl_->density->setTransform(xform);
-  impl_->density->setName("density");
-  impl_->density->setGridClass(openvdb::GRID_FOG_VOLUME);
-  impl_->orientation = openvdb::Vec3SGrid::create(openvdb::Vec3s(0, 0, 0));
-  impl_->orientation->setTransform(xform->copy());
-  impl_->orientation->setName("orientation");
-  impl_->orientation->setVectorType(openvdb::VEC_INVARIANT);
-  auto makeTensorGrid = [&](const char* name) {
+void FiberVolume::Impl::makeGrids(double voxelSize) {
+  if (density) return;
+  auto xform = openvdb::math::Transform::createLinearTransform(voxelSize);
+  density = openvdb::FloatGrid::create(0.0f);
+  density->setTransform(xform);
+  density->setName("density");
+  density->setGridClass(openvdb::GRID_FOG_VOLUME);
+  orientation = openvdb::Vec3SGrid::create(openvdb::Vec3s(0, 0, 0));
+  orientation->setTransform(xform->copy());
+  orientation->setName("orientation");
+  orientation->setVectorType(openvdb::VEC_INVARIANT);
+  auto makeVec3Grid = [&](const char* name) {
     auto g = openvdb::Vec3SGrid::create(openvdb::Vec3s(0, 0, 0));
     g->setTransform(xform->copy());
     g->setName(name);
     return g;
   };
-  impl_->tensorDiag = makeTensorGrid("direction_tensor_diag");
-  impl_->tensorOff = makeTensorGrid("direction_tensor_offdiag");
-  if (impl_->colored) {
-    impl_->albedo = makeTensorGrid("albedo");
-    impl_->albedo->setVectorType(openvdb::VEC_INVARIANT);
+  tensorDiag = makeVec3Grid("direction_tensor_diag");
+  tensorOff = makeVec3Grid("direction_tensor_offdiag");
+  if (colored) {
+    albedo = makeVec3Grid("albedo");
+    albedo->setVectorType(openvdb::VEC_INVARIANT);
   }
-  auto dAcc = impl_->density->getAccessor();
-  auto oAcc = impl_->orientation->getAccessor();
-  auto tdAcc = impl_->tensorDiag->getAccessor();
-  auto toAcc = impl_->tensorOff->getAccessor();
-  const float invVoxelVolume = float(1.0 / (voxelSize_ * voxelSize_ * voxelSize_));
-  for (const auto& [key, origin] : impl_->blockOrder) {
-    const Block& blk = *impl_->blocks.at(key);
-    const auto colorIt = impl_->colors.find(key);
-    const ColorBlock* cblk = colorIt == impl_->colors.end() ? nullptr : colorIt->second.get();
+}
+
+template <class Keep>
+void FiberVolume::Impl::finalizeBlocks(double voxelSize, bool keepTensors, Keep&& keep) {
+  makeGrids(voxelSize);
+  auto dAcc = density->getAccessor();
+  auto oAcc = orientation->getAccessor();
+  auto tdAcc = tensorDiag->getAccessor();
+  auto toAcc = tensorOff->getAccessor();
+  const float invVoxelVolume = float(1.0 / (voxelSize * voxelSize * voxelSize));
+  size_t kept = 0;
+  for (size_t b = 0; b < blockOrder.size(); ++b) {
+    const auto [key, origin] = blockOrder[b];
+    if (keep(origin)) {
+      blockOrder[kept++] = blockOrder[b];
+      continue;
+    }
+    const auto blockIt = blocks.find(key);
+    const Block& blk = *blockIt->second;
+    const auto colorIt = colors.find(key);
+    const ColorBlock* cblk = colorIt == colors.end() ? nullptr : colorIt->second.get();
     for (int z = 0; z < kBlock; ++z)
       for (int y = 0; y < kBlock; ++y)
         for (int x = 0; x < kBlock; ++x) {
@@ -227,22 +263,55 @@ void FiberVolume::finalize() {
           if (cblk) {
             // The volume-weighted mean albedo of the voxel's fibers.
             const float* col = cblk->c[(z * kBlock + y) * kBlock + x];
-            impl_->albedo->tree().setValue(ijk, openvdb::Vec3s(col[0] / a.volume, col[1] / a.volume, col[2] / a.volume));
+            albedo->tree().setValue(ijk, openvdb::Vec3s(col[0] / a.volume, col[1] / a.volume, col[2] / a.volume));
           }
-          if (keepTensors_ && es.eigenvalues()(1) > 0.1f * es.eigenvalues()(2)) {
+          if (keepTensors && es.eigenvalues()(1) > 0.1f * es.eigenvalues()(2)) {
             tdAcc.setValue(ijk, openvdb::Vec3s(T(0, 0), T(1, 1), T(2, 2)));
             toAcc.setValue(ijk, openvdb::Vec3s(T(0, 1), T(0, 2), T(1, 2)));
           }
         }
+    blocks.erase(blockIt);
+    if (colorIt != colors.end()) colors.erase(colorIt);
+    finalized.insert(key);
   }
-  impl_->blocks.clear();
-  impl_->colors.clear();
-  impl_->lastColor = nullptr;
-  impl_->lastColorKey = ~0ull;
-  impl_->blockOrder.clear();
-  impl_->last = nullptr;
-  impl_->lastKey = ~0ull;
+  blockOrder.resize(kept);
+  // The cached block pointers may name freed blocks.
+  last = nullptr;
+  lastKey = ~0ull;
+  lastColor = nullptr;
+  lastColorKey = ~0ull;
 }
+
+void FiberVolume::finalize() {
+  impl_->finalizeBlocks(voxelSize_, keepTensors_, [](const openvdb::Coord&) { return false; });
+  impl_->blockOrder.shrink_to_fit();
+  impl_->finalized = {};
+  impl_->finished = true;
+}
+
+void FiberVolume::finalizeUnreached(const std::vector<Eigen::AlignedBox3f>& reach) {
+  // A point at index-space position p splats onto voxels floor(p) and floor(p) + 1 on each
+  // axis (addFibersImpl), and a step's midpoint lies on a segment between two of the fiber's
+  // points, so inside any box that holds both: the voxels a box can reach.
+  std::vector<openvdb::CoordBBox> voxels;
+  const double inv = 1.0 / voxelSize_;
+  for (const auto& box : reach) {
+    if (box.isEmpty()) continue;
+    auto lo = [&](float v) { return int(std::clamp(std::floor(double(v) * inv), -1e9, 1e9)); };
+    auto hi = [&](float v) { return int(std::clamp(std::floor(double(v) * inv), -1e9, 1e9)) + 1; };
+    voxels.emplace_back(openvdb::Coord(lo(box.min().x()), lo(box.min().y()), lo(box.min().z())),
+                        openvdb::Coord(hi(box.max().x()), hi(box.max().y()), hi(box.max().z())));
+  }
+  impl_->finalizeBlocks(voxelSize_, keepTensors_, [&](const openvdb::Coord& origin) {
+    const openvdb::CoordBBox block(origin, origin.offsetBy(kBlock - 1));
+    for (const auto& v : voxels)
+      if (v.hasOverlap(block)) return true;
+    return false;
+  });
+}
+
+size_t FiberVolume::openBlocks() const { return impl_->blocks.size(); }
+size_t FiberVolume::peakOpenBlocks() const { return impl_->peakOpen; }
 
 FiberVolume FiberVolume::uniformBox(double h, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, float density,
                                     const Eigen::Vector3f& direction) {

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <filesystem>
 #include <map>
@@ -57,6 +58,16 @@ class FiberVolume {
   /// the first), T itself in "direction_tensor_diag" (xx, yy, zz) and "direction_tensor_offdiag"
   /// (xy, xz, yz), from which the SGGX phase function builds S = I - (1 - g^2) T.
   void finalize();
+  /// Finalizes now the accumulation blocks that no fiber still to be added can reach, given
+  /// boxes (mm) that together bound the points of every such fiber: their voxels get their
+  /// final values (the same as finalize would give them) and their accumulators are freed.
+  /// A build that adds its fibers in order, as a patch adds its rows, so holds the
+  /// accumulators of the rows it is among instead of the whole object's. Fibers added into
+  /// a block finalized this way throw std::logic_error; finalize() does the rest.
+  void finalizeUnreached(const std::vector<Eigen::AlignedBox3f>& reach);
+  /// Accumulation blocks alive now (added to and not yet finalized), and the most at once.
+  size_t openBlocks() const;
+  size_t peakOpenBlocks() const;
 
   double voxelSize() const { return voxelSize_; }
   size_t activeVoxelCount() const;
@@ -82,9 +93,12 @@ class FiberVolume {
   /// grows with (core/budget.h estimates from it before building).
   static size_t touchedBlocks(const FiberSet& fibers, double voxelSizeMm);
   static int blockSide();
-  /// Peak bytes per touched block: its accumulator (and albedo sums) while fibers are added,
-  /// and during finalize the OpenVDB leaves of every grid built beside it.
-  static double peakBytesPerBlock(bool albedo, bool tensors);
+  /// Bytes of an open accumulation block: its accumulator, albedo sums where kept, and their
+  /// hash-map nodes and insertion-order entry.
+  static double accumulatorBytesPerBlock(bool albedo);
+  /// Bytes of a finalized block: the OpenVDB leaves of every grid built for it, each with its
+  /// value mask and node overhead, and its key in the set of finalized blocks.
+  static double gridBytesPerBlock(bool albedo, bool tensors);
 
   /// Writes grids "density" (fog volume), "orientation" and, if any, "albedo" and the direction
   /// tensors, with the given metadata.
