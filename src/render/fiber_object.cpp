@@ -314,8 +314,11 @@ BuildEstimate estimateBuild(const Scene& sc, double voxelSizeMm) {
     }
     e.openBlocks = std::min(e.blocks, blocksPerMm * openMm);
     const bool albedo = !obj.stripes.empty();
-    e.mediumBytes = e.blocks * FiberVolume::gridBytesPerBlock(albedo, tensors) +
-                    e.openBlocks * FiberVolume::accumulatorBytesPerBlock(albedo);
+    // At any moment o blocks are open and f finalized, f + o <= blocks and o <= openBlocks:
+    // f g + o a is at most blocks g + openBlocks max(0, a - g) (an accumulator a outweighs a
+    // block's grids g unless the direction tensors are kept).
+    const double g = FiberVolume::gridBytesPerBlock(albedo, tensors), a = FiberVolume::accumulatorBytesPerBlock(albedo);
+    e.mediumBytes = e.blocks * g + e.openBlocks * std::max(0.0, a - g);
   }
   return e;
 }
