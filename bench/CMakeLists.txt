@@ -32,3 +32,7 @@ target_link_libraries(budget_estimate PRIVATE knit_render)
 # The BTF surface against the volume at several distances (bench/btf-lod.sh).
 add_executable(btf_lod btf_lod.cpp)
 target_link_libraries(btf_lod PRIVATE knit_render knit_neural knit_evaluation CLI11::CLI11)
+
+# The majorant grid's cell size against lookups, time and variance (docs/PERFORMANCE.md).
+add_executable(majorant_grid majorant_grid.cpp)
+target_link_libraries(majorant_grid PRIVATE knit_render CLI11::CLI11)

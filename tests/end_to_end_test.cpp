@@ -91,6 +91,8 @@ TEST(EndToEnd, StraightYarnShowsItsPlyPitchAndThickness) {
   FiberVolume v = buildFiberVolume(sc);
   RenderOptions o;
   o.threads = 2;
+  // 32 spp: at the scene's 8 the measured period spreads by 12% over seeds 1-5, at 32 by 5%.
+  o.spp = 32;
   Film f = renderScene(sc, v, o);
   const CameraSpec& c = sc.camera;
   const double pxPerMm = c.height / (2 * c.position.z() * std::tan(c.fovDeg * M_PI / 360));

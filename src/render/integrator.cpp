@@ -7,6 +7,7 @@
 #include <chrono>
 #include <functional>
 #include <cmath>
+#include <mutex>
 #include <optional>
 #include <stdexcept>
 #include <thread>
@@ -145,6 +146,11 @@ struct Phase {
   }
 };
 
+// Per thread: the medium's tentative collisions (each a grid lookup) and the sum over them of
+// sigma_t / majorant, the chance that a tentative collision is real (RenderStats).
+thread_local uint64_t tLookups = 0;
+thread_local double tRealShare = 0;
+
 /// The fiber medium: density and direction from the voxel grid, extinction
 /// sigma_t(x, w) = k rho(x) sigma(|w . f(x)|) (Jakob et al. 2010, Eq. 5 with fiber flakes).
 struct Medium {
@@ -233,7 +239,10 @@ struct Medium {
       for (float t = a;;) {
         t -= std::log(1 - rng.uniformF()) / maj;
         if (t >= b) return true;
-        if (!fn(t, sigmaT(vol, ray.at(t), ray.d, fdir), maj, fdir)) return false;
+        const float st = sigmaT(vol, ray.at(t), ray.d, fdir);
+        ++tLookups;
+        tRealShare += st / maj;
+        if (!fn(t, st, maj, fdir)) return false;
       }
     });
   }
@@ -358,8 +367,16 @@ struct Vertex {
 // Next-event estimation toward every light. With `perSun`, each sun's contribution times
 // `beta` goes to its own entry (one path lights a texel for every light direction of a BTF
 // view) instead of the sum.
+//
+// The environment, a constant radiance, is sampled here only where `environment` is set (the
+// caller's vertices whose scattering has no pdf: diffuse flakes). Elsewhere the phase
+// function's or the BRDF's own sample reaches it with weight 1: their f / pdf is 1 (or the
+// albedo) in every direction, so only visibility varies, where a uniform light sample varies
+// with the strongly peaked fiber phase function and costs a shadow ray more. pbrt-v4 leaves
+// uniform infinite lights out of light sampling in the same way wherever the BSDF's sample
+// can find them (UniformInfiniteLight::SampleLi with allowIncompletePDF).
 Rgb nextEvent(const Context& C, FiberVolume::Sampler* vol, const Vertex& v, Rng& rng, Rgb* perSun = nullptr,
-              const Rgb& beta = Rgb::Ones()) {
+              const Rgb& beta = Rgb::Ones(), bool environment = true) {
   Rgb L = Rgb::Zero();
   const Vec3 offset = v.surface ? Vec3(v.n * 1e-3f) : v.fiberSurface ? Vec3(v.n * kFiberOffset) : Vec3::Zero();
   auto shadow = [&](const Vec3& wl, float dist) -> float {
@@ -378,7 +395,7 @@ Rgb nextEvent(const Context& C, FiberVolume::Sampler* vol, const Vertex& v, Rng&
         perSun[i] += beta * (f * shadow(wl, kInf)) * l.color;
       else
         L += f * shadow(wl, kInf) * l.color;
-    } else if (l.type == LightSpec::Type::Environment) {
+    } else if (l.type == LightSpec::Type::Environment && environment) {
       Vec3 wl = uniformSphere(rng);
       float pdf, f = v.f(C, wl, pdf, rng);
       if (f > 0) L += f * shadow(wl, kInf) * powerHeuristic(kInv4Pi, pdf) / kInv4Pi * l.color;
@@ -427,6 +444,7 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler* vol, Ray ray, Rng& rng, ui
   Rgb L = Rgb::Zero(), beta = Rgb::Ones();
   bool fromCamera = true;
   float prevPdf = 0;
+  bool prevEnvironment = false;  // the previous vertex sampled the environment (nextEvent)
   for (int depth = 0;;) {
     // Nearest surface and sphere light along the ray.
     float tGround = intersectGround(C, ray), tLight = kInf;
@@ -475,14 +493,15 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler* vol, Ray ray, Rng& rng, ui
     } else {
       for (const LightSpec& l : C.scene.lights)
         if (l.type == LightSpec::Type::Environment)
-          L += beta * (fromCamera ? 1.f : powerHeuristic(prevPdf, kInv4Pi)) * l.color;
+          L += beta * (fromCamera || !prevEnvironment ? 1.f : powerHeuristic(prevPdf, kInv4Pi)) * l.color;
       break;
     }
     if (++depth > C.maxDepth) break;
     ++events;
 
-    // Next-event estimation toward every light.
-    L += beta * nextEvent(C, vol, v, rng, perSun, beta);
+    // Next-event estimation: the environment only where the scattering has no pdf.
+    prevEnvironment = v.sggx && C.medium.phase.diffuse;
+    L += beta * nextEvent(C, vol, v, rng, perSun, beta, prevEnvironment);
 
     // Continue the path by sampling the phase function or the BRDF (weight f / pdf = 1;
     // the albedo was applied above).
@@ -588,8 +607,12 @@ Film renderWith(const Scene& scene, const Context& C, const FiberVolume* volume,
   const int tilesX = (W + kTile - 1) / kTile, tilesY = (H + kTile - 1) / kTile, tiles = tilesX * tilesY;
   std::atomic<int> nextTile{0}, doneTiles{0};
   std::atomic<bool> stop{false};
-  std::atomic<uint64_t> events{0}, nonFinite{0};
+  std::atomic<uint64_t> events{0}, nonFinite{0}, lookups{0};
+  std::mutex shareMutex;
+  double realShare = 0;
   auto worker = [&] {
+    tLookups = 0;
+    tRealShare = 0;
     std::optional<FiberVolume::Sampler> vol;
     if (volume) vol.emplace(*volume);
     uint64_t localEvents = 0;
@@ -674,6 +697,9 @@ Film renderWith(const Scene& scene, const Context& C, const FiberVolume* volume,
     }
     events += localEvents;
     nonFinite += localNonFinite;
+    lookups += tLookups;
+    std::lock_guard<std::mutex> lock(shareMutex);
+    realShare += tRealShare;
   };
   // Workers take tiles from one counter, so any number of them gives the same image.
   runWorkers(opt, worker, doneTiles, tiles, stop, 100);
@@ -683,6 +709,8 @@ Film renderWith(const Scene& scene, const Context& C, const FiberVolume* volume,
     stats->paths = uint64_t(W) * H * spp;
     stats->scatterEvents = events;
     stats->nonFinite = nonFinite;
+    stats->mediumLookups = lookups;
+    stats->realCollisionShare = lookups > 0 ? realShare / double(lookups) : 0;
   }
   return film;
 }

@@ -34,6 +34,11 @@ struct RenderStats {
   uint64_t paths = 0;
   uint64_t scatterEvents = 0;
   uint64_t nonFinite = 0;  ///< samples left out of their mean for a non-finite value
+  /// The medium's tentative collisions (delta and ratio tracking), each a grid lookup, and the
+  /// mean over them of sigma_t / majorant: the share that is real. What a tighter majorant
+  /// raises (renderScene only).
+  uint64_t mediumLookups = 0;
+  double realCollisionShare = 0;
 };
 
 /// Extinction per unit volume fraction and unit projected area (1/mm) of fibers of the

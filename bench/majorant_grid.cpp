@@ -1,0 +1,61 @@
+// The majorant grid's cell size against the render's efficiency: for each --cells (side of a
+// majorant cell, in voxels) the scene's medium rendered at --spp, with the tentative
+// collisions per path, the share of them that are real (mean sigma_t / majorant), the time,
+// the mean over pixels and channels of the variance of the pixel's mean, and the efficiency
+// 1 / (time x variance) relative to the first size (work-normalized variance, as pbrt-v4's
+// and Mitsuba's tracking papers compare estimators: equal error costs time in that ratio).
+// Run: bench/majorant-grid.sh (see docs/PERFORMANCE.md).
+#include <CLI/CLI.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <vector>
+
+#include "render/fiber_object.h"
+#include "render/integrator.h"
+
+using namespace knit;
+
+int main(int argc, char** argv) {
+  CLI::App app{"majorant_grid: majorant cell size against lookups, time and variance"};
+  std::string scenePath;
+  int spp = 8, threads = 2;
+  std::vector<int> cells{8, 4, 2};
+  app.add_option("scene", scenePath, "scene file")->required();
+  app.add_option("--spp", spp, "samples per pixel")->check(CLI::Range(2, 1 << 16));
+  app.add_option("--threads", threads, "render threads")->check(CLI::Range(1, 256));
+  app.add_option("--cells", cells, "majorant cell sides, voxels")->delimiter(',')->check(CLI::Range(1, 64));
+  CLI11_PARSE(app, argc, argv);
+  try {
+    const Scene scene = loadScene(scenePath);
+    BuildStats bs;
+    const auto t0 = std::chrono::steady_clock::now();
+    const FiberVolume volume = buildFiberVolume(scene, {}, &bs);
+    std::fprintf(stderr, "%s: %zu voxels of %.4g mm, built in %.1f s\n", scenePath.c_str(), volume.activeVoxelCount(),
+                 bs.voxelSizeMm, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    std::printf("cells,lookups_per_path,real_share,seconds,mean_variance,efficiency_vs_first\n");
+    double first = 0;
+    for (int c : cells) {
+      RenderOptions o;
+      o.spp = spp;
+      o.threads = threads;
+      o.blockVoxels = c;
+      Film var;
+      o.variance = &var;
+      RenderStats rs;
+      renderScene(scene, volume, o, &rs);
+      double v = 0;
+      for (const Rgb& p : var.pixels) v += p.cast<double>().sum();
+      v /= 3.0 * double(var.pixels.size());
+      const double eff = 1 / (rs.seconds * v);
+      if (first == 0) first = eff;
+      std::printf("%d,%.1f,%.4f,%.2f,%.4g,%.3f\n", c, double(rs.mediumLookups) / double(rs.paths), rs.realCollisionShare,
+                  rs.seconds, v, eff / first);
+      std::fflush(stdout);
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "majorant_grid: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
