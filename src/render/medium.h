@@ -1,0 +1,151 @@
+// The fiber medium as the path tracer sees it: extinction from the voxel grids and the phase
+// function's projected area, a 3D DDA over the majorant grid, delta tracking for collisions and
+// ratio tracking for transmittance. Internal to the renderer.
+#pragma once
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+
+#include "core/random.h"
+#include "render/phase.h"
+#include "render/ray.h"
+#include "render/scene.h"
+#include "volume/fiber_volume.h"
+
+namespace knit::transport {
+
+// Per thread: the medium's tentative collisions (each a grid lookup) and the sum over them of
+// sigma_t / majorant, the chance that a tentative collision is real (RenderStats).
+inline thread_local uint64_t tLookups = 0;
+inline thread_local double tRealShare = 0;
+
+/// The fiber medium: density and direction from the voxel grid, extinction
+/// sigma_t(x, w) = k rho(x) sigma(|w . f(x)|) (Jakob et al. 2010, Eq. 5 with fiber flakes).
+struct Medium {
+  const MajorantGrid& grid;
+  float k;
+  Phase phase;
+  Rgb albedo;
+  float majScale;  // k * sigma_max: majorant per unit of the grid's max density
+  Vec3 lo, hi;
+
+  Medium(const MajorantGrid& g, float kScale, const FiberObject& obj)
+      : grid(g), k(kScale), phase(obj.phaseFunction, obj.roughness), albedo(obj.albedo), isotropic(obj.isotropicExtinction) {
+    majScale = k * (isotropic ? phase.mean : phase.sigmaMax());
+    lo = g.origin;
+    hi = g.origin + g.cellSize * g.dims.cast<float>();
+  }
+
+  /// 3D DDA over the majorant grid between tMin and tMax; fn(tA, tB, majorant) per cell,
+  /// returning false to stop.
+  template <class F>
+  void march(const Ray& ray, float tMin, float tMax, F&& fn) const {
+    if (grid.maxDensity.empty()) return;
+    float t0 = tMin, t1 = tMax;
+    for (int a = 0; a < 3; ++a) {
+      float inv = 1.0f / ray.d[a];
+      float ta = (lo[a] - ray.o[a]) * inv, tb = (hi[a] - ray.o[a]) * inv;
+      if (ta > tb) std::swap(ta, tb);
+      t0 = std::max(t0, ta);
+      t1 = std::min(t1, tb);
+      if (t0 > t1) return;
+    }
+    Vec3 g = (ray.at(t0) - lo) / grid.cellSize;
+    int cell[3], step[3], end[3];
+    float next[3], delta[3];
+    for (int a = 0; a < 3; ++a) {
+      cell[a] = std::clamp(int(std::floor(g[a])), 0, grid.dims[a] - 1);
+      float da = ray.d[a] / grid.cellSize;
+      if (da == 0) {
+        next[a] = kInf;
+        delta[a] = kInf;
+        step[a] = 0;
+        end[a] = -2;
+      } else if (da > 0) {
+        next[a] = t0 + (cell[a] + 1 - g[a]) / da;
+        delta[a] = 1 / da;
+        step[a] = 1;
+        end[a] = grid.dims[a];
+      } else {
+        next[a] = t0 + (cell[a] - g[a]) / da;
+        delta[a] = -1 / da;
+        step[a] = -1;
+        end[a] = -1;
+      }
+    }
+    float t = t0;
+    for (;;) {
+      int axis = next[0] < next[1] ? (next[0] < next[2] ? 0 : 2) : (next[1] < next[2] ? 1 : 2);
+      float tNext = std::min(next[axis], t1);
+      float m = grid.at(cell[0], cell[1], cell[2]);
+      if (m > 0 && tNext > t && !fn(t, tNext, m * majScale)) return;
+      if (next[axis] >= t1) return;
+      t = next[axis];
+      cell[axis] += step[axis];
+      if (cell[axis] == end[axis]) return;
+      next[axis] += delta[axis];
+    }
+  }
+
+  bool isotropic;
+
+  float sigmaT(FiberVolume::Sampler& vol, const Vec3& p, const Vec3& d, Vec3& fdir) const {
+    float rho = vol.lookup(p, fdir);
+    if (rho <= 0) return 0.f;
+    if (isotropic) return k * rho * phase.mean;
+    Eigen::Matrix3f T;
+    if (phase.sggx && vol.directionTensor(p, T)) return k * rho * phase.sigmaMixed(d, T);
+    return k * rho * phase.sigma(std::abs(d.dot(fdir)));
+  }
+
+  /// Null-collision tracking: tentative collisions at rate `maj` within each majorant cell;
+  /// fn(t, sigma_t, majorant, fiber direction) returns false to stop.
+  template <class F>
+  void track(FiberVolume::Sampler& vol, const Ray& ray, float tMax, Rng& rng, F&& fn) const {
+    Vec3 fdir;
+    march(ray, 0.f, tMax, [&](float a, float b, float maj) {
+      for (float t = a;;) {
+        t -= std::log(1 - rng.uniformF()) / maj;
+        if (t >= b) return true;
+        const float st = sigmaT(vol, ray.at(t), ray.d, fdir);
+        ++tLookups;
+        tRealShare += st / maj;
+        if (!fn(t, st, maj, fdir)) return false;
+      }
+    });
+  }
+
+  /// Delta tracking: the first real collision before tMax, if any.
+  bool sampleCollision(FiberVolume::Sampler& vol, const Ray& ray, float tMax, Rng& rng, float& tHit, Vec3& fdir) const {
+    bool hit = false;
+    track(vol, ray, tMax, rng, [&](float t, float st, float maj, const Vec3& dir) {
+      if (st <= 0 || rng.uniformF() * maj >= st) return true;
+      tHit = t;
+      fdir = dir;
+      hit = true;
+      return false;
+    });
+    return hit;
+  }
+
+  /// Ratio tracking with Russian roulette once the estimate drops below 0.1.
+  float transmittance(FiberVolume::Sampler& vol, const Ray& ray, float tMax, Rng& rng) const {
+    float T = 1;
+    track(vol, ray, tMax, rng, [&](float, float st, float maj, const Vec3&) {
+      T *= 1 - std::min(st / maj, 1.f);
+      if (T < 0.1f) {
+        if (rng.uniformF() < 0.5f) {
+          T = 0;
+          return false;
+        }
+        T *= 2;
+      }
+      return true;
+    });
+    return T;
+  }
+};
+
+}  // namespace knit::transport
