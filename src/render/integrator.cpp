@@ -96,7 +96,7 @@ struct Vertex {
   Vec3 fdir;  // fiber direction
   std::optional<Sggx> sggx;  // the vertex's SGGX, built once (fiber-like or from the voxel's tensor)
   float f(const Context& C, const Vec3& wo, float& pdf, Rng& rng) const {
-    if (sggx && C.medium.phase.diffuse) {
+    if (sggx && C.medium.phase.diffuse()) {
       // Diffuse flakes have no closed form: an unbiased estimate, and no MIS (pdf 0), so
       // lights reached by phase sampling are counted by next-event estimation alone.
       pdf = 0;
@@ -222,7 +222,7 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler* vol, Ray ray, Rng& rng, ui
       v.x = ray.at(tHit);
       v.surface = false;
       Eigen::Matrix3f T;
-      if (C.medium.phase.sggx)
+      if (C.medium.phase.sggx())
         v.sggx = vol->directionTensor(v.x, T) ? C.medium.phase.sggxMixed(T) : Sggx::fiber(v.fdir, C.medium.phase.g);
       Vec3 voxelAlbedo;
       beta *= vol->albedo(v.x, voxelAlbedo) ? Rgb(voxelAlbedo.array()) : C.medium.albedo;
@@ -252,7 +252,7 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler* vol, Ray ray, Rng& rng, ui
     ++events;
 
     // Next-event estimation: the environment only where the scattering has no pdf.
-    prevEnvironment = v.sggx && C.medium.phase.diffuse;
+    prevEnvironment = v.sggx && C.medium.phase.diffuse();
     L += beta * nextEvent(C, vol, v, rng, perSun, beta, prevEnvironment);
 
     // Continue the path by sampling the phase function or the BRDF (weight f / pdf = 1;
@@ -271,7 +271,7 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler* vol, Ray ray, Rng& rng, ui
       prevPdf = float(v.n.dot(wo) / M_PI);
       ray = {v.x + v.n * 1e-3f, wo};
     } else {
-      if (v.sggx && C.medium.phase.diffuse) {
+      if (v.sggx && C.medium.phase.diffuse()) {
         v.sggx->sampleDiffuse(v.wi, rng, wo);
         prevPdf = 0;  // see Vertex::f: no MIS for diffuse flakes
       } else {

@@ -96,7 +96,7 @@ struct Medium {
     if (rho <= 0) return 0.f;
     if (isotropic) return k * rho * phase.mean;
     Eigen::Matrix3f T;
-    if (phase.sggx && vol.directionTensor(p, T)) return k * rho * phase.sigmaMixed(d, T);
+    if (phase.sggx() && vol.directionTensor(p, T)) return k * rho * phase.sigmaMixed(d, T);
     return k * rho * phase.sigma(std::abs(d.dot(fdir)));
   }
 
