@@ -8,6 +8,7 @@
 #include <cmath>
 #include <memory>
 
+#include "camera_fixtures.h"
 #include "core/error.h"
 #include "neural/neural_btf.h"
 #include "render/btf_surface.h"
@@ -50,15 +51,6 @@ Scene topDown(double cx, double cy, double h, double fovDeg, int res, int spp) {
   s.integrator.spp = spp;
   s.integrator.seed = 5;
   return s;
-}
-
-/// The camera ray through pixel (x + 0.5, y + 0.5) meets the plane z = 0 here.
-Eigen::Vector3d pixelOnPlane(const Scene& s, int x, int y) {
-  const CameraSpec& c = s.camera;
-  const Eigen::Vector3d fwd = (c.target - c.position).normalized(), right = fwd.cross(c.up).normalized(), up = right.cross(fwd);
-  const double t = std::tan(c.fovDeg * M_PI / 360.0);
-  const Eigen::Vector3d d = fwd + (2 * (x + 0.5) / c.width - 1) * t * right + (1 - 2 * (y + 0.5) / c.height) * t * up;
-  return c.position - c.position.z() / d.z() * d;
 }
 
 }  // namespace

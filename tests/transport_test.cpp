@@ -7,6 +7,7 @@
 
 #include <cmath>
 
+#include "camera_fixtures.h"
 #include "render/integrator.h"
 #include "render/microflake.h"
 
@@ -77,17 +78,25 @@ TEST_P(Transport, TransmittanceThroughASlabIsBeerLambert) {
   }
 }
 
-TEST_P(Transport, FurnaceAlbedoOneMediumReturnsTheEnvironment) {
-  // Every pixel's expectation is exactly the environment's radiance 1, however often light
-  // scatters: next-event estimation with MIS, phase sampling, ratio tracking and roulette
-  // must add up without gain or loss.
-  Scene sc = slabScene(1.0f, 24, 64, GetParam());
+namespace {
+// The furnace: an albedo-1 box of fibers (6 x 6 x 2 mm) under the scene's environment of
+// radiance 1; the image's mean must be 1 within 4 standard errors.
+void expectFurnace(const Scene& sc) {
   FiberVolume v = FiberVolume::uniformBox(0.05, Eigen::Vector3f(-3, -3, -1), Eigen::Vector3f(3, 3, 1), 0.02f,
                                           Eigen::Vector3f(1, 0.3f, 0.2f));
   RenderOptions o;
   o.threads = 2;
   Stats st = imageStats(renderScene(sc, v, o));
   EXPECT_NEAR(st.mean, 1.0, 4 * st.stderr_ + 1e-3) << "stderr " << st.stderr_;
+}
+}  // namespace
+
+TEST_P(Transport, FurnaceAlbedoOneMediumReturnsTheEnvironment) {
+  // Every pixel's expectation is exactly the environment's radiance 1, however often light
+  // scatters: next-event estimation with MIS, phase sampling, ratio tracking and roulette
+  // must add up without gain or loss.
+  Scene sc = slabScene(1.0f, 24, 64, GetParam());
+  expectFurnace(sc);
 }
 
 TEST_P(Transport, FurnaceAboveAWhiteGroundReturnsTheEnvironment) {
@@ -99,12 +108,7 @@ TEST_P(Transport, FurnaceAboveAWhiteGroundReturnsTheEnvironment) {
   sc.ground.enabled = true;
   sc.ground.heightMm = -1.5;
   sc.ground.albedo = Rgb(1, 1, 1);
-  FiberVolume v = FiberVolume::uniformBox(0.05, Eigen::Vector3f(-3, -3, -1), Eigen::Vector3f(3, 3, 1), 0.02f,
-                                          Eigen::Vector3f(1, 0.3f, 0.2f));
-  RenderOptions o;
-  o.threads = 2;
-  Stats st = imageStats(renderScene(sc, v, o));
-  EXPECT_NEAR(st.mean, 1.0, 4 * st.stderr_ + 1e-3) << "stderr " << st.stderr_;
+  expectFurnace(sc);
 }
 
 namespace {
@@ -125,14 +129,6 @@ Scene groundScene(const Rgb& albedo, int res, int spp) {
   return sc;
 }
 
-/// Where the camera ray through pixel (x + 0.5, y + 0.5) meets the plane z = 0.
-Eigen::Vector3d groundPoint(const Scene& s, int x, int y) {
-  const CameraSpec& c = s.camera;
-  const Eigen::Vector3d fwd = (c.target - c.position).normalized(), right = fwd.cross(c.up).normalized(), up = right.cross(fwd);
-  const double t = std::tan(c.fovDeg * M_PI / 360.0);
-  const Eigen::Vector3d d = fwd + (2 * (x + 0.5) / c.width - 1) * t * right + (1 - 2 * (y + 0.5) / c.height) * t * up;
-  return c.position - c.position.z() / d.z() * d;
-}
 
 /// Mean z^2 and mean z of the image against want(x, y) per pixel and channel, each z the
 /// pixel's error over the standard error of its mean.
@@ -215,7 +211,7 @@ TEST(SphereLight, DiffuseGroundUnderSpheresIsTheClosedForm) {
     o.variance = &var;
     const Film img = renderSurfaces(sc, {}, o);
     const auto [z2, zMean] = zStats(img, var, [&](int x, int y) {
-      const Eigen::Vector3d p = groundPoint(sc, x, y);
+      const Eigen::Vector3d p = pixelOnPlane(sc, x, y);
       Eigen::Array3d want = Eigen::Array3d::Zero();
       for (const LightSpec& l : lights) {
         const Eigen::Vector3d toC = l.position - p;

@@ -375,13 +375,24 @@ Film renderWith(const Scene& scene, const Context& C, const FiberVolume* volume,
     // sample variance over n, divided by n. A non-finite sample is left out of both sum and
     // count (dividing by spp instead would darken the pixel by the fraction left out), and
     // counted; a pixel with no finite sample stays black.
-    auto store = [&](int x, int y, const Eigen::Array3d& sum, const Eigen::Array3d& sum2, int n) {
+    struct PixelSum {
+      Eigen::Array3d sum = Eigen::Array3d::Zero(), sum2 = Eigen::Array3d::Zero();
+      int n = 0;
+      void add(const Rgb& L) {
+        if (!L.allFinite()) return;
+        ++n;
+        sum += L.cast<double>();
+        sum2 += L.cast<double>().square();
+      }
+    };
+    auto store = [&](int x, int y, const PixelSum& p) {
+      const int n = p.n;
       localNonFinite += uint64_t(spp - n);
       if (n == 0) return;
-      const Eigen::Array3d mean = sum / n;
+      const Eigen::Array3d mean = p.sum / n;
       film.at(x, y) = mean.cast<float>();
       if (variance && n > 1)
-        variance->at(x, y) = ((sum2 / n - mean.square()).max(0.0) * (double(n) / (n - 1)) / n).cast<float>();
+        variance->at(x, y) = ((p.sum2 / n - mean.square()).max(0.0) * (double(n) / (n - 1)) / n).cast<float>();
     };
     for (int tile; !stop && (tile = nextTile++) < tiles;) {
       int x0 = (tile % tilesX) * kTile, y0 = (tile / tilesX) * kTile;
@@ -414,16 +425,9 @@ Film renderWith(const Scene& scene, const Context& C, const FiberVolume* volume,
           }
           for (size_t i = 0; i < n; ++i) {
             const auto [x, y] = pixels[g0 + i];
-            Eigen::Array3d sum = Eigen::Array3d::Zero(), sum2 = Eigen::Array3d::Zero();
-            int n = 0;
-            for (int s = 0; s < spp; ++s) {
-              const Rgb& L = samples[i * spp + s];
-              if (!L.allFinite()) continue;
-              ++n;
-              sum += L.cast<double>();
-              sum2 += L.cast<double>().square();
-            }
-            store(x, y, sum, sum2, n);
+            PixelSum p;
+            for (int s = 0; s < spp; ++s) p.add(samples[i * spp + s]);
+            store(x, y, p);
           }
         }
         ++doneTiles;
@@ -432,18 +436,13 @@ Film renderWith(const Scene& scene, const Context& C, const FiberVolume* volume,
       for (int y = y0; y < std::min(y0 + kTile, H); ++y)
         for (int x = x0; x < std::min(x0 + kTile, W); ++x) {
           Rng rng(scene.integrator.seed, uint64_t(y) * W + x);
-          Eigen::Array3d sum = Eigen::Array3d::Zero(), sum2 = Eigen::Array3d::Zero();
-          int n = 0;
+          PixelSum p;
           for (int s = 0; s < spp; ++s) {
             if ((s & 63) == 63 && stop) break;  // cancelled: the image is discarded
             Ray r = C.camera.generate(x + rng.uniformF(), y + rng.uniformF());
-            Rgb L = tracePath(C, vol ? &*vol : nullptr, r, rng, localEvents);
-            if (!L.allFinite()) continue;
-            ++n;
-            sum += L.cast<double>();
-            sum2 += L.cast<double>().square();
+            p.add(tracePath(C, vol ? &*vol : nullptr, r, rng, localEvents));
           }
-          store(x, y, sum, sum2, n);
+          store(x, y, p);
         }
       ++doneTiles;
     }
