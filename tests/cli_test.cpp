@@ -432,7 +432,7 @@ TEST_F(Cli, KnitbenchRejectsBadInputWithOneLine) {
   fs::create_directories(dir / "empty");
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"evaluate " + (dir / "empty").string(), "a directory of cases written by knitbench generate"},
-      {"generate --preset huge -o " + (dir / "g").string(), "--preset: huge: full or ci"},
+      {"generate --preset huge -o " + (dir / "g").string(), "--preset: huge: full, eval or ci"},
       {"evaluate " + (dir / "empty").string() + " --configs bbsg,xyz", "--configs: xyz: one of bbsg"},
   };
   for (const auto& [args, want] : cases) {

@@ -7,6 +7,7 @@
 #include <algorithm>
 
 #include <cmath>
+#include <map>
 #include <set>
 
 #include "analysis/scan.h"
@@ -182,6 +183,46 @@ TEST(Truth, DrawnCasesShowTwoRepeatsAndBothTypes) {
       EXPECT_GE(int(rows.size()), 2 * c.repeat.rows + 1);
       EXPECT_GE(t.stitchPx.width, 0.75 * preset.stitchPxMin);
       EXPECT_NE(t.knitTemplate, t.purlTemplate);
+    }
+}
+
+TEST(Truth, TheEvaluationSetDrawsItsChartFamilies) {
+  // The judgement set: ribs (1 x N), welts (N x 1), checks of blocks, random and named charts,
+  // each a smallest repeat with both types, shown at least twice each way, half of them with
+  // stitches beyond the whole repeats; the development presets draw none of that.
+  const BenchPreset eval = BenchPreset::evaluation();
+  std::map<std::string, int> families;
+  int extra = 0, wide = 0;
+  for (int i = 0; i < 30; ++i) {
+    const ScanCase c = drawCase(eval, 11, i);
+    SCOPED_TRACE("case " + std::to_string(i) + " " + c.patternName);
+    const std::string family = c.patternName.substr(0, c.patternName.find(' '));
+    ++families[family == "rib" || family == "welt" || family == "check" || family == "random" ? family : "named"];
+    if (family == "rib") {
+      EXPECT_EQ(c.repeat.rows, 1);
+      wide += c.repeat.cols > 5 && std::count(c.repeat.cells.begin(), c.repeat.cells.end(), Stitch::Knit) > 4;
+    }
+    if (family == "welt") EXPECT_EQ(c.repeat.cols, 1);
+    EXPECT_GT(std::count(c.repeat.cells.begin(), c.repeat.cells.end(), Stitch::Knit), 0);
+    EXPECT_GT(std::count(c.repeat.cells.begin(), c.repeat.cells.end(), Stitch::Purl), 0);
+    EXPECT_LT(c.extraX, std::max(1, c.repeat.cols));
+    EXPECT_LT(c.extraY, std::max(1, c.repeat.rows));
+    extra += c.extraX + c.extraY > 0;
+    const CaseTruth t = computeTruth(c.scene, c.repeat);
+    std::set<int> rows, cols;
+    for (const auto& s : t.stitches) rows.insert(s.row), cols.insert(s.col);
+    EXPECT_GE(int(cols.size()), 2 * c.repeat.cols + c.extraX + 1);
+    EXPECT_GE(int(rows.size()), 2 * c.repeat.rows + c.extraY + 1);
+    EXPECT_GE(t.stitchPx.width, 0.75 * eval.stitchPxMin);
+  }
+  for (const char* f : {"rib", "welt", "check", "random", "named"}) EXPECT_GE(families[f], 2) << f;
+  EXPECT_GE(extra, 8);
+  EXPECT_GE(wide, 1);  // a rib with more than 4 knit stitches
+  for (const BenchPreset& dev : {BenchPreset::ci(), BenchPreset::full()})
+    for (int i = 0; i < 12; ++i) {
+      const ScanCase c = drawCase(dev, 5, i);
+      EXPECT_TRUE(c.patternName.find(' ') == std::string::npos) << c.patternName;
+      EXPECT_EQ(c.extraX + c.extraY, 0);
     }
 }
 

@@ -1,5 +1,5 @@
 // knitbench: knitscan's evaluation on photos with known charts (Trunz et al. 2019, Sec. 5).
-//   knitbench generate -o DIR [--preset full|ci] [--count N] [--seed S] [--manifest | --only I]
+//   knitbench generate -o DIR [--preset full|eval|ci] [--count N] [--seed S] [--manifest | --only I]
 //       renders N photos of random or named knit-purl charts with their ground truth
 //   knitbench evaluate DIR [--configs bbsg,bbs,...] [--check-eg BOUND]
 //       scans every photo with each method/setting: results.csv, summary.md, and the
@@ -177,8 +177,8 @@ int writeGenerateManifest(const std::string& outDir, const BenchPreset& preset, 
 
 int generate(const std::string& outDir, const std::string& presetName, int count, uint64_t seed, int spp, bool quiet,
              int only, bool manifest) {
-  const BenchPreset preset = presetName == "ci" ? BenchPreset::ci() : BenchPreset::full();
-  if (presetName != "ci" && presetName != "full") throw InputError("--preset", presetName, "full or ci");
+  if (presetName != "ci" && presetName != "full" && presetName != "eval") throw InputError("--preset", presetName, "full, eval or ci");
+  const BenchPreset preset = presetName == "ci" ? BenchPreset::ci() : presetName == "eval" ? BenchPreset::evaluation() : BenchPreset::full();
   if (only >= count) throw InputError("--only", std::to_string(only), "expected a case index below --count " + std::to_string(count));
   if (manifest) return writeGenerateManifest(outDir, preset, presetName, count, seed, spp, quiet);
   // Finished cases stay (the set resumes); a folder this run made and left empty goes, so a
@@ -642,7 +642,10 @@ int main(int argc, char** argv) {
   int count = 40, spp = 0;
   uint64_t seed = 1;
   gen->add_option("-o,--output", genOut, "output directory")->required();
-  gen->add_option("--preset", preset, "full (up to 800 px, repeats up to 12x12) or ci (a few small photos)")->capture_default_str();
+  gen->add_option("--preset", preset,
+                  "full (up to 800 px, repeats up to 12x12), eval (full's photos with ribs, welts and checks, and counts "
+                  "that are not whole repeats: the judgement set, with a new seed each run) or ci (a few small photos)")
+      ->capture_default_str();
   gen->add_option("--count", count, "number of photos")->capture_default_str()->transform(integerIn(1, 100000));
   gen->add_option("--seed", seed, "seed of the set")->capture_default_str()->transform(integerIn<uint64_t>(0, UINT64_MAX));
   gen->add_option("--spp", spp, "samples per pixel (default: the preset's)")->transform(integerIn(1, 1 << 20));

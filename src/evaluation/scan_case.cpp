@@ -125,6 +125,13 @@ void chooseTemplates(CaseTruth& t) {
 
 BenchPreset BenchPreset::full() { return BenchPreset{}; }
 
+BenchPreset BenchPreset::evaluation() {
+  BenchPreset p;
+  p.name = "eval";
+  p.families = true;
+  return p;
+}
+
 BenchPreset BenchPreset::ci() {
   BenchPreset p;
   p.name = "ci";
@@ -158,7 +165,36 @@ ScanCase drawCase(const BenchPreset& P, uint64_t seed, int index) {
     const Pattern r = smallestRepeat(namedPattern(n));
     if (hasBothTypes(r) && r.rows <= P.maxRepeat && r.cols <= P.maxRepeat) named.push_back(n);
   }
-  if (!named.empty() && rng.uniform() < P.namedShare) {
+  const double family = P.families ? rng.uniform() : 1.0;  // [0, 0.6): rib, welt, check
+  if (family < 0.6) {
+    Pattern p;
+    char name[32];
+    if (family < 0.2) {
+      // A rib k a p b: one row; 1 x N.
+      const int a = rng.uniformInt(1, 8), b = rng.uniformInt(1, 8);
+      p.rows = 1;
+      p.cols = a + b;
+      for (int j = 0; j < p.cols; ++j) p.cells.push_back(j < a ? Stitch::Knit : Stitch::Purl);
+      std::snprintf(name, sizeof name, "rib k%d p%d", a, b);
+    } else if (family < 0.4) {
+      // A welt: a knit rows, then b purl rows; N x 1, clean horizontal bands.
+      const int a = rng.uniformInt(1, 6), b = rng.uniformInt(1, 6);
+      p.rows = a + b;
+      p.cols = 1;
+      for (int i = 0; i < p.rows; ++i) p.cells.push_back(i < a ? Stitch::Knit : Stitch::Purl);
+      std::snprintf(name, sizeof name, "welt %d/%d", a, b);
+    } else {
+      // A check of a x b blocks (rows x columns), knit and purl alternating.
+      const int a = rng.uniformInt(2, 5), b = rng.uniformInt(2, 5);
+      p.rows = 2 * a;
+      p.cols = 2 * b;
+      for (int i = 0; i < p.rows; ++i)
+        for (int j = 0; j < p.cols; ++j) p.cells.push_back((i / a + j / b) % 2 == 0 ? Stitch::Knit : Stitch::Purl);
+      std::snprintf(name, sizeof name, "check %dx%d", a, b);
+    }
+    c.patternName = name;
+    c.repeat = smallestRepeat(p);
+  } else if (!named.empty() && rng.uniform() < (P.families ? 0.5 : P.namedShare)) {
     c.patternName = named[rng.uniformInt(0, int(named.size()) - 1)];
     c.repeat = smallestRepeat(namedPattern(c.patternName));
   } else {
@@ -207,6 +243,11 @@ ScanCase drawCase(const BenchPreset& P, uint64_t seed, int index) {
   const double wMm = R * rng.uniform(5.0, 6.0), hMm = wMm * rng.uniform(0.78, 0.84);
   c.repeatsX = std::max(rng.uniformInt(P.minRepeats, P.maxRepeats), (P.minStitches + c.repeat.cols - 1) / c.repeat.cols);
   c.repeatsY = std::max(rng.uniformInt(P.minRepeats, P.maxRepeats), (P.minStitches + c.repeat.rows - 1) / c.repeat.rows);
+  if (P.families && rng.uniform() < 0.5) {
+    // Not whole repeats: the smallest repeat does not divide the shown count.
+    if (c.repeat.cols > 1) c.extraX = rng.uniformInt(1, c.repeat.cols - 1);
+    if (c.repeat.rows > 1) c.extraY = rng.uniformInt(1, c.repeat.rows - 1);
+  }
   c.rotationDeg = rng.uniform(-P.maxRotationDeg, P.maxRotationDeg);
   c.tiltDeg = rng.uniform(0, P.maxTiltDeg);
   double sx = rng.uniform(P.stitchPxMin, P.stitchPxMax);
@@ -214,7 +255,8 @@ ScanCase drawCase(const BenchPreset& P, uint64_t seed, int index) {
   auto frame = [&]() {
     // Whole stitches shown, plus the half templates at the borders and some slack; the frame
     // grows so that the upright crop after alignment still holds them.
-    const double W0 = (c.repeatsX * c.repeat.cols + 1.3) * sx, H0 = (c.repeatsY * c.repeat.rows + 1.3) * sx * hMm / wMm;
+    const double W0 = (c.repeatsX * c.repeat.cols + c.extraX + 1.3) * sx,
+                 H0 = (c.repeatsY * c.repeat.rows + c.extraY + 1.3) * sx * hMm / wMm;
     const double t = std::abs(c.rotationDeg) * M_PI / 180, co = std::cos(t), si = std::sin(t);
     const double k = std::min(W0 / (W0 * co + H0 * si), H0 / (W0 * si + H0 * co));
     W = W0 / k, H = H0 / k;

@@ -32,8 +32,17 @@ struct BenchPreset {
   double maxStitchJitter = 0.06, maxRowJitter = 0.05;
   double maxNoise = 0.02, maxBlurPx = 1.0, maxExposureEv = 0.7;
   int spp = 8;
+  /// Charts also from the families the random draw rarely gives (a fifth each with random and
+  /// named charts): ribs k a p b (1 x (a + b), a or b up to 8), welts of a knit and b purl rows
+  /// ((a + b) x 1, up to 6 each), checks of a x b blocks (2a x 2b, blocks of 2 to 5); and in half
+  /// the photos a shown width and height that are not whole repeats (1 to size - 1 stitches
+  /// more).
+  bool families = false;
   static BenchPreset full();
-  static BenchPreset ci();  ///< a few small photos for the test suite
+  static BenchPreset ci();    ///< a few small photos for the test suite
+  /// The judgement set: full's photos with the families. Generate it with a seed that is new
+  /// for every reported run (the development set keeps seed 1), and report the seed.
+  static BenchPreset evaluation();
 };
 
 /// Applied to the rendered image, in this order: exposure, occlusion, blur, noise.
@@ -48,9 +57,10 @@ struct SensorEffects {
 struct ScanCase {
   int index = 0;
   uint64_t seed = 0;
-  std::string patternName;  ///< a named pattern, or "random"
+  std::string patternName;  ///< a named pattern, "random", or a family's ("rib k2 p6", "welt 4/3", "check 3x2")
   Pattern repeat;           ///< the chart's smallest repeat
   int repeatsX = 0, repeatsY = 0;
+  int extraX = 0, extraY = 0;  ///< stitches shown beyond the whole repeats (families only)
   double rotationDeg = 0, tiltDeg = 0, stitchPx = 0;
   Scene scene;              ///< what is rendered (camera, lights, patch, yarn)
   std::string sceneJson;    ///< the same as a scene file
