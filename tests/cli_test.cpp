@@ -994,7 +994,7 @@ void writePngHeaderOnly(const fs::path& file, uint32_t w, uint32_t h) {
 TEST_F(Cli, EveryToolRefusesWorkOverTheMemoryBudgetBeforeStartingIt) {
   auto oneLine = [](const Result& r) { return std::count(r.output.begin(), r.output.end(), '\n') == 1; };
   const std::string out = (dir / "out.exr").string();
-  // voxel_size_mm at its documented minimum: about 35 GiB of medium for a 6 x 4 patch; it
+  // voxel_size_mm at its documented minimum: about 18 GiB of medium for a 6 x 4 patch; it
   // ran for minutes into std::bad_alloc.
   fs::path s = write("fine.json", replaced("\"voxel_size_mm\": 0.25", "\"voxel_size_mm\": 0.005"));
   Result r = run(s.string() + " -q -o " + out);

@@ -237,3 +237,31 @@ TEST(Volume, BlocksFinalizedOnceUnreachedGiveTheSameGrids) {
   wrong.finalize();
   EXPECT_THROW(wrong.addFibers(rows[7]), std::logic_error);
 }
+
+TEST(Volume, DirectionsKeepTheirAngleInMemoryAndInVdbFiles) {
+  // Straight fibers along directions all over the sphere (both signs of z, the axes, the
+  // octahedron's edges): the stored direction (a 32-bit octahedral code in memory, Vec3s in
+  // the file) is the fibers' own within 1e-4 rad, before and after a .vdb round trip.
+  std::vector<Eigen::Vector3f> dirs = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {0, 0, -1}, {1, 1, 0}, {1, -1, 0}, {0.3f, -0.2f, -0.93f},
+                                       {-0.5f, 0.5f, 0.7f}, {-0.7f, -0.1f, -0.7f}, {0.2f, 0.9f, -0.4f}, {-1, 1, -1}, {0.05f, 0.01f, -1}};
+  const auto path = std::filesystem::temp_directory_path() / "knit_direction_test.vdb";
+  for (Eigen::Vector3f t : dirs) {
+    t.normalize();
+    FiberSet f(1);
+    f[0].radiusX = f[0].radiusY = 0.01f;
+    for (int k = -20; k <= 20; ++k) f[0].points.push_back(0.1f * k * t);
+    FiberVolume v(0.1);
+    v.addFibers(f);
+    v.finalize();
+    v.save(path, {});
+    FiberVolume w = FiberVolume::load(path);
+    for (const FiberVolume* vol : {&v, &w}) {
+      FiberVolume::Sampler s(*vol);
+      Eigen::Vector3f d;
+      ASSERT_GT(s.lookup(Eigen::Vector3f::Zero(), d), 0.f);
+      EXPECT_NEAR(d.norm(), 1.f, 1e-5f);
+      EXPECT_LT(d.cross(t).norm(), 1e-4f) << t.transpose() << " got " << d.transpose();  // the sine of the angle
+    }
+  }
+  std::filesystem::remove(path);
+}

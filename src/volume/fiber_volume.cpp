@@ -32,6 +32,33 @@ struct ColorBlock {
   float c[kBlock * kBlock * kBlock][3] = {};
 };
 
+/// A unit vector in 32 bits: the octahedral map (Cigolle et al. 2014, "A Survey of Efficient
+/// Representations for Independent Unit Vectors", Sec. 3.1) with 16 bits per coordinate, an
+/// angular error below 1e-4 rad. The fiber direction is kept so in memory, a third of a Vec3s,
+/// and written to .vdb files as the Vec3s grid "orientation".
+int32_t packDirection(const Eigen::Vector3f& v) {
+  const float l1 = std::abs(v.x()) + std::abs(v.y()) + std::abs(v.z());
+  float px = v.x() / l1, py = v.y() / l1;
+  if (v.z() < 0) {
+    const float qx = (1 - std::abs(py)) * (px >= 0 ? 1.f : -1.f), qy = (1 - std::abs(px)) * (py >= 0 ? 1.f : -1.f);
+    px = qx;
+    py = qy;
+  }
+  const auto q = [](float c) { return int32_t(std::lround(std::clamp(c, -1.f, 1.f) * 32767.f)); };
+  return int32_t((uint32_t(uint16_t(int16_t(q(px)))) << 16) | uint32_t(uint16_t(int16_t(q(py)))));
+}
+
+Eigen::Vector3f unpackDirection(int32_t packed) {
+  const float px = float(int16_t(uint16_t(uint32_t(packed) >> 16))) / 32767.f, py = float(int16_t(uint16_t(uint32_t(packed) & 0xFFFF))) / 32767.f;
+  Eigen::Vector3f v(px, py, 1 - std::abs(px) - std::abs(py));
+  if (v.z() < 0) {
+    const float qx = (1 - std::abs(py)) * (px >= 0 ? 1.f : -1.f), qy = (1 - std::abs(px)) * (py >= 0 ? 1.f : -1.f);
+    v.x() = qx;
+    v.y() = qy;
+  }
+  return v.normalized();
+}
+
 int64_t floorDiv(int64_t a, int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
 
 uint64_t blockKey(int64_t bx, int64_t by, int64_t bz) {
@@ -47,7 +74,7 @@ struct FiberVolume::Impl {
   uint64_t lastKey = ~0ull;
   Block* last = nullptr;
   openvdb::FloatGrid::Ptr density;
-  openvdb::Vec3SGrid::Ptr orientation;
+  openvdb::Int32Grid::Ptr orientation;  // packDirection; background 0 (never read where density is 0)
   openvdb::Vec3SGrid::Ptr tensorDiag, tensorOff;  // only where fibers of several directions meet
   std::unordered_map<uint64_t, std::unique_ptr<ColorBlock>> colors;  // same keys as blocks
   openvdb::Vec3SGrid::Ptr albedo;  // only when fibers carried an albedo
@@ -192,10 +219,10 @@ double FiberVolume::accumulatorBytesPerBlock(bool albedo) {
 
 double FiberVolume::gridBytesPerBlock(bool albedo, bool tensors) {
   constexpr double voxels = kBlock * kBlock * kBlock;
-  // The leaves of the density (float) and orientation (Vec3s) grids, each with its value mask
-  // (64 bytes) and node overhead (about 100 bytes); the albedo and tensor grids where kept;
-  // the block's key in the set of finalized blocks (about 32 bytes).
-  double b = (voxels * 4 + 164) + (voxels * 12 + 164) + 32;
+  // The leaves of the density (float) and orientation (packed direction, int32) grids, each
+  // with its value mask (64 bytes) and node overhead (about 100 bytes); the albedo and tensor
+  // grids where kept; the block's key in the set of finalized blocks (about 32 bytes).
+  double b = 2 * (voxels * 4 + 164) + 32;
   if (albedo) b += voxels * 12 + 164;
   if (tensors) b += 2 * (voxels * 12 + 164);
   return b;
@@ -208,10 +235,9 @@ void FiberVolume::Impl::makeGrids(double voxelSize) {
   density->setTransform(xform);
   density->setName("density");
   density->setGridClass(openvdb::GRID_FOG_VOLUME);
-  orientation = openvdb::Vec3SGrid::create(openvdb::Vec3s(0, 0, 0));
+  orientation = openvdb::Int32Grid::create(0);
   orientation->setTransform(xform->copy());
   orientation->setName("orientation");
-  orientation->setVectorType(openvdb::VEC_INVARIANT);
   auto makeVec3Grid = [&](const char* name) {
     auto g = openvdb::Vec3SGrid::create(openvdb::Vec3s(0, 0, 0));
     g->setTransform(xform->copy());
@@ -259,7 +285,7 @@ void FiberVolume::Impl::finalizeBlocks(double voxelSize, bool keepTensors, Keep&
           Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> es;
           es.computeDirect(T);
           Eigen::Vector3f e = es.eigenvectors().col(2).normalized();
-          oAcc.setValue(ijk, openvdb::Vec3s(e.x(), e.y(), e.z()));
+          oAcc.setValue(ijk, packDirection(e));
           if (cblk) {
             // The volume-weighted mean albedo of the voxel's fibers.
             const float* col = cblk->c[(z * kBlock + y) * kBlock + x];
@@ -321,7 +347,7 @@ FiberVolume FiberVolume::uniformBox(double h, const Eigen::Vector3f& lo, const E
   openvdb::CoordBBox box(openvdb::Coord(int(std::ceil(lo.x() / h)), int(std::ceil(lo.y() / h)), int(std::ceil(lo.z() / h))),
                          openvdb::Coord(int(std::floor(hi.x() / h)), int(std::floor(hi.y() / h)), int(std::floor(hi.z() / h))));
   v.impl_->density->denseFill(box, density, true);
-  v.impl_->orientation->denseFill(box, openvdb::Vec3s(d.x(), d.y(), d.z()), true);
+  v.impl_->orientation->denseFill(box, packDirection(d), true);
   return v;
 }
 
@@ -388,7 +414,22 @@ MajorantGrid FiberVolume::majorants(int block) const {
 
 void FiberVolume::save(const std::filesystem::path& file, const std::map<std::string, std::string>& meta) const {
   if (!impl_->density) throw std::logic_error("FiberVolume::save before finalize");
-  openvdb::GridPtrVec grids{impl_->density, impl_->orientation};
+  // The direction as other tools read it: a Vec3s grid, unpacked for the file.
+  openvdb::Vec3SGrid::Ptr orientation = openvdb::Vec3SGrid::create(openvdb::Vec3s(0, 0, 0));
+  orientation->setTransform(impl_->orientation->transform().copy());
+  orientation->setName("orientation");
+  orientation->setVectorType(openvdb::VEC_INVARIANT);
+  {
+    auto acc = orientation->getAccessor();
+    for (auto it = impl_->orientation->cbeginValueOn(); it; ++it) {
+      const Eigen::Vector3f e = unpackDirection(*it);
+      if (it.isVoxelValue())
+        acc.setValue(it.getCoord(), openvdb::Vec3s(e.x(), e.y(), e.z()));
+      else
+        orientation->fill(it.getBoundingBox(), openvdb::Vec3s(e.x(), e.y(), e.z()), true);
+    }
+  }
+  openvdb::GridPtrVec grids{impl_->density, orientation};
   if (impl_->albedo) grids.push_back(impl_->albedo);
   if (impl_->tensorDiag && impl_->tensorDiag->activeVoxelCount() > 0) {
     grids.push_back(impl_->tensorDiag);
@@ -418,7 +459,22 @@ FiberVolume FiberVolume::load(const std::filesystem::path& file) {
   if (!d || !o) throw std::runtime_error(file.string() + ": expected grids 'density' (float) and 'orientation' (vec3s)");
   FiberVolume v(d->voxelSize()[0], bool(td));
   v.impl_->density = d;
-  v.impl_->orientation = o;
+  v.impl_->orientation = openvdb::Int32Grid::create(0);
+  v.impl_->orientation->setTransform(o->transform().copy());
+  v.impl_->orientation->setName("orientation");
+  {
+    auto acc = v.impl_->orientation->getAccessor();
+    for (auto it = o->cbeginValueOn(); it; ++it) {
+      const openvdb::Vec3s& e = *it;
+      const Eigen::Vector3f dir(e.x(), e.y(), e.z());
+      // A zero or non-finite direction has no octahedral code: the +z axis stands in.
+      const int32_t code = dir.allFinite() && dir.squaredNorm() > 0 ? packDirection(dir.normalized()) : packDirection(Eigen::Vector3f::UnitZ());
+      if (it.isVoxelValue())
+        acc.setValue(it.getCoord(), code);
+      else
+        v.impl_->orientation->fill(it.getBoundingBox(), code, true);
+    }
+  }
   v.impl_->tensorDiag = td;
   v.impl_->tensorOff = to;
   v.impl_->albedo = al;
@@ -428,7 +484,7 @@ FiberVolume FiberVolume::load(const std::filesystem::path& file) {
 
 struct FiberVolume::Sampler::Impl {
   openvdb::FloatGrid::ConstAccessor density;
-  openvdb::Vec3SGrid::ConstAccessor orientation;
+  openvdb::Int32Grid::ConstAccessor orientation;
   std::unique_ptr<openvdb::Vec3SGrid::ConstAccessor> tensorDiag, tensorOff, albedo;
   float inv;
   Impl(const FiberVolume::Impl& v, double h)
@@ -472,8 +528,7 @@ float FiberVolume::Sampler::lookup(const Eigen::Vector3f& p, Eigen::Vector3f& di
   const openvdb::Coord ijk = impl_->coord(p);
   float d = impl_->density.getValue(ijk);
   if (d > 0) {
-    const openvdb::Vec3s& o = impl_->orientation.getValue(ijk);
-    direction = Eigen::Vector3f(o.x(), o.y(), o.z());
+    direction = unpackDirection(impl_->orientation.getValue(ijk));
   }
   return d;
 }

@@ -1,5 +1,6 @@
 // Voxelized fibers: sparse OpenVDB grids of fiber volume fraction ("density") and dominant
-// fiber direction ("orientation"). OpenVDB stays inside this module's .cpp files.
+// fiber direction ("orientation", held in memory as a 32-bit octahedral code and written to
+// files as Vec3s). OpenVDB stays inside this module's .cpp files.
 #pragma once
 
 #include <Eigen/Core>
@@ -100,8 +101,9 @@ class FiberVolume {
   /// value mask and node overhead, and its key in the set of finalized blocks.
   static double gridBytesPerBlock(bool albedo, bool tensors);
 
-  /// Writes grids "density" (fog volume), "orientation" and, if any, "albedo" and the direction
-  /// tensors, with the given metadata.
+  /// Writes grids "density" (fog volume), "orientation" (Vec3s, unpacked for the file: for the
+  /// time of the write a Vec3s grid beside the packed one) and, if any, "albedo" and the
+  /// direction tensors, with the given metadata.
   void save(const std::filesystem::path& file, const std::map<std::string, std::string>& meta) const;
   /// Reads a file written by save().
   static FiberVolume load(const std::filesystem::path& file);
