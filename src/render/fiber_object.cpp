@@ -22,6 +22,14 @@ double since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
 
+// The largest distance of a straight yarn's fiber points from its axis (z).
+double axisRadius(const FiberSet& straight) {
+  double r2 = 0;
+  for (const auto& f : straight)
+    for (const auto& q : f.points) r2 = std::max(r2, double(q.x()) * q.x() + double(q.y()) * q.y());
+  return std::sqrt(r2);
+}
+
 void count(const FiberSet& fibers, const FlyawayStats& fly, BuildStats& st) {
   st.fibers += fibers.size();
   st.flyaways += size_t(fly.loops + fly.hairs);
@@ -146,11 +154,8 @@ void forEachFiberBatch(const Scene& sc, const ProgressFn& progress, BuildStats& 
         auto t0 = std::chrono::steady_clock::now();
         const FiberSet straight = generateYarn(obj.yarn, Centerline(points).length(), deriveSeed(obj.yarn.seed, uint64_t(row)));
         st.secondsYarn += since(t0);
-        double rho2 = 0;
-        for (const auto& f : straight)
-          for (const auto& q : f.points) rho2 = std::max(rho2, double(q.x()) * q.x() + double(q.y()) * q.y());
         // 1 um more for the points' rounding to float.
-        const double pad = std::sqrt(rho2) + 1e-3;
+        const double pad = axisRadius(straight) + 1e-3;
         box.min().array() -= pad;
         box.max().array() += pad;
         box = box.intersection(clip);
@@ -271,9 +276,6 @@ BuildEstimate estimateBuild(const Scene& sc, double voxelSizeMm) {
   if (sample.size() < 2 || e.yarnLengthMm <= 0) return e;
   const Centerline centerline(std::move(sample));
   const FiberSet straight = generateYarn(obj.yarn, centerline.length(), obj.yarn.seed);
-  double rho2 = 0;  // the fibers' largest distance from the yarn's axis
-  for (const auto& f : straight)
-    for (const auto& q : f.points) rho2 = std::max(rho2, double(q.x()) * q.x() + double(q.y()) * q.y());
   const FiberSet fibers = deformAlong(straight, centerline);
   double vertices = 0;
   for (const auto& f : fibers) vertices += double(f.points.size());
@@ -291,7 +293,7 @@ BuildEstimate estimateBuild(const Scene& sc, double voxelSizeMm) {
     // a block for the blocks two boxes share) meets that of the row or a later one.
     double openMm = e.yarnLengthMm;
     if (!rowBoxes.empty()) {
-      const double widen = std::sqrt(rho2) + FiberVolume::blockSide() * voxelSizeMm;
+      const double widen = axisRadius(straight) + FiberVolume::blockSide() * voxelSizeMm;
       for (auto& b : rowBoxes) {
         b.min().array() -= widen;
         b.max().array() += widen;

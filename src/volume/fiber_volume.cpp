@@ -36,14 +36,17 @@ struct ColorBlock {
 /// Representations for Independent Unit Vectors", Sec. 3.1) with 16 bits per coordinate, an
 /// angular error below 1e-4 rad. The fiber direction is kept so in memory, a third of a Vec3s,
 /// and written to .vdb files as the Vec3s grid "orientation".
+// The octahedron's lower half folded onto the square's corners and back (its own inverse).
+void octahedralFold(float& px, float& py) {
+  const float qx = (1 - std::abs(py)) * (px >= 0 ? 1.f : -1.f), qy = (1 - std::abs(px)) * (py >= 0 ? 1.f : -1.f);
+  px = qx;
+  py = qy;
+}
+
 int32_t packDirection(const Eigen::Vector3f& v) {
   const float l1 = std::abs(v.x()) + std::abs(v.y()) + std::abs(v.z());
   float px = v.x() / l1, py = v.y() / l1;
-  if (v.z() < 0) {
-    const float qx = (1 - std::abs(py)) * (px >= 0 ? 1.f : -1.f), qy = (1 - std::abs(px)) * (py >= 0 ? 1.f : -1.f);
-    px = qx;
-    py = qy;
-  }
+  if (v.z() < 0) octahedralFold(px, py);
   const auto q = [](float c) { return int32_t(std::lround(std::clamp(c, -1.f, 1.f) * 32767.f)); };
   return int32_t((uint32_t(uint16_t(int16_t(q(px)))) << 16) | uint32_t(uint16_t(int16_t(q(py)))));
 }
@@ -51,11 +54,7 @@ int32_t packDirection(const Eigen::Vector3f& v) {
 Eigen::Vector3f unpackDirection(int32_t packed) {
   const float px = float(int16_t(uint16_t(uint32_t(packed) >> 16))) / 32767.f, py = float(int16_t(uint16_t(uint32_t(packed) & 0xFFFF))) / 32767.f;
   Eigen::Vector3f v(px, py, 1 - std::abs(px) - std::abs(py));
-  if (v.z() < 0) {
-    const float qx = (1 - std::abs(py)) * (px >= 0 ? 1.f : -1.f), qy = (1 - std::abs(px)) * (py >= 0 ? 1.f : -1.f);
-    v.x() = qx;
-    v.y() = qy;
-  }
+  if (v.z() < 0) octahedralFold(v.x(), v.y());
   return v.normalized();
 }
 
