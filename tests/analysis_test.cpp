@@ -113,6 +113,105 @@ TEST(Alignment, UprightPhotoStaysAndARotatedOneIsMeasured) {
   }
 }
 
+/// A drawn fabric: stitches w x h on a lattice turned counter-clockwise by `deg`, each a knit V
+/// (two slanted legs) or a purl bump (a flat arc) by `purl(row, col)`, blurred and noisy, with
+/// grey discs over `discs` scattered stitches. Also the rectangles of a knit and a purl stitch
+/// near the centre, upright in the photo, as a user draws them.
+cv::Mat drawnFabric(double deg, double w, double h, const std::function<bool(int, int)>& purl, int discs,
+                    std::vector<TemplateSpec>& templates, uint32_t seed) {
+  const cv::Size size(520, 440);
+  cv::Mat img(size, CV_8UC3, cv::Scalar(40, 60, 90));
+  const double t = deg * M_PI / 180, c = std::cos(t), s = std::sin(t);
+  const cv::Point2d a1(w * c, -w * s), a2(h * s, h * c), o(0.5 * size.width, 0.5 * size.height);
+  auto at = [&](double i, double j) { return o + i * a1 + j * a2; };
+  auto pt = [](cv::Point2d p) { return cv::Point(int(std::lround(p.x * 16)), int(std::lround(p.y * 16))); };
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> pick(-5, 5);
+  std::vector<cv::Point2d> knitNear, purlNear;
+  for (int j = -14; j <= 14; ++j)
+    for (int i = -14; i <= 14; ++i) {
+      const cv::Point2d ctr = at(i, j);
+      if (ctr.x < -w || ctr.y < -h || ctr.x > size.width + w || ctr.y > size.height + h) continue;
+      const cv::Scalar yarn(120, 170, 220);
+      if (purl(j, i)) {
+        // A bump across the upper half and the smile of the loop below.
+        for (double u = -0.42; u < 0.42; u += 0.02)
+          cv::line(img, pt(at(i + u, j - 0.25 * std::cos(u * M_PI))), pt(at(i + u + 0.02, j - 0.25 * std::cos((u + 0.02) * M_PI))),
+                   yarn, int(0.16 * h), cv::LINE_AA, 4);
+        cv::line(img, pt(at(i - 0.3, j + 0.3)), pt(at(i + 0.3, j + 0.3)), yarn * 0.8, int(0.12 * h), cv::LINE_AA, 4);
+      } else {
+        cv::line(img, pt(at(i - 0.32, j - 0.4)), pt(at(i, j + 0.4)), yarn, int(0.2 * w), cv::LINE_AA, 4);
+        cv::line(img, pt(at(i + 0.32, j - 0.4)), pt(at(i, j + 0.4)), yarn * 0.9, int(0.2 * w), cv::LINE_AA, 4);
+      }
+      if (std::abs(i) <= 3 && std::abs(j) <= 3) (purl(j, i) ? purlNear : knitNear).push_back(ctr);
+    }
+  for (int k = 0; k < discs; ++k)
+    cv::circle(img, pt(at(pick(rng), pick(rng))), int(0.55 * h * 16), cv::Scalar(150, 150, 150), cv::FILLED, cv::LINE_AA, 4);
+  cv::GaussianBlur(img, img, cv::Size(0, 0), 1.0);
+  cv::Mat noise(size, CV_8UC3);
+  cv::randn(noise, cv::Scalar::all(0), cv::Scalar::all(6));
+  img += noise;
+  templates.clear();
+  for (const auto& [type, near] : {std::pair{"knit", knitNear}, std::pair{"purl", purlNear}}) {
+    const cv::Point2d p = near.front();
+    templates.push_back({type, cv::Rect(int(std::lround(p.x - 0.5 * w)), int(std::lround(p.y - 0.5 * h)), int(w), int(h))});
+  }
+  return img;
+}
+
+TEST(Alignment, TheLatticeOfTheTemplatesMatchesGivesTheAngleOfThePhoto) {
+  // The rendered photo (a check of 3 x 2 blocks) turned by known angles; the templates follow.
+  cv::Mat img = cv::imread(kPhoto);
+  ASSERT_FALSE(img.empty());
+  for (double deg : {0.0, -13.0, -6.0, 9.0, 14.0}) {
+    Alignment truth;
+    truth.angleDeg = -deg;
+    const cv::Mat rotated = applyAlignment(img, truth, 0);
+    std::vector<cv::Rect> rects;
+    for (const auto& t : kTemplates) {
+      const cv::Mat& R = truth.rotation;
+      const double cx = t.rect.x + 0.5 * t.rect.width, cy = t.rect.y + 0.5 * t.rect.height;
+      const double x = R.at<double>(0, 0) * cx + R.at<double>(0, 1) * cy + R.at<double>(0, 2);
+      const double y = R.at<double>(1, 0) * cx + R.at<double>(1, 1) * cy + R.at<double>(1, 2);
+      rects.emplace_back(int(std::lround(x - 0.5 * t.rect.width)), int(std::lround(y - 0.5 * t.rect.height)), t.rect.width,
+                         t.rect.height);
+    }
+    const Alignment a = estimateLatticeAlignment(rotated, rects);
+    ASSERT_EQ(a.method, AlignmentMethod::Lattice) << deg;
+    EXPECT_NEAR(a.angleDeg, deg, 0.3) << deg;
+    EXPECT_GT(a.uncertaintyDeg, 0) << deg;
+    EXPECT_LT(a.uncertaintyDeg, 0.3) << deg;
+    // One stitch along the row and one along the column: 40 x 32 px.
+    EXPECT_NEAR(std::hypot(a.rowStep.x, a.rowStep.y), 40, 2) << deg;
+    EXPECT_NEAR(std::hypot(a.columnStep.x, a.columnStep.y), 32, 2) << deg;
+  }
+}
+
+TEST(Alignment, BlocksBandsRibsAndDiscsDoNotTurnTheLattice) {
+  // Charts whose strongest structure is not the stitch: a check of 3 x 4 blocks, a welt (four
+  // knit rows, four purl rows), a 2 x 2 rib, a 9 x 2 repeat of small stitches; each with grey
+  // discs over 8 stitches, at angles up to 15 degrees.
+  const std::vector<std::pair<std::string, std::function<bool(int, int)>>> charts = {
+      {"check 3x4 blocks", [](int r, int c) { return ((r + 400) / 4 + (c + 300) / 3) % 2 == 1; }},
+      {"welt 4/4", [](int r, int) { return (r + 400) / 4 % 2 == 1; }},
+      {"rib 2x2", [](int, int c) { return (c + 400) / 2 % 2 == 1; }},
+      {"9x2 repeat", [](int r, int c) { return ((c + 450) % 9 < 4) != ((r + 400) % 2 == 1); }},
+  };
+  uint32_t seed = 1;
+  for (const auto& [name, purl] : charts)
+    for (double deg : {-14.0, -4.0, 7.5, 15.0}) {
+      std::vector<TemplateSpec> specs;
+      const double w = name == "9x2 repeat" ? 26 : 36, h = 0.82 * w;
+      const cv::Mat img = drawnFabric(deg, w, h, purl, 8, specs, seed++);
+      std::vector<cv::Rect> rects;
+      for (const auto& t : specs) rects.push_back(t.rect);
+      const Alignment a = estimateLatticeAlignment(img, rects);
+      ASSERT_EQ(a.method, AlignmentMethod::Lattice) << name << " at " << deg;
+      EXPECT_NEAR(a.angleDeg, deg, 0.5) << name << " at " << deg;
+      EXPECT_NEAR(std::hypot(a.rowStep.x, a.rowStep.y), w, 0.05 * w) << name << " at " << deg;
+    }
+}
+
 TEST(StitchGrid, StripCountsThePlantedColumns) {
   std::vector<cv::Point2d> c;
   const cv::Mat m = plantedMap(3, 12, 20, 16, {15, 12}, c, 1);
@@ -137,7 +236,7 @@ TEST(StitchGrid, PointSelectionIlpReturnsThePlantedGrid) {
     for (int k = 0; k < cols; ++k) cells.emplace_back(int(14 + k * 20 - 8), int(12 + r * 16 - 6), 17, 13);
   IlpStats st;
   const auto pts = selectPoints(m, cv::Rect(0, 0, m.cols, m.rows), e, cells, rows * cols, o, &st);
-  ASSERT_EQ(st.status, "optimal");
+  ASSERT_EQ(st.status, IlpStatus::Optimal);
   ASSERT_EQ(int(pts.size()), rows * cols);
   for (const auto& p : c) {
     double best = 1e9;
@@ -156,8 +255,8 @@ TEST(StitchGrid, CandidateReductionKeepsTheOptimumOfTheIlpOverEveryPixel) {
   IlpStats a, b;
   selectPoints(m, cv::Rect(0, 0, m.cols, m.rows), e, {}, rows * cols, reduced, &a);
   selectPoints(m, cv::Rect(0, 0, m.cols, m.rows), e, {}, rows * cols, all, &b);
-  ASSERT_EQ(a.status, "optimal");
-  ASSERT_EQ(b.status, "optimal");
+  ASSERT_EQ(a.status, IlpStatus::Optimal);
+  ASSERT_EQ(b.status, IlpStatus::Optimal);
   EXPECT_GT(b.variables, 10 * a.variables);
   EXPECT_NEAR(a.objective, b.objective, 2e-3 * b.objective);
 }
@@ -175,8 +274,8 @@ TEST(StitchGrid, RowsImpliedByOthersAreLeftOutWithoutChangingTheSolution) {
   IlpStats a, b;
   auto pa = selectPoints(m, cv::Rect(0, 0, m.cols, m.rows), e, cells, rows * cols, dropped, &a);
   auto pb = selectPoints(m, cv::Rect(0, 0, m.cols, m.rows), e, cells, rows * cols, kept, &b);
-  ASSERT_EQ(a.status, "optimal");
-  ASSERT_EQ(b.status, "optimal");
+  ASSERT_EQ(a.status, IlpStatus::Optimal);
+  ASSERT_EQ(b.status, IlpStatus::Optimal);
   EXPECT_EQ(a.variables, b.variables);
   EXPECT_LT(2 * a.constraints, b.constraints);
   EXPECT_NEAR(a.objective, b.objective, 1e-9 * b.objective);
@@ -200,7 +299,7 @@ TEST(StitchGrid, ElasticRowsLeaveOnlyTheRowsNoGridCanMeetEmpty) {
   EXPECT_TRUE(selectPoints(m, cv::Rect(0, 0, m.cols, m.rows), e, cells, rows * cols, hard, &a).empty());
   EXPECT_FALSE(a.solved());
   const auto pts = selectPoints(m, cv::Rect(0, 0, m.cols, m.rows), e, cells, rows * cols, elastic, &b);
-  ASSERT_TRUE(b.solved()) << b.status;
+  ASSERT_TRUE(b.solved()) << ilpStatusText(b.status);
   EXPECT_EQ(b.unmetRows, 1);
   ASSERT_EQ(int(pts.size()), rows * cols);
   // Every planted centre is found, the one in the first cell included.
@@ -423,12 +522,12 @@ TEST(Scan, OccludedStitchesKeepTheGridAndGetTheirTypesBackFromTheRepeat) {
     ++covered;
   }
   ASSERT_EQ(covered, 8);
-  // The photo is upright; the alignment is left out, since the discs' edges pull its angle
-  // search off (14 degrees here).
-  ScanOptions o;
-  o.align = false;
-  const ScanResult r = scanPhoto(occluded, kPhoto, kTemplates, o);
+  // Aligned as every scan is: the discs vote for no lattice (the projection profiles alone
+  // were pulled 14 degrees off by their edges).
+  const ScanResult r = scanPhoto(occluded, kPhoto, kTemplates, ScanOptions{});
   ASSERT_TRUE(r.ok()) << r.failure;
+  EXPECT_EQ(r.alignment.method, AlignmentMethod::Lattice);
+  EXPECT_LT(std::abs(r.alignment.angleDeg), 0.5);
   ASSERT_EQ(r.grid.rows, 11);
   ASSERT_EQ(r.grid.cols, 11);
   const Pattern patch = patternFromChart(kChart).tiled(14, 14);

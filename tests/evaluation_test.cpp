@@ -340,8 +340,10 @@ TEST(Scan, GridLiesOnTheStitchesWhereThePurlTemplateMatchesAtTwoPhases) {
   const std::vector<TemplateSpec> templates = {{"knit", truth.knitTemplate}, {"purl", truth.purlTemplate}};
   ScanOptions o;
   o.grid.timeLimitS = 2;
+  o.latticeAlignment = false;  // aligned by the profiles, the strips' grid lies off the stitches
   const ScanResult r = scanPhoto(photo, "photo.png", templates, o);
   ASSERT_TRUE(r.ok()) << r.failure;
+  EXPECT_EQ(r.gridStrategy, GridStrategy::ThroughTemplates);
   EXPECT_NE(std::find_if(r.warnings.begin(), r.warnings.end(),
                          [](const std::string& w) { return w.find("its cells through") != std::string::npos; }),
             r.warnings.end())
@@ -351,4 +353,13 @@ TEST(Scan, GridLiesOnTheStitchesWhereThePurlTemplateMatchesAtTwoPhases) {
   EXPECT_EQ(m.grid.unmatched, 0);
   EXPECT_LE(m.grid.eG, 0.02);
   EXPECT_EQ(m.grid.eP, 0);
+  // Aligned by the templates' lattice (the default), the strips' grid lies on the stitches.
+  const ScanResult l = scanPhoto(photo, "photo.png", templates, ScanOptions{});
+  ASSERT_TRUE(l.ok()) << l.failure;
+  EXPECT_EQ(l.alignment.method, AlignmentMethod::Lattice);
+  EXPECT_EQ(l.gridStrategy, GridStrategy::Strips);
+  const ScanMetrics ml = evaluateScan(l, truth, 1.0);
+  EXPECT_TRUE(ml.grid.sizeOk);
+  EXPECT_LE(ml.grid.eG, 0.02);
+  EXPECT_LT(ml.angleErrorDeg, 0.3);
 }

@@ -57,6 +57,7 @@ const std::vector<Config>& configs() {
       {"bbs", "BBS (Dekel et al.) likelihoods, ILP grid", [](ScanOptions& o) { o.match.method = MatchMethod::BBS; }},
       {"ncc", "normalized cross-correlation, ILP grid", [](ScanOptions& o) { o.match.method = MatchMethod::NCC; }},
       {"sad", "sum of absolute differences, ILP grid", [](ScanOptions& o) { o.match.method = MatchMethod::SAD; }},
+      {"bbsg-profile-align", "BBSg, aligned by the photo's projection profiles alone, not the templates' lattice", [](ScanOptions& o) { o.latticeAlignment = false; }},
       {"bbsg-no-anchor", "BBSg without the second grid solve through the templates", [](ScanOptions& o) { o.anchorTemplates = false; }},
       {"bbsg-no-regularize", "BBSg, the ILP's centres as they are (Sec. 4.4.1), not moved onto the lattice", [](ScanOptions& o) { o.regularizeGrid = false; }},
       {"bbsg-pixel-read", "BBSg, each stitch type read at its centre's pixel of the label map (Sec. 4.5), not over a window", [](ScanOptions& o) { o.readWindow = 0; }},
@@ -98,6 +99,9 @@ std::vector<std::string> splitList(const std::string& s) {
 
 struct Run {
   ScanMetrics m;
+  std::string alignMethod = "none", gridStrategy = "none";
+  double alignSigmaDeg = -1;
+  int anglesTried = 0;
   double seconds = 0;
   std::map<std::string, double> stages;
 };
@@ -122,6 +126,10 @@ Run scanCase(const cv::Mat& photo, const std::string& name, const CaseTruth& tru
   run.seconds = since(t0);
   for (const auto& [stage, s] : res.stageSeconds) run.stages[stage] += s;
   run.m = evaluateScan(res, truth, o.scale);
+  run.alignMethod = alignmentMethodName(res.alignment.method);
+  run.alignSigmaDeg = res.alignment.uncertaintyDeg;
+  run.anglesTried = int(res.anglesTried.size());
+  run.gridStrategy = gridStrategyName(res.gridStrategy);
   return run;
 }
 
@@ -245,8 +253,8 @@ int generate(const std::string& outDir, const std::string& presetName, int count
 // ---------------------------------------------------------------------------------------
 struct Summary {
   int images = 0, sizeOk = 0, repeatOk = 0, withPattern = 0, rowsMis = 0, colsMis = 0;
-  double ePx = 0, eG = 0, eP = 0, eGAll = 0, seconds = 0;
-  int ePxCount = 0;
+  double ePx = 0, eG = 0, eP = 0, eGAll = 0, seconds = 0, worstAngle = 0;
+  int ePxCount = 0, alignedWithin1 = 0;
   std::map<std::string, double> stages;
   void add(const Run& r) {
     ++images;
@@ -254,6 +262,8 @@ struct Summary {
     for (const auto& [k, v] : r.stages) stages[k] += v;
     if (!std::isnan(r.m.ePx)) ePx += r.m.ePx, ++ePxCount;
     eGAll += eGAllOf(r.m);
+    alignedWithin1 += r.m.angleErrorDeg <= 1.0;
+    worstAngle = std::max(worstAngle, r.m.angleErrorDeg);
     rowsMis += r.m.grid.rowsMiscounted;
     colsMis += r.m.grid.colsMiscounted;
     repeatOk += r.m.repeatOk;
@@ -288,7 +298,7 @@ int evaluate(const std::string& dirName, const std::string& configList, double i
 
   ProgressBar bar(quiet);
   std::ostringstream csv;
-  csv << "case,config,grid_found,grid_ok,rows_miscounted,cols_miscounted,grid,true_cols,true_rows,cells,unmatched,missing,e_px,e_g,e_p,repeat_ok,repeat,angle_error_deg,seconds,align_s,match_s,strips_s,grid_s,repeat_s,failure\n";
+  csv << "case,config,grid_found,grid_ok,rows_miscounted,cols_miscounted,grid,true_cols,true_rows,cells,unmatched,missing,e_px,e_g,e_p,repeat_ok,repeat,angle_error_deg,align_method,align_sigma_deg,angles_tried,grid_strategy,seconds,align_s,match_s,strips_s,grid_s,repeat_s,failure\n";
   std::vector<Summary> sums(cfgs.size());
   const size_t total = cases.size() * cfgs.size();
   size_t done = 0;
@@ -307,7 +317,9 @@ int evaluate(const std::string& dirName, const std::string& configList, double i
           << r.m.grid.cells << ',' << r.m.grid.unmatched << ','
           << r.m.grid.missing << ',' << num(r.m.ePx, 4) << ','
           << num(r.m.grid.found ? r.m.grid.eG : NAN, 4) << ',' << num(r.m.grid.wrongCorrected >= 0 ? r.m.grid.eP : NAN, 4) << ','
-          << r.m.repeatOk << ',' << r.m.repeatCols << 'x' << r.m.repeatRows << ',' << num(r.m.angleErrorDeg, 2) << ',' << num(r.seconds, 3) << ',' << num(st("align"), 3)
+          << r.m.repeatOk << ',' << r.m.repeatCols << 'x' << r.m.repeatRows << ',' << num(r.m.angleErrorDeg, 2) << ','
+          << r.alignMethod << ',' << num(r.alignSigmaDeg >= 0 ? r.alignSigmaDeg : NAN, 3) << ',' << r.anglesTried << ',' << r.gridStrategy
+          << ',' << num(r.seconds, 3) << ',' << num(st("align"), 3)
           << ',' << num(st("match"), 3) << ',' << num(st("grid size"), 3) << ',' << num(st("grid"), 3) << ',' << num(st("repeat"), 3) << ','
           << csvEscape(r.m.failure) << '\n';
       ++done;
@@ -317,8 +329,8 @@ int evaluate(const std::string& dirName, const std::string& configList, double i
   writeFileAtomically(dir / "results.csv", csv.str());
 
   std::ostringstream md, sa;
-  md << "| configuration | e_Px | e_G | e_P | grid lost | rows miscounted | columns miscounted | repeat right | e_G, lost = 1 | s per image |\n"
-     << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+  md << "| configuration | e_Px | e_G | e_P | grid lost | rows miscounted | columns miscounted | repeat right | e_G, lost = 1 | aligned within 1° | largest angle error | s per image |\n"
+     << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
   sa << "config,seconds_per_image,e_g_lost_as_1,e_g_found,grid_lost_share,images\n";
   for (size_t k = 0; k < cfgs.size(); ++k) {
     const Summary& s = sums[k];
@@ -326,7 +338,7 @@ int evaluate(const std::string& dirName, const std::string& configList, double i
     md << "| " << cfgs[k]->name << " | " << num(s.ePxCount ? s.ePx / s.ePxCount : NAN) << " | " << num(s.meanEG()) << " | "
        << num(s.meanEP()) << " | " << num(100.0 * (n - s.sizeOk) / n, 0) << " % | " << num(100.0 * s.rowsMis / n, 0) << " % | "
        << num(100.0 * s.colsMis / n, 0) << " % | " << num(100.0 * s.repeatOk / n, 0) << " % | " << num(s.eGAll / n) << " | "
-       << num(s.seconds / n, 2) << " |\n";
+       << num(100.0 * s.alignedWithin1 / n, 0) << " % | " << num(s.worstAngle, 2) << "° | " << num(s.seconds / n, 2) << " |\n";
     sa << cfgs[k]->name << ',' << num(s.seconds / n, 3) << ',' << num(s.eGAll / n, 4) << ',' << num(s.meanEG(), 4) << ','
        << num((n - s.sizeOk) / n, 3) << ',' << s.images << '\n';
   }

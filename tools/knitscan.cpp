@@ -109,8 +109,14 @@ int main(int argc, char** argv) {
     if (!quiet) {
       double total = 0;
       for (const auto& [name, s] : r.stageSeconds) total += s;
-      std::fprintf(stderr, "knitscan: rotated %.2f deg, grid %d x %d stitches, repeat %d x %d (starting at row %d, col %d), %zu cells corrected, %.2f s; %s/\n",
-                   r.alignment.angleDeg, r.grid.cols, r.grid.rows, r.repeat.cols, r.repeat.rows, r.repeat.startRow + 1,
+      char angle[96];
+      if (r.alignment.uncertaintyDeg >= 0)
+        std::snprintf(angle, sizeof angle, "%.2f +- %.2f deg (%s)", r.alignment.angleDeg, r.alignment.uncertaintyDeg,
+                      alignmentMethodName(r.alignment.method));
+      else
+        std::snprintf(angle, sizeof angle, "%.2f deg (%s)", r.alignment.angleDeg, alignmentMethodName(r.alignment.method));
+      std::fprintf(stderr, "knitscan: rotated %s, grid %d x %d stitches (%s), repeat %d x %d (starting at row %d, col %d), %zu cells corrected, %.2f s; %s/\n",
+                   angle, r.grid.cols, r.grid.rows, r.repeat.cols, r.repeat.rows, r.repeat.startRow + 1,
                    r.repeat.startCol + 1, r.repeat.correctedCells.size(), total, outDir.c_str());
     }
     return 0;

@@ -3,6 +3,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <vector>
 
@@ -146,7 +147,8 @@ Alignment estimateAlignment(const cv::Mat& image, double maxAngleDeg, cv::Size2d
       if (prof[i].rowVar / rowMed > bestS) bestS = prof[i].rowVar / rowMed, bestDeg = angles[i], useCols = false;
     }
   }
-  if (bestS < 1.5) {
+  const bool fromHistogram = bestS < 1.5;
+  if (fromHistogram) {
     // No profile stands out (fabric without clear wales or courses): the histogram's estimate.
     bestDeg = -coarse * 180.0 / kBins;
   } else {
@@ -163,8 +165,249 @@ Alignment estimateAlignment(const cv::Mat& image, double maxAngleDeg, cv::Size2d
   }
   Alignment a;
   a.angleDeg = bestDeg;
+  a.method = fromHistogram ? AlignmentMethod::Histogram : AlignmentMethod::Profiles;
   a.size = image.size();
   a.rotation = (cv::Mat_<double>(2, 3) << 1, 0, 0, 0, 1, 0);
+  return a;
+}
+
+const char* alignmentMethodName(AlignmentMethod m) {
+  switch (m) {
+    case AlignmentMethod::None: return "none";
+    case AlignmentMethod::Lattice: return "lattice";
+    case AlignmentMethod::Profiles: return "profiles";
+    case AlignmentMethod::Histogram: return "histogram";
+  }
+  return "none";
+}
+
+namespace {
+
+struct Peak {
+  cv::Point2d at;
+  float value;
+};
+
+/// Sub-pixel offset of a local maximum along one axis from its two neighbours (a parabola).
+double parabolaOffset(float left, float centre, float right) {
+  const double den = double(left) - 2.0 * centre + right;
+  return den < 0 ? std::clamp(0.5 * (double(left) - right) / den, -0.5, 0.5) : 0.0;
+}
+
+/// Bilinear lookup in a CV_32F image, 0 outside.
+double sampleAt(const cv::Mat& m, cv::Point2d p) {
+  const int x0 = int(std::floor(p.x)), y0 = int(std::floor(p.y));
+  if (x0 < 0 || y0 < 0 || x0 + 1 >= m.cols || y0 + 1 >= m.rows) return 0;
+  const double tx = p.x - x0, ty = p.y - y0;
+  return (1 - ty) * ((1 - tx) * m.at<float>(y0, x0) + tx * m.at<float>(y0, x0 + 1)) +
+         ty * ((1 - tx) * m.at<float>(y0 + 1, x0) + tx * m.at<float>(y0 + 1, x0 + 1));
+}
+
+/// The lattice basis (a1, a2) that least-squares fits the displacements near its points
+/// i a1 + j a2 (|i|, |j| <= 3, not both 0), starting from `a1`, `a2`; twice, reassigning.
+/// Returns the number of displacements used and their residual sum of squares.
+struct Refined {
+  cv::Point2d a1, a2;
+  int used = 0;
+  double rss = 0, g00 = 0;  ///< g00: (G^-1)_00 of the normal equations, for a1's variance
+};
+Refined refineBasis(const std::vector<cv::Point2d>& d, cv::Point2d a1, cv::Point2d a2, double tolerance) {
+  Refined r{a1, a2};
+  for (int iter = 0; iter < 3; ++iter) {
+    const double det = r.a1.x * r.a2.y - r.a2.x * r.a1.y;
+    if (std::abs(det) < 1e-9) return r;
+    double g[3] = {0, 0, 0}, bx[2] = {0, 0}, by[2] = {0, 0}, rss = 0;
+    int used = 0;
+    for (const auto& v : d) {
+      const double fi = (v.x * r.a2.y - r.a2.x * v.y) / det, fj = (r.a1.x * v.y - v.x * r.a1.y) / det;
+      const int i = int(std::lround(fi)), j = int(std::lround(fj));
+      if ((i == 0 && j == 0) || std::abs(i) > 3 || std::abs(j) > 3) continue;
+      const cv::Point2d e = v - (double(i) * r.a1 + double(j) * r.a2);
+      if (e.dot(e) > tolerance * tolerance) continue;
+      g[0] += i * i, g[1] += i * j, g[2] += j * j;
+      bx[0] += i * v.x, bx[1] += j * v.x, by[0] += i * v.y, by[1] += j * v.y;
+      rss += e.dot(e);
+      ++used;
+    }
+    const double gd = g[0] * g[2] - g[1] * g[1];
+    if (used < 4 || gd <= 1e-9) return r;
+    // (a1.x, a2.x) = G^-1 bx, (a1.y, a2.y) = G^-1 by.
+    const double i00 = g[2] / gd, i01 = -g[1] / gd, i11 = g[0] / gd;
+    r.a1 = {i00 * bx[0] + i01 * bx[1], i00 * by[0] + i01 * by[1]};
+    r.a2 = {i01 * bx[0] + i11 * bx[1], i01 * by[0] + i11 * by[1]};
+    r.used = used, r.rss = rss, r.g00 = i00;
+  }
+  return r;
+}
+
+double angleOf(cv::Point2d rowStep) { return -std::atan2(rowStep.y, rowStep.x) * 180.0 / M_PI; }
+
+}  // namespace
+
+Alignment estimateLatticeAlignment(const cv::Mat& image, const std::vector<cv::Rect>& templates, double maxAngleDeg,
+                                   const LatticeOptions& o, const std::function<bool()>& keepGoing) {
+  auto check = [&] {
+    if (keepGoing && !keepGoing()) throw Cancelled{};
+  };
+  Alignment none;
+  none.size = image.size();
+  none.rotation = (cv::Mat_<double>(2, 3) << 1, 0, 0, 0, 1, 0);
+  if (templates.empty()) return none;
+  cv::Mat gray;
+  if (image.channels() == 3)
+    cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
+  else
+    gray = image;
+  gray.convertTo(gray, CV_32F);
+  cv::GaussianBlur(gray, gray, cv::Size(0, 0), 1.0);
+  double w = 0, h = 0;
+  for (const auto& t : templates) w += t.width / double(templates.size()), h += t.height / double(templates.size());
+  const double side = std::min(w, h);
+
+  // Every template's matches: local maxima of its normalized cross-correlation, with their
+  // sub-pixel offsets, at the template's centre (pixel centres at integers).
+  std::vector<Peak> peaks;
+  for (const auto& t : templates) {
+    check();
+    if ((t & cv::Rect(0, 0, gray.cols, gray.rows)) != t || t.width < 3 || t.height < 3 || t.width >= gray.cols ||
+        t.height >= gray.rows)
+      continue;
+    cv::Mat ncc, dil;
+    cv::matchTemplate(gray, gray(t), ncc, cv::TM_CCOEFF_NORMED);
+    const int r = std::max(1, int(std::lround(0.3 * std::min(t.width, t.height))));
+    cv::dilate(ncc, dil, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1)));
+    for (int y = 1; y + 1 < ncc.rows; ++y)
+      for (int x = 1; x + 1 < ncc.cols; ++x) {
+        const float v = ncc.at<float>(y, x);
+        if (v <= 0 || v < dil.at<float>(y, x)) continue;
+        const double ox = parabolaOffset(ncc.at<float>(y, x - 1), v, ncc.at<float>(y, x + 1));
+        const double oy = parabolaOffset(ncc.at<float>(y - 1, x), v, ncc.at<float>(y + 1, x));
+        peaks.push_back({{x + ox + 0.5 * (t.width - 1), y + oy + 0.5 * (t.height - 1)}, v});
+      }
+  }
+  // One match per stitch: the strongest first, none within half a stitch of a kept one, as
+  // many as stitch-sized areas fit where a template's centre can lie.
+  std::sort(peaks.begin(), peaks.end(), [](const Peak& a, const Peak& b) { return a.value > b.value; });
+  const double area = std::max(0.0, (gray.cols - w) * (gray.rows - h));
+  const size_t wanted = size_t(std::max(0.0, std::round(o.peaksPerStitch * area / (w * h))));
+  std::vector<cv::Point2d> kept;
+  const double nms2 = 0.25 * side * side;
+  for (const auto& p : peaks) {
+    if (kept.size() >= wanted) break;
+    bool near = false;
+    for (const auto& q : kept)
+      if ((p.at - q).dot(p.at - q) < nms2) {
+        near = true;
+        break;
+      }
+    if (!near) kept.push_back(p.at);
+  }
+  if (int(kept.size()) < o.minPeaks) return none;
+
+  // Their displacements within the reach (each pair once for the fit, both ways in the
+  // histogram, which is the point set's autocorrelation).
+  check();
+  const double reach = o.reachStitches * std::max(w, h);
+  std::vector<cv::Point2d> disp;
+  for (size_t i = 0; i < kept.size(); ++i)
+    for (size_t j = i + 1; j < kept.size(); ++j) {
+      const cv::Point2d d = kept[j] - kept[i];
+      if (d.dot(d) <= reach * reach) disp.push_back(d);
+    }
+  const int half = int(std::ceil(reach)) + 1, n = 2 * half + 1;
+  cv::Mat hist = cv::Mat::zeros(n, n, CV_32F);
+  for (const auto& d0 : disp)
+    for (const cv::Point2d d : {d0, -d0}) {
+      const double x = d.x + half, y = d.y + half;
+      const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
+      if (x0 < 0 || y0 < 0 || x0 + 1 >= n || y0 + 1 >= n) continue;
+      const float tx = float(x - x0), ty = float(y - y0);
+      hist.at<float>(y0, x0) += (1 - tx) * (1 - ty), hist.at<float>(y0, x0 + 1) += tx * (1 - ty);
+      hist.at<float>(y0 + 1, x0) += (1 - tx) * ty, hist.at<float>(y0 + 1, x0 + 1) += tx * ty;
+    }
+  cv::GaussianBlur(hist, hist, cv::Size(0, 0), std::max(0.8, o.spreadStitches * side));
+  // The background: the median over the disc of the reach (lattice points cover little of it).
+  std::vector<float> inside;
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x)
+      if (double(x - half) * (x - half) + double(y - half) * (y - half) <= reach * reach) inside.push_back(hist.at<float>(y, x));
+  std::nth_element(inside.begin(), inside.begin() + long(inside.size() / 2), inside.end());
+  const double background = inside[inside.size() / 2];
+  hist -= background;
+
+  // The histogram's peaks: candidate steps of the lattice.
+  cv::Mat dil;
+  cv::dilate(hist, dil, cv::Mat());
+  struct Step {
+    cv::Point2d at;
+    double value;
+  };
+  std::vector<Step> steps;
+  for (int y = 1; y + 1 < n; ++y)
+    for (int x = 1; x + 1 < n; ++x) {
+      const float v = hist.at<float>(y, x);
+      if (v <= 0 || v < dil.at<float>(y, x)) continue;
+      const cv::Point2d d(x - half + parabolaOffset(hist.at<float>(y, x - 1), v, hist.at<float>(y, x + 1)),
+                          y - half + parabolaOffset(hist.at<float>(y - 1, x), v, hist.at<float>(y + 1, x)));
+      if (std::hypot(d.x, d.y) < 0.5 * side) continue;
+      steps.push_back({d, v});
+    }
+  std::sort(steps.begin(), steps.end(), [](const Step& a, const Step& b) { return a.value > b.value; });
+  if (steps.size() > 40) steps.resize(40);
+
+  // Bases whose steps are a stitch wide and high and meet at a right angle, scored by the
+  // histogram at their lattice points within the reach.
+  struct Basis {
+    cv::Point2d a1, a2;
+    double score;
+  };
+  std::vector<Basis> bases;
+  const double sinShear = std::sin(o.maxShearDeg * M_PI / 180.0);
+  for (const auto& p0 : steps) {
+    const cv::Point2d p = p0.at.x >= 0 ? p0.at : -p0.at;  // the row step points right
+    const double lp = std::hypot(p.x, p.y);
+    if (lp < w / o.stepRange || lp > w * o.stepRange || std::abs(angleOf(p)) > maxAngleDeg + 1) continue;
+    for (const auto& q0 : steps) {
+      const cv::Point2d q = q0.at.y >= 0 ? q0.at : -q0.at;  // the column step points down
+      const double lq = std::hypot(q.x, q.y);
+      if (lq < h / o.stepRange || lq > h * o.stepRange) continue;
+      if (std::abs(p.dot(q)) > sinShear * lp * lq) continue;
+      double score = 0;
+      for (int i = -2; i <= 2; ++i)
+        for (int j = -2; j <= 2; ++j) {
+          if (i == 0 && j == 0) continue;
+          const cv::Point2d at = double(i) * p + double(j) * q;
+          if (at.dot(at) > reach * reach) continue;
+          score += sampleAt(hist, at + cv::Point2d(half, half));
+        }
+      if (score > 0) bases.push_back({p, q, score});
+    }
+  }
+  if (bases.empty()) return none;
+  std::sort(bases.begin(), bases.end(), [](const Basis& a, const Basis& b) { return a.score > b.score; });
+
+  const double tolerance = o.assignStitches * side;
+  const Refined best = refineBasis(disp, bases[0].a1, bases[0].a2, tolerance);
+  if (best.used < 4) return none;
+  Alignment a = none;
+  a.method = AlignmentMethod::Lattice;
+  a.rowStep = best.a1, a.columnStep = best.a2;
+  a.angleDeg = angleOf(best.a1);
+  // The standard error of the row step's direction: its variance across the fit, from the
+  // residuals (two coordinates per displacement, four unknowns), inflated by sqrt(pairs /
+  // matches) since the pairs share their matches' errors.
+  const double sigma2 = best.rss / std::max(1, 2 * best.used - 4);
+  const double inflation = std::sqrt(double(best.used) / double(kept.size()));
+  a.uncertaintyDeg = std::sqrt(sigma2 * best.g00) * inflation / std::hypot(best.a1.x, best.a1.y) * 180.0 / M_PI;
+  // Runner-up bases at other angles (modulo 90 degrees) that score nearly as well.
+  for (size_t k = 1; k < bases.size() && a.alternativesDeg.size() < 2; ++k) {
+    if (bases[k].score < o.alternativeShare * bases[0].score) break;
+    const Refined r = refineBasis(disp, bases[k].a1, bases[k].a2, tolerance);
+    const double deg = angleOf(r.used >= 4 ? r.a1 : bases[k].a1);
+    bool distinct = std::abs(std::remainder(deg - a.angleDeg, 90.0)) > std::max(1.0, 3 * a.uncertaintyDeg);
+    for (double alt : a.alternativesDeg) distinct = distinct && std::abs(std::remainder(deg - alt, 90.0)) > 1.0;
+    if (distinct && std::abs(deg) <= maxAngleDeg + 1) a.alternativesDeg.push_back(deg);
+  }
   return a;
 }
 

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <functional>
 #include <map>
+#include <optional>
 
 #include "analysis/periodicity.h"
 #include "core/error.h"
@@ -40,7 +41,57 @@ void spacing(const std::vector<const StripSolution*>& strips, double lo, double 
   u = std::clamp(mean > 0 ? dev / mean : hi, lo, hi);
 }
 
+/// The stages' clock and progress. The stage and fraction last reported are what the long
+/// steps inside a stage (a rotation tried, a window matched, GLPK's branch and bound) report
+/// again when they ask whether to go on, so that an interrupt is honoured within a fraction of
+/// a second in every stage.
+class Stages {
+ public:
+  explicit Stages(ProgressFn progress) : progress_(std::move(progress)) {}
+  void report(const std::string& stage, double f) {
+    name_ = stage, fraction_ = f;
+    if (progress_ && !progress_(stage, f)) throw Cancelled{};
+  }
+  bool keepGoing() const { return !progress_ || progress_(name_, fraction_); }
+  /// Records the time since the last stage ended under `name`.
+  void end(ScanResult& res, const std::string& name) {
+    const auto now = Clock::now();
+    res.stageSeconds.emplace_back(name, std::chrono::duration<double>(now - start_).count());
+    start_ = now;
+  }
+
+ private:
+  ProgressFn progress_;
+  std::string name_;
+  double fraction_ = 0;
+  Clock::time_point start_ = Clock::now();
+};
+
+/// Everything after the rotation (Sec. 4.2-4.6) for one alignment angle: templates into the
+/// aligned image, the refusals of photos without stitch structure, likelihoods, counts, grid
+/// and repeat.
+void scanAligned(ScanResult& res, const cv::Mat& img, const std::vector<cv::Rect>& rects, const std::vector<TemplateSpec>& specs,
+                 const std::string& photoName, const ScanOptions& o, Stages& stages, const std::function<bool()>& keepGoing);
+
+/// How well a grid explains the likelihood maps: the mean merged likelihood at its centres.
+double gridScore(const StitchGrid& g) {
+  double sum = 0;
+  for (float v : g.scores) sum += v;
+  return g.scores.empty() ? 0.0 : sum / double(g.scores.size());
+}
+
 }  // namespace
+
+const char* gridStrategyName(GridStrategy s) {
+  switch (s) {
+    case GridStrategy::None: return "none";
+    case GridStrategy::Strips: return "strips";
+    case GridStrategy::ThroughTemplates: return "through templates";
+    case GridStrategy::ElasticRows: return "elastic rows";
+    case GridStrategy::Greedy: return "greedy";
+  }
+  return "none";
+}
 
 double scanBytesPerPixel(const std::vector<TemplateSpec>& templates, double scale) {
   double area = 0;
@@ -52,24 +103,9 @@ double scanBytesPerPixel(const std::vector<TemplateSpec>& templates, double scal
 ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const std::vector<TemplateSpec>& specs,
                      const ScanOptions& o) {
   ScanResult res;
-  auto stageStart = Clock::now();
-  auto endStage = [&](const std::string& name) {
-    const auto now = Clock::now();
-    res.stageSeconds.emplace_back(name, std::chrono::duration<double>(now - stageStart).count());
-    stageStart = now;
-  };
-  // The stage and fraction last reported: what the long steps inside a stage (a rotation
-  // tried, a window matched, GLPK's branch and bound) report again when they ask whether to
-  // go on, so that an interrupt is honoured within a fraction of a second in every stage.
-  std::string stageName;
-  double stageFraction = 0;
-  auto progress = [&](const std::string& stage, double f) {
-    stageName = stage, stageFraction = f;
-    if (o.progress && !o.progress(stage, f)) throw Cancelled{};
-  };
-  const std::function<bool()> keepGoing = [&] { return !o.progress || o.progress(stageName, stageFraction); };
-  GridOptions gridOptions = o.grid;
-  gridOptions.keepGoing = keepGoing;
+  Stages stages(o.progress);
+  auto progress = [&](const std::string& stage, double f) { stages.report(stage, f); };
+  const std::function<bool()> keepGoing = [&] { return stages.keepGoing(); };
 
   // Sec. 4.2: a template per stitch type, inside the photo and large enough. A type may have
   // more than one (a stitch of it among other types looks unlike one among its own); its map
@@ -104,18 +140,55 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
     rects.push_back(r & cv::Rect(0, 0, img.cols, img.rows));
   }
 
-  // Sec. 4.1: align the stitch grid with the image axes; templates follow their centres.
+  // Sec. 4.1: align the stitch grid with the image axes. The lattice of the templates'
+  // matches decides; without one, the photo's projection profiles. Each angle the evidence
+  // leaves open is scanned, and the grid that explains the likelihood maps best is kept.
   progress("align", 0);
+  Alignment found;
+  found.size = img.size();
+  found.rotation = (cv::Mat_<double>(2, 3) << 1, 0, 0, 0, 1, 0);
   if (o.align) {
-    cv::Size2d stitch(0, 0);
-    for (const auto& r : rects) stitch.width += r.width / double(rects.size()), stitch.height += r.height / double(rects.size());
-    res.alignment = estimateAlignment(img, 30, stitch, keepGoing);
-    res.aligned = applyAlignment(img, res.alignment);
-  } else {
-    res.alignment.size = img.size();
-    res.alignment.rotation = (cv::Mat_<double>(2, 3) << 1, 0, 0, 0, 1, 0);
-    res.aligned = img;
+    if (o.latticeAlignment) found = estimateLatticeAlignment(img, rects, 30, o.lattice, keepGoing);
+    if (found.method == AlignmentMethod::None) {
+      cv::Size2d stitch(0, 0);
+      for (const auto& r : rects) stitch.width += r.width / double(rects.size()), stitch.height += r.height / double(rects.size());
+      found = estimateAlignment(img, 30, stitch, keepGoing);
+    }
   }
+  std::vector<double> angles{found.angleDeg};
+  angles.insert(angles.end(), found.alternativesDeg.begin(), found.alternativesDeg.end());
+  std::vector<ScanResult> runs;
+  for (double angle : angles) {
+    runs.push_back(res);
+    ScanResult& r = runs.back();
+    r.alignment = found;
+    r.alignment.angleDeg = angle;
+    scanAligned(r, img, rects, specs, photoName, o, stages, keepGoing);
+  }
+  size_t chosen = 0;
+  for (size_t k = 1; k < runs.size(); ++k)
+    if (runs[k].ok() && (!runs[chosen].ok() || gridScore(runs[k].grid) > gridScore(runs[chosen].grid))) chosen = k;
+  ScanResult best = std::move(runs[chosen]);
+  double others = 0;
+  for (size_t k = 0; k < runs.size(); ++k) {
+    const ScanResult& r = k == chosen ? best : runs[k];
+    best.anglesTried.push_back({angles[k], r.ok(), r.ok() ? gridScore(r.grid) : 0.0, k == chosen});
+    if (k != chosen)
+      for (const auto& st : r.stageSeconds) others += st.second;
+  }
+  if (runs.size() > 1) best.stageSeconds.emplace_back("other angles", others);
+  return best;
+}
+
+namespace {
+
+void scanAligned(ScanResult& res, const cv::Mat& img, const std::vector<cv::Rect>& rects, const std::vector<TemplateSpec>& specs,
+                 const std::string& photoName, const ScanOptions& o, Stages& stages, const std::function<bool()>& keepGoing) {
+  auto progress = [&](const std::string& stage, double f) { stages.report(stage, f); };
+  auto endStage = [&](const std::string& name) { stages.end(res, name); };
+  GridOptions gridOptions = o.grid;
+  gridOptions.keepGoing = keepGoing;
+  res.aligned = o.align ? applyAlignment(img, res.alignment) : img;
   const cv::Mat& R = res.alignment.rotation;
   for (size_t i = 0; i < rects.size(); ++i) {
     const cv::Rect& r = rects[i];
@@ -143,7 +216,7 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
       std::snprintf(buf, sizeof buf, "%.2f", spread);
       res.failure = std::string("the photo is flat (a standard deviation of ") + buf +
                     " grey levels): it shows no stitch structure to find a grid in";
-      return res;
+      return;
     }
     // Stitches repeat at about a template's size (each template covers one stitch, Sec. 4.2):
     // a photo whose mean profiles show no such period along either axis (noise, a gradient)
@@ -166,7 +239,7 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
                       "the photo shows no stitch structure: nothing in it repeats at about the templates' size (periodicity "
                       "%.1f across, %.1f up, where white noise stays below %.0f)", ex, ey, kPeriodicityBar);
         res.failure = buf;
-        return res;
+        return;
       }
     }
     for (size_t a = 0; a < res.templates.size(); ++a)
@@ -176,7 +249,7 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
           res.failure = "the templates of " + res.types[size_t(res.templateTypes[a])] + " and " +
                         res.types[size_t(res.templateTypes[b])] + " show the same pixels (" + rectText(specs[a].rect) + " and " +
                         rectText(specs[b].rect) + "): the stitch types cannot be told apart";
-          return res;
+          return;
         }
       }
   }
@@ -214,14 +287,14 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
       if (cv::norm(res.maps[a], res.maps[b], cv::NORM_INF) < 1e-6) {
         res.failure = "the likelihood maps of " + res.types[a] + " and " + res.types[b] +
                       " are the same: their templates cannot tell the stitch types apart";
-        return res;
+        return;
       }
   {
     double lo = 0, hi = 0;
     cv::minMaxLoc(res.merged.score, &lo, &hi);
     if (hi - lo < 1e-6) {
       res.failure = "the likelihood maps are flat: the photo shows no stitch structure matching the templates";
-      return res;
+      return;
     }
   }
 
@@ -242,7 +315,7 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
                        int(std::floor(validFull.height * d)));
   if (valid.width < 2 || valid.height < 2) {
     res.failure = "the templates are nearly as large as the photo; no room for a grid";
-    return res;
+    return;
   }
   std::vector<StripCount> hStrips, vStrips;
   // Counts from c_min = w / W_max to c_max = 2 w / W_min (Sec. 4.4.2). The lower bound matters:
@@ -258,13 +331,12 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
     vStrips.push_back(countAlongStrip(small, valid, 1, int(std::floor(cx - hw)), int(std::ceil(cx + hw)), avgH * d,
                                       int(valid.height / (maxH * d)), int(std::ceil(2 * valid.height / (minH * d))) + 1, gridOptions));
   }
-  std::vector<const StripSolution*> hAgree, vAgree;
   const StripCount *hWin, *vWin;
   auto colCounts = rankStripCounts(hStrips, o.meanStripCount, hWin), rowCounts = rankStripCounts(vStrips, o.meanStripCount, vWin);
   endStage("grid size");
   if (colCounts.empty() || rowCounts.empty()) {
     res.failure = "no feasible number of stitch columns or rows along the template strips (Sec. 4.4.2)";
-    return res;
+    return;
   }
   res.columnsStrip = *hWin;
   res.rowsStrip = *vWin;
@@ -288,7 +360,7 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
   };
   breakNearTie(colCounts, hStrips, avgW * d);
   breakNearTie(rowCounts, vStrips, avgH * d);
-  int cols = colCounts[0].first, rows = rowCounts[0].first;
+  const int bestCols = colCounts[0].first, bestRows = rowCounts[0].first;
 
   // The counts to try: the best, then the runner-up, in order of the strips' scores given up
   // (the sum over both axes of 1 - score / best, none for a near tie). Only the count that
@@ -299,20 +371,16 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
   std::vector<std::pair<std::pair<int, int>, double>> tries;  // ((cols, rows), loss)
   for (const auto& [c, cs] : top2(colCounts))
     for (const auto& [r, rs] : top2(rowCounts))
-      tries.push_back({{c, r}, (c == cols ? 0.0 : std::max(0.0, 1 - cs / colCounts[0].second)) +
-                                   (r == rows ? 0.0 : std::max(0.0, 1 - rs / rowCounts[0].second))});
+      tries.push_back({{c, r}, (c == bestCols ? 0.0 : std::max(0.0, 1 - cs / colCounts[0].second)) +
+                                   (r == bestRows ? 0.0 : std::max(0.0, 1 - rs / rowCounts[0].second))});
   std::stable_sort(tries.begin(), tries.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
   std::vector<std::pair<int, int>> attempts;  // (cols, rows)
   for (const auto& t : tries) attempts.push_back(t.first);
   if (o.greedyGrid) attempts.resize(1);
 
   progress("grid", 0);
-  std::vector<cv::Point2f> centers;
-  StitchExtent e, full;
-  IlpStats ilp;
-  bool solved = false;
-  // When no count is feasible at a floor below 0.4 (a setting, not the default), the whole
-  // search is repeated once with the size uncertainty floored at 0.4 (wider P_max, narrower
+  // When no count is feasible at a floor below 0.4 (a setting, not the default), a strategy
+  // repeats its search once with the size uncertainty floored at 0.4 (wider P_max, narrower
   // P_min and cells).
   std::vector<GridOptions> floors{gridOptions};
   if (o.widenUncertainty && !o.greedyGrid && o.grid.minUncertainty < 0.4) {
@@ -321,14 +389,10 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
     w.maxUncertainty = std::max(0.45, w.maxUncertainty);
     floors.push_back(w);
   }
-  // The templates are stitches the user marked (Sec. 4.2), so a centre lies on each. Where
-  // one type matches at two phases (the purl bumps' brick pattern) and the other's peaks are
-  // weak, the strips and the ILP can settle on a lattice half a stitch off. A grid with every
-  // template more than 0.3 pitch from its nearest centre is solved again with its cells
-  // shifted through the templates (by their circular mean phase against the cells), and so is
-  // a photo where no grid was found; the first grid stays if the second fails.
   // A template's centre in aligned-image pixels (pixel centres at integers).
   auto templateCentre = [](const cv::Rect& t) { return cv::Point2d(t.x + 0.5 * t.width - 0.5, t.y + 0.5 * t.height - 0.5); };
+  // The templates are stitches the user marked (Sec. 4.2), so a centre lies on each: a grid
+  // with every template more than 0.3 pitch from its nearest centre lies off them.
   auto offTemplates = [&](const std::vector<cv::Point2f>& pts, const StitchExtent& ex) {
     if (pts.empty()) return false;
     for (const auto& t : gridTemplates) {
@@ -339,47 +403,42 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
     }
     return true;
   };
-  struct FirstGrid {
+  struct Found {
     std::vector<cv::Point2f> centers;
     int rows = 0, cols = 0;
     StitchExtent full;
     IlpStats ilp;
-    std::string warning;
-  } first;
-  std::string widened;
-  // Where no grid meets every "at least one" row (an occluded stitch has no likelihood peak),
-  // a last pass solves the best counts once more with those rows elastic, through the
-  // templates, at the widest floor.
-  for (int pass = 0; pass < 3; ++pass) {
-    if (pass == 1 && !o.anchorTemplates) continue;
-    if (pass == 2 && (!o.elasticGrid || o.greedyGrid)) break;
-    const bool anchor = pass >= 1 && o.anchorTemplates, elastic = pass == 2;
-    solved = false;
-    centers.clear();
-    widened.clear();
-    for (size_t fi = elastic ? floors.size() - 1 : 0; fi < floors.size() && !solved; ++fi) {
+    double floor = 0;
+  };
+  // Last tried, for the failure's message.
+  int lastCols = attempts.empty() ? 0 : attempts[0].first, lastRows = attempts.empty() ? 0 : attempts[0].second;
+  IlpStats lastIlp;
+  // One strategy: its floors, and in each the counts in order, until a grid is found.
+  auto solveWith = [&](GridStrategy strategy) -> std::optional<Found> {
+    const bool anchor = strategy == GridStrategy::ThroughTemplates || strategy == GridStrategy::ElasticRows;
+    const bool elastic = strategy == GridStrategy::ElasticRows;
+    for (size_t fi = elastic ? floors.size() - 1 : 0; fi < floors.size(); ++fi) {
       GridOptions g = floors[fi];
-      if (elastic) g.elasticPenalty = 2.0;
+      if (elastic) g.elasticPenalty = o.elasticPenalty;
       for (size_t ai = 0; ai < attempts.size(); ++ai) {
         const auto [tryCols, tryRows] = attempts[ai];
         if (tryCols < 1 || tryRows < 1) continue;
         if (elastic && ai > 0) break;
         // Sec. 4.4.3: stitch extent and its uncertainty from the strips' solutions at this count.
-        for (const auto* strips : {&hStrips, &vStrips}) {
-          auto& agree = strips == &hStrips ? hAgree : vAgree;
-          agree.clear();
-          for (const auto& s : *strips)
-            if (const StripSolution* a = s.find(strips == &hStrips ? tryCols : tryRows)) agree.push_back(a);
-        }
+        std::vector<const StripSolution*> hAgree, vAgree;
+        for (const auto& st : hStrips)
+          if (const StripSolution* sol = st.find(tryCols)) hAgree.push_back(sol);
+        for (const auto& st : vStrips)
+          if (const StripSolution* sol = st.find(tryRows)) vAgree.push_back(sol);
+        StitchExtent e;
         double x0, x1, y0, y1;
         spacing(hAgree, g.minUncertainty, g.maxUncertainty, e.w, e.uw, x0, x1);
         spacing(vAgree, g.minUncertainty, g.maxUncertainty, e.h, e.uh, y0, y1);
         if (tryCols == 1) e.w = avgW * d, e.uw = u;
         if (tryRows == 1) e.h = avgH * d, e.uh = u;
-
         // Eq. 8 cells: an r x c regular grid over the span the strips found, each cell a pitch
-        // times (1 - u) wide and high around its regular position.
-        std::vector<cv::Rect> cells;
+        // times (1 - u) wide and high around its regular position; through the templates, the
+        // cells are shifted by the templates' circular mean phase against them.
         const double px = tryCols > 1 ? (x1 - x0) / (tryCols - 1) : e.w, py = tryRows > 1 ? (y1 - y0) / (tryRows - 1) : e.h;
         if (anchor) {
           auto phase = [&](bool xAxis) {
@@ -388,14 +447,15 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
               // In the downsized map: (full + 0.5) d - 0.5.
               const cv::Point2d c = (templateCentre(t) + cv::Point2d(0.5, 0.5)) * d - cv::Point2d(0.5, 0.5);
               const double v = xAxis ? c.x : c.y;
-              const double a = 2 * M_PI * (v - (xAxis ? x0 : y0)) / (xAxis ? px : py);
-              sc += std::sin(a), cc += std::cos(a);
+              const double ang = 2 * M_PI * (v - (xAxis ? x0 : y0)) / (xAxis ? px : py);
+              sc += std::sin(ang), cc += std::cos(ang);
             }
             return std::atan2(sc, cc) / (2 * M_PI);
           };
           if (tryCols > 1) x0 += phase(true) * px;
           if (tryRows > 1) y0 += phase(false) * py;
         }
+        std::vector<cv::Rect> cells;
         for (int r = 0; r < tryRows; ++r)
           for (int c = 0; c < tryCols; ++c) {
             const double cx = x0 + c * px, cy = y0 + r * py;
@@ -404,66 +464,98 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
                                            cv::Point(int(std::ceil(cx + hw)) + 1, int(std::ceil(cy + hh)) + 1)) & valid;
             if (cell.area() > 0) cells.push_back(cell);
           }
-        cols = tryCols, rows = tryRows;
-        full = StitchExtent{e.w / d, e.h / d, e.uw, e.uh};
-
+        Found f;
+        f.cols = lastCols = tryCols, f.rows = lastRows = tryRows;
+        f.full = StitchExtent{e.w / d, e.h / d, e.uw, e.uh};
+        f.floor = g.minUncertainty;
+        GridAttempt rec{strategy, tryCols, tryRows, g.minUncertainty, false, IlpStatus::NotRun, 0};
         // Sec. 4.4.1 (or the greedy baseline of Sec. 5): the stitch centres.
-        if (o.greedyGrid) {
-          centers = greedyCenters(gridMerged.score, full, o.greedyThreshold);
-          if (int(centers.size()) != rows * cols) {
-            res.grid.rows = rows, res.grid.cols = cols;
-            res.grid.centers = centers;
-            endStage("grid");
-            res.failure = "the greedy search placed " + std::to_string(centers.size()) + " stitch centres, the grid needs " +
-                          std::to_string(rows) + "x" + std::to_string(cols) + " = " + std::to_string(rows * cols);
-            return res;
-          }
-          solved = true;
-          break;
+        if (strategy == GridStrategy::Greedy) {
+          f.centers = greedyCenters(gridMerged.score, f.full, o.greedyThreshold);
+          rec.status = int(f.centers.size()) == tryRows * tryCols ? IlpStatus::Optimal : IlpStatus::Infeasible;
+          res.gridAttempts.push_back(rec);
+          return f;  // the baseline has one try; the caller checks its count
         }
-        std::vector<cv::Point> pts = selectPoints(small, valid, e, cells, rows * cols, g, &ilp);
-        if (!ilp.solved() && g.reduceCandidates && g.candidateRadius != 1) {
+        std::vector<cv::Point> pts = selectPoints(small, valid, e, cells, tryRows * tryCols, g, &f.ilp);
+        rec.status = f.ilp.status, rec.seconds = f.ilp.seconds;
+        res.gridAttempts.push_back(rec);
+        if (!f.ilp.solved() && g.reduceCandidates && g.candidateRadius != 1) {
           // Local maxima of a noisy map can be too sparse for a lattice: retry with 3x3 maxima.
           GridOptions dense = g;
           dense.candidateRadius = 1;
-          pts = selectPoints(small, valid, e, cells, rows * cols, dense, &ilp);
+          pts = selectPoints(small, valid, e, cells, tryRows * tryCols, dense, &f.ilp);
+          rec.denseCandidates = true, rec.status = f.ilp.status, rec.seconds = f.ilp.seconds;
+          res.gridAttempts.push_back(rec);
         }
-        if (ilp.solved()) {
-          for (const auto& p : pts) centers.emplace_back(float((p.x + 0.5) / d - 0.5), float((p.y + 0.5) / d - 0.5));
-          solved = true;
-          break;
+        lastIlp = f.ilp;
+        if (f.ilp.solved()) {
+          for (const auto& p : pts) f.centers.emplace_back(float((p.x + 0.5) / d - 0.5), float((p.y + 0.5) / d - 0.5));
+          return f;
         }
       }
-      if (solved && fi > 0) widened = "the grid needed the size uncertainty widened to " + std::to_string(g.minUncertainty).substr(0, 4);
     }
-    if (pass == 0) {
-      if (o.greedyGrid || (solved && (!o.anchorTemplates || !offTemplates(centers, full)))) break;
-      if (solved) first = FirstGrid{centers, rows, cols, full, ilp, widened};
-    } else if (pass == 1) {
-      if (!solved && !first.centers.empty()) {
-        centers = first.centers, rows = first.rows, cols = first.cols, full = first.full, ilp = first.ilp, widened = first.warning;
-        solved = true;
+    return std::nullopt;
+  };
+
+  // The strategies in turn (Sec. 4.4, then what the benchmark needed beyond it):
+  // 1. strips: the cells where the strips put them (the paper's method);
+  // 2. through the templates: where one type matches at two phases (the purl bumps' brick
+  //    pattern) and the other's peaks are weak, the strips and the ILP can settle on a lattice
+  //    half a stitch off; a grid off the templates, or none, is solved again with its cells
+  //    through them, and the first grid stays if this fails;
+  // 3. elastic rows: where no grid meets every "at least one" row (an occluded stitch has no
+  //    likelihood peak), the best count once more with those rows elastic, through the
+  //    templates, at the widest floor.
+  std::optional<Found> kept;
+  if (o.greedyGrid) {
+    kept = solveWith(GridStrategy::Greedy);
+    if (kept && int(kept->centers.size()) != kept->rows * kept->cols) {
+      res.grid.rows = kept->rows, res.grid.cols = kept->cols;
+      res.grid.centers = kept->centers;
+      endStage("grid");
+      res.failure = "the greedy search placed " + std::to_string(kept->centers.size()) + " stitch centres, the grid needs " +
+                    std::to_string(kept->rows) + "x" + std::to_string(kept->cols) + " = " + std::to_string(kept->rows * kept->cols);
+      return;
+    }
+    if (kept) res.gridStrategy = GridStrategy::Greedy;
+  } else {
+    const std::optional<Found> first = solveWith(GridStrategy::Strips);
+    if (first && (!o.anchorTemplates || !offTemplates(first->centers, first->full))) {
+      kept = first, res.gridStrategy = GridStrategy::Strips;
+    } else if (o.anchorTemplates) {
+      kept = solveWith(GridStrategy::ThroughTemplates);
+      if (kept) {
+        res.gridStrategy = GridStrategy::ThroughTemplates;
+        res.warnings.push_back(!first ? "no grid was found where the strips put the cells; one with its cells through the templates was"
+                                      : "the grid was half a stitch off the templates; it was solved again with its cells through them");
+      } else if (first) {
+        kept = first, res.gridStrategy = GridStrategy::Strips;
         res.warnings.push_back("the grid lies half a stitch off the templates, and no grid through them was found");
-      } else if (solved) {
-        res.warnings.push_back(first.centers.empty()
-                                   ? "no grid was found where the strips put the cells; one with its cells through the templates was"
-                                   : "the grid was half a stitch off the templates; it was solved again with its cells through them");
       }
-      if (solved) break;
-    } else if (solved) {
-      res.warnings.push_back("no grid has a centre in every stitch-sized region (Eq. 7-8), as where stitches are occluded; this one leaves " +
-                             std::to_string(ilp.unmetRows) + " such regions empty");
+    }
+    if (!kept && o.elasticGrid) {
+      kept = solveWith(GridStrategy::ElasticRows);
+      if (kept) {
+        res.gridStrategy = GridStrategy::ElasticRows;
+        res.warnings.push_back("no grid has a centre in every stitch-sized region (Eq. 7-8), as where stitches are occluded; this one leaves " +
+                               std::to_string(kept->ilp.unmetRows) + " such regions empty");
+      }
     }
   }
-  if (!widened.empty()) res.warnings.push_back(widened);
-  if (!solved) {
-    res.grid.rows = rows, res.grid.cols = cols;
-    res.grid.ilp = ilp;
+  if (kept && kept->floor != floors.front().minUncertainty)
+    res.warnings.push_back("the grid needed the size uncertainty widened to " + std::to_string(kept->floor).substr(0, 4));
+  if (!kept) {
+    res.grid.rows = lastRows, res.grid.cols = lastCols;
+    res.grid.ilp = lastIlp;
     endStage("grid");
-    res.failure = "the stitch-grid ILP (" + std::to_string(rows) + "x" + std::to_string(cols) + " stitches, " +
-                  std::to_string(ilp.variables) + " variables) has no solution: " + ilp.status;
-    return res;
+    res.failure = "the stitch-grid ILP (" + std::to_string(lastRows) + "x" + std::to_string(lastCols) + " stitches, " +
+                  std::to_string(lastIlp.variables) + " variables) has no solution: " + ilpStatusText(lastIlp.status);
+    return;
   }
+  const int rows = kept->rows, cols = kept->cols;
+  const std::vector<cv::Point2f>& centers = kept->centers;
+  const StitchExtent& full = kept->full;
+  const IlpStats& ilp = kept->ilp;
   res.grid = sortIntoGrid(centers, rows, cols, res.merged.label, res.merged.score);
   res.grid.extent = full;
   res.grid.ilp = ilp;
@@ -481,7 +573,7 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
   LabelGrid m{rows, cols, res.grid.labels, res.grid.scores};
   if (rows * cols < 2) {
     res.failure = "the grid has a single stitch; no repeat can be found";
-    return res;
+    return;
   }
   res.repeat = detectRepeat(m, int(res.types.size()));
   endStage("repeat");
@@ -490,7 +582,8 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
     res.failure = "no repeat appears twice: the best, " + std::to_string(res.repeat.cols) + "x" + std::to_string(res.repeat.rows) +
                   " stitches, would change " + std::to_string(res.repeat.distance) + " of " + std::to_string(rows * cols) +
                   " stitches (Sec. 4.5 assumes at least two repeats)";
-  return res;
 }
+
+}  // namespace
 
 }  // namespace knit

@@ -26,6 +26,8 @@ struct ScanOptions {
   MatchOptions match;
   GridOptions grid;
   bool align = true;              ///< Sec. 4.1 rotation
+  bool latticeAlignment = true;   ///< the angle from the templates' lattice; false: projection profiles alone
+  LatticeOptions lattice;         ///< the alignment's lattice (estimateLatticeAlignment)
   bool greedyGrid = false;        ///< the greedy baseline of Sec. 5 instead of the ILP
   bool widenUncertainty = true;   ///< below a floor of 0.4, retry an infeasible grid with the uncertainty floored at 0.4
   bool anchorTemplates = true;    ///< a centre must lie near each template's centre (an Eq. 8 cell there)
@@ -38,6 +40,10 @@ struct ScanOptions {
                                   ///< around each centre (readStitchTypes); 0: the label-map pixel;
                                   ///< < 0: the method's own (0.2 for BBSg and BBS, 0 for NCC and SAD)
   double greedyThreshold = 0.2;   ///< t of Sec. 5
+  /// The elastic rows' cost per "at least one" row left empty, in likelihood units: above the
+  /// largest likelihood a point can add (1 for BBSg and BBS, whose maps are best-buddy shares),
+  /// so a row is left empty only where no grid meets it at all.
+  double elasticPenalty = 2.0;
   double scale = 1.0;             ///< the photo is resized by this before anything else
   ProgressFn progress;
 };
@@ -47,9 +53,38 @@ struct ScanOptions {
 constexpr int kMinTemplateSide = 12;
 constexpr int kRecommendedTemplateSide = 30;
 
+/// The grid stage's strategies, tried in this order (scanPhoto).
+enum class GridStrategy {
+  None,              ///< no grid was found
+  Strips,            ///< cells where the strips put them (Sec. 4.4)
+  ThroughTemplates,  ///< cells shifted through the templates' centres
+  ElasticRows,       ///< the best count with the "at least one" rows elastic
+  Greedy,            ///< the greedy baseline of Sec. 5 (a setting, not a fallback)
+};
+const char* gridStrategyName(GridStrategy s);
+
+/// One ILP (or greedy) attempt of the grid stage.
+struct GridAttempt {
+  GridStrategy strategy = GridStrategy::None;
+  int cols = 0, rows = 0;
+  double minUncertainty = 0;     ///< the size uncertainty's floor
+  bool denseCandidates = false;  ///< retried with 3x3 local maxima as candidates
+  IlpStatus status = IlpStatus::NotRun;
+  double seconds = 0;
+};
+
+/// An alignment angle the scan tried, and how its grid came out.
+struct AngleTried {
+  double angleDeg = 0;
+  bool gridFound = false;
+  double gridScore = 0;  ///< the mean merged likelihood at the grid's centres
+  bool chosen = false;
+};
+
 struct ScanResult {
   std::vector<std::string> types;   ///< template type names, label i = types[i]
   Alignment alignment;
+  std::vector<AngleTried> anglesTried;  ///< the alignment's angle first, then its alternatives
   cv::Mat aligned;                  ///< CV_32FC3 in [0, 1], the photo after scaling and rotation
   std::vector<cv::Rect> templates;  ///< in aligned-image pixels, one per TemplateSpec
   std::vector<int> templateTypes;   ///< each template's type (index into types)
@@ -57,6 +92,8 @@ struct ScanResult {
   MergedLikelihood merged;
   StripCount columnsStrip, rowsStrip;  ///< the strips whose counts were chosen
   StitchGrid grid;
+  GridStrategy gridStrategy = GridStrategy::None;  ///< the strategy whose grid was kept
+  std::vector<GridAttempt> gridAttempts;           ///< every attempt, in order
   int gridMoved = 0;                ///< centres that regularizeGrid moved onto the lattice
   RepeatResult repeat;
   std::vector<std::pair<std::string, double>> stageSeconds;

@@ -96,6 +96,20 @@ json reportJson(const std::string& photo, const ScanResult& r, const ScanOptions
   j["grid_method"] = o.greedyGrid ? "greedy" : "ilp";
   j["scale"] = o.scale;
   j["angle_deg"] = r.alignment.angleDeg;
+  {
+    json al = {{"method", alignmentMethodName(r.alignment.method)},
+               {"angle_deg", r.alignment.angleDeg},
+               {"uncertainty_deg", r.alignment.uncertaintyDeg >= 0 ? json(r.alignment.uncertaintyDeg) : json(nullptr)}};
+    if (r.alignment.method == AlignmentMethod::Lattice) {
+      al["row_step_px"] = {r.alignment.rowStep.x, r.alignment.rowStep.y};
+      al["column_step_px"] = {r.alignment.columnStep.x, r.alignment.columnStep.y};
+    }
+    json tried = json::array();
+    for (const auto& t : r.anglesTried)
+      tried.push_back({{"angle_deg", t.angleDeg}, {"grid_found", t.gridFound}, {"grid_score", t.gridScore}, {"chosen", t.chosen}});
+    al["angles_tried"] = tried;
+    j["alignment"] = al;
+  }
   j["aligned_size"] = {r.aligned.cols, r.aligned.rows};
   json t = json::array();
   for (size_t i = 0; i < r.templates.size(); ++i)
@@ -120,13 +134,26 @@ json reportJson(const std::string& photo, const ScanResult& r, const ScanOptions
                {"u_w", g.extent.uw},
                {"u_h", g.extent.uh},
                {"ilp",
-                {{"status", g.ilp.status},
+                {{"status", ilpStatusText(g.ilp.status)},
                  {"variables", g.ilp.variables},
                  {"constraints", g.ilp.constraints},
                  {"nonzeros", g.ilp.nonzeros},
                  {"objective", g.ilp.objective},
                  {"unmet_rows", g.ilp.unmetRows},
                  {"seconds", g.ilp.seconds}}}};
+  j["grid"]["strategy"] = gridStrategyName(r.gridStrategy);
+  {
+    json at = json::array();
+    for (const auto& a : r.gridAttempts)
+      at.push_back({{"strategy", gridStrategyName(a.strategy)},
+                    {"cols", a.cols},
+                    {"rows", a.rows},
+                    {"min_uncertainty", a.minUncertainty},
+                    {"dense_candidates", a.denseCandidates},
+                    {"status", ilpStatusText(a.status)},
+                    {"seconds", a.seconds}});
+    j["grid_attempts"] = at;
+  }
   json centers = json::array();
   for (const auto& c : g.centers) centers.push_back({c.x, c.y});
   j["grid"]["centers_aligned_px"] = centers;

@@ -119,12 +119,27 @@ Candidates findCandidates(const cv::Mat& score, const cv::Rect& valid, const Sti
 
 }  // namespace
 
+const char* ilpStatusText(IlpStatus s) {
+  switch (s) {
+    case IlpStatus::NotRun: return "not run";
+    case IlpStatus::Optimal: return "optimal";
+    case IlpStatus::FeasibleGap: return "feasible (within the MIP gap)";
+    case IlpStatus::FeasibleTimeLimit: return "feasible (time limit)";
+    case IlpStatus::NoSolutionTimeLimit: return "no solution (time limit)";
+    case IlpStatus::Infeasible: return "infeasible";
+    case IlpStatus::TooFewCandidates: return "infeasible (fewer candidates than stitches)";
+    case IlpStatus::EmptyRegion: return "infeasible (a w_max x h_max region without candidates)";
+    case IlpStatus::EmptyCell: return "infeasible (a grid cell without candidates)";
+  }
+  return "not run";
+}
+
 std::vector<cv::Point> selectPoints(const cv::Mat& score, const cv::Rect& valid, const StitchExtent& e,
                                     const std::vector<cv::Rect>& cells, int count, const GridOptions& o,
                                     IlpStats* stats) {
   const auto t0 = Clock::now();
   IlpStats st;
-  auto finish = [&](const char* status) {
+  auto finish = [&](IlpStatus status) {
     st.status = status;
     st.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
     if (stats) *stats = st;
@@ -158,7 +173,7 @@ std::vector<cv::Point> selectPoints(const cv::Mat& score, const cv::Rect& valid,
   }
   st.variables = int(c.pts.size());
   if (int(c.pts.size()) < count) {
-    finish("infeasible (fewer candidates than stitches)");
+    finish(IlpStatus::TooFewCandidates);
     return {};
   }
 
@@ -186,7 +201,7 @@ std::vector<cv::Point> selectPoints(const cv::Mat& score, const cv::Rect& valid,
         continue;
       }
       if (set.empty()) {
-        finish("infeasible (a w_max x h_max region without candidates)");
+        finish(IlpStatus::EmptyRegion);
         return {};
       }
       if (seen.insert(set).second) atLeastOne.push_back(set);
@@ -199,7 +214,7 @@ std::vector<cv::Point> selectPoints(const cv::Mat& score, const cv::Rect& valid,
       continue;
     }
     if (set.empty()) {
-      finish("infeasible (a grid cell without candidates)");
+      finish(IlpStatus::EmptyCell);
       return {};
     }
     if (seen.insert(set).second) atLeastOne.push_back(set);
@@ -292,15 +307,15 @@ std::vector<cv::Point> selectPoints(const cv::Mat& score, const cv::Rect& valid,
   glp_delete_prob(lp);
   if (stop.stopped || ret == GLP_ESTOP) throw Cancelled{};
   if (status == GLP_OPT && ret == 0)
-    finish("optimal");
+    finish(IlpStatus::Optimal);
   else if ((status == GLP_FEAS || status == GLP_OPT) && ret == GLP_EMIPGAP)
-    finish("feasible (within the MIP gap)");
+    finish(IlpStatus::FeasibleGap);
   else if (status == GLP_FEAS || status == GLP_OPT)
-    finish("feasible (time limit)");
+    finish(IlpStatus::FeasibleTimeLimit);
   else if (ret == GLP_ETMLIM)
-    finish("no solution (time limit)");
+    finish(IlpStatus::NoSolutionTimeLimit);
   else
-    finish("infeasible");
+    finish(IlpStatus::Infeasible);
   return selected;
 }
 

@@ -46,13 +46,30 @@ struct GridOptions {
 };
 
 /// One ILP's outcome.
+/// How a point-selection ILP ended.
+enum class IlpStatus {
+  NotRun,              ///< not solved yet
+  Optimal,             ///< proven optimal
+  FeasibleGap,         ///< feasible, stopped within the MIP gap
+  FeasibleTimeLimit,   ///< feasible, stopped at the time limit
+  NoSolutionTimeLimit, ///< the time limit came before any solution
+  Infeasible,          ///< GLPK proved it infeasible
+  TooFewCandidates,    ///< refused before GLPK: fewer candidates than stitches
+  EmptyRegion,         ///< refused before GLPK: a w_max x h_max region without candidates
+  EmptyCell,           ///< refused before GLPK: a grid cell without candidates
+};
+/// The status in words, for report.json and messages ("optimal", "infeasible (a grid cell
+/// without candidates)", ...).
+const char* ilpStatusText(IlpStatus s);
+
 struct IlpStats {
   int variables = 0, constraints = 0, nonzeros = 0;
   double seconds = 0, objective = 0;  ///< objective: the selected points' summed likelihood
   int unmetRows = 0;  ///< with elastic rows, the "at least one" rows left without a point
-  std::string status;  ///< "optimal", "feasible (within the MIP gap)", "feasible (time limit)",
-                       ///< "infeasible", "no solution (time limit)"
-  bool solved() const { return status == "optimal" || status.rfind("feasible", 0) == 0; }
+  IlpStatus status = IlpStatus::NotRun;
+  bool solved() const {
+    return status == IlpStatus::Optimal || status == IlpStatus::FeasibleGap || status == IlpStatus::FeasibleTimeLimit;
+  }
 };
 
 /// A point-selection problem on `score` (CV_32F): variables at candidate pixels; at most one
