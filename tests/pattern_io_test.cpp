@@ -134,10 +134,35 @@ TEST(PatternForms, SmallestRepeatOfWrittenInstructions) {
                                       "Row 2 (WS): *p2, k2; rep from * to last 2 sts, p2.\n", "p.txt");
   EXPECT_EQ(p.repeatWidth(), 4);
   EXPECT_EQ(p.repeatHeight(), 1);
+  // A view of seed stitch 7 wide: its period is 2 though 2 does not divide 7.
   Pattern seed = namedPattern("seed").tiled(6, 7);
-  seed.findSmallestRepeat();
+  seed.findSmallestRepeatOfView();
   EXPECT_EQ(seed.repeatWidth(), 2);
   EXPECT_EQ(seed.repeatHeight(), 2);
+  // As one repeat of a tiled fabric, the same 6 x 7 chart repeats every 7 columns.
+  seed.findSmallestTilingRepeat();
+  EXPECT_EQ(seed.repeatWidth(), 7);
+  EXPECT_EQ(seed.repeatHeight(), 2);
+}
+
+TEST(PatternForms, AChartRepeatsAsItIsTiled) {
+  // A 5-row, 6-column chart whose sixth column repeats its first: tiled, the fabric repeats
+  // every 6 columns, so its repeat is the whole width (the view of it alone has period 5).
+  const std::string text = "|--|-|\n-||-|-\n||--||\n--||--\n|-|--|\n";
+  const Pattern read = patternFromChartText(text, "c.txt");
+  EXPECT_EQ(read.repeatWidth(), 6);
+  EXPECT_EQ(read.repeatHeight(), 5);
+  Pattern view = read;
+  view.findSmallestRepeatOfView();
+  EXPECT_EQ(view.repeatWidth(), 5);
+  // Tiled to 12 columns, the fabric is the chart twice over, as a knitter repeats it.
+  const Pattern fabric = read.tiled(5, 12);
+  for (int r = 0; r < 5; ++r)
+    for (int c = 0; c < 12; ++c) EXPECT_EQ(fabric.at(r, c), read.at(r, c % 6)) << r << "," << c;
+  // A chart that is two repeats of a 3-wide one is reduced to it.
+  const Pattern twice = patternFromChartText("|-||-|\n-|--|-\n", "t.txt");
+  EXPECT_EQ(twice.repeatWidth(), 3);
+  EXPECT_EQ(twice.repeatHeight(), 2);
 }
 
 TEST(PatternForms, ChartTextPutsRowNumbersWhereRowsStart) {

@@ -26,10 +26,11 @@ namespace {
 
 using json = nlohmann::json;
 
-/// The pattern's smallest repeat as a pattern of that size.
+/// The smallest repeat of a chart that is one repeat of the tiled patch, as a pattern of that
+/// size.
 Pattern smallestRepeat(Pattern p) {
   p.repeatRows = p.repeatCols = 0;
-  p.findSmallestRepeat();
+  p.findSmallestTilingRepeat();
   Pattern r;
   r.rows = p.repeatHeight();
   r.cols = p.repeatWidth();
@@ -204,8 +205,12 @@ ScanCase drawCase(const BenchPreset& P, uint64_t seed, int index) {
       p.rows = rng.uniformInt(1, P.maxRepeat);
       p.cols = rng.uniformInt(1, P.maxRepeat);
       for (int i = 0; i < p.rows * p.cols; ++i) p.cells.push_back(rng.uniform() < 0.5 ? Stitch::Knit : Stitch::Purl);
+      // Kept only where no shorter period holds even within the chart (the view's meaning,
+      // stricter than the tiling's), so that the chart is its own smallest repeat either way.
+      Pattern view = p;
+      view.findSmallestRepeatOfView();
       const Pattern r = smallestRepeat(p);
-      if (hasBothTypes(r) && r.rows == p.rows && r.cols == p.cols) {
+      if (hasBothTypes(r) && view.repeatRows == p.rows && view.repeatCols == p.cols) {
         c.repeat = r;
         break;
       }

@@ -19,7 +19,29 @@ Pattern Pattern::tiled(int r, int c) const {
   return p;
 }
 
-void Pattern::findSmallestRepeat() {
+void Pattern::findSmallestTilingRepeat() {
+  auto colPeriodOk = [&](int q) {
+    if (cols % q != 0) return false;
+    for (int r = 0; r < rows; ++r)
+      for (int c = 0; c < cols; ++c)
+        if (at(r, c) != at(r, (c + q) % cols)) return false;
+    return true;
+  };
+  auto rowPeriodOk = [&](int q) {
+    if (rows % q != 0) return false;
+    for (int r = 0; r < rows; ++r)
+      for (int c = 0; c < cols; ++c)
+        if (at(r, c) != at((r + q) % rows, c)) return false;
+    return true;
+  };
+  int qc = 1, qr = 1;
+  while (qc < cols && !colPeriodOk(qc)) ++qc;
+  while (qr < rows && !rowPeriodOk(qr)) ++qr;
+  repeatCols = qc;
+  repeatRows = qr;
+}
+
+void Pattern::findSmallestRepeatOfView() {
   auto colPeriodOk = [&](int q) {
     for (int r = 0; r < rows; ++r)
       for (int c = q; c < cols; ++c)

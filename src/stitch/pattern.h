@@ -34,9 +34,15 @@ struct Pattern {
   /// The pattern's repeat tiled to `rows` x `cols` stitches, anchored at the bottom left;
   /// the result records the repeat.
   Pattern tiled(int rows, int cols) const;
-  /// The smallest repeat (columns, rows), anchored at the bottom left, that tiles the grid:
-  /// at(r, c) == at(r mod rows', c mod cols') everywhere.
-  void findSmallestRepeat();
+  /// The smallest repeat of a chart that is one repeat of a tiled fabric (a chart file, written
+  /// instructions, a drawn benchmark chart): periods that divide the chart's size and hold
+  /// cyclically, at(r, c) == at((r + q_r) mod rows, (c + q_c) mod cols). A 6 x 5 chart whose
+  /// sixth column equals its first is still 6 wide: tiled, it repeats every 6 columns.
+  void findSmallestTilingRepeat();
+  /// The smallest repeat of a finite view of a fabric that is not tiled further (a cropped or
+  /// scanned grid): the smallest periods with at(r, c) == at(r mod q_r, c mod q_c) over the
+  /// view, whether they divide its size or not.
+  void findSmallestRepeatOfView();
   /// One string per row, bottom row first, 'K' and 'P'.
   std::vector<std::string> chartRows() const;
 };

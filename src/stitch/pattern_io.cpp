@@ -262,8 +262,9 @@ Pattern patternFromChartText(const std::string& text, const std::string& file) {
     throw InputError(file, "", std::string("a chart of at most the pattern limits: ") + e.what());
   }
   p.inTheRound = round;
-  // The repeat, if the header states it ("repeat W sts x H rows"), else the smallest.
-  p.findSmallestRepeat();
+  // The repeat, if the header states it ("repeat W sts x H rows"), else the chart is one
+  // repeat of the tiled fabric: the smallest repeat that tiles to the same fabric.
+  p.findSmallestTilingRepeat();
   size_t at = text.find("repeat ");
   if (at != std::string::npos) {
     // Read exactly (sscanf's %d overflowed on long digit strings); a header repeat that does
@@ -378,8 +379,10 @@ Pattern patternFromInstructions(const std::string& text, const std::string& file
   p.inTheRound = round;
   p.cells.assign(size_t(p.rows) * cols, Stitch::Knit);
   for (int r = 0; r < p.rows; ++r) setFromWorkingOrder(p, r, rows[r], rs[r]);
-  // Written instructions carry no repeat box: take the smallest repeat that tiles the rows.
-  p.findSmallestRepeat();
+  // Written instructions carry no repeat box, and describe a finite piece ("*k2, p2; rep
+  // from * to last 2 sts, k2" over 10 stitches): its repeat is the smallest period of that
+  // view, 4, whether it divides the width or not.
+  p.findSmallestRepeatOfView();
   return p;
 }
 
