@@ -4,14 +4,11 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/build.sh
-if [ ! -x build/mitsuba-venv/bin/python ]; then
-  python3 -m venv build/mitsuba-venv
-  build/mitsuba-venv/bin/pip install -q mitsuba==3.9.1 drjit==1.5.0 numpy
-fi
+source bench/mitsuba-venv.sh
 # The llvm variants need an LLVM newer than Debian's default 14.
 if ! dpkg-query -W -f='${Status}' libllvm19 2>/dev/null | grep -q "install ok installed"; then
   ${SUDO:-$( [ "$(id -u)" -ne 0 ] && echo sudo )} apt-get install -y -qq libllvm19
 fi
 export DRJIT_LIBLLVM_PATH=/usr/lib/x86_64-linux-gnu/libLLVM.so.19.1
-build/mitsuba-venv/bin/python bench/mitsuba_compare.py --knitrender build/tools/knitrender \
+"$MITSUBA_PYTHON" bench/mitsuba_compare.py --knitrender build/tools/knitrender \
   --scene bench/compare_scene.json --out build/mitsuba-compare "$@"

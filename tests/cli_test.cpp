@@ -426,6 +426,30 @@ TEST_F(Cli, KnitbenchCiSetKeepsTheDefaultWithinItsRecordedBound) {
   const std::string text((std::istreambuf_iterator<char>(csv)), std::istreambuf_iterator<char>());
   EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 1 + 3 * 2) << text;
   for (const char* f : {"summary.md", "speed_accuracy.csv", "speed_accuracy.png"}) EXPECT_TRUE(fs::exists(set / f)) << f;
+
+  // Another renderer's image of a case (here knitrender's own at 1 spp, as a linear.exr) is
+  // made into the case's photo by the same command, and the truth names its renderer.
+  const cv::Mat before = cv::imread((set / "case_000" / "photo.png").string());
+  fs::copy_file(dir / "c.exr", set / "case_000" / "linear.exr");
+  Result x = run("generate --preset ci --count 3 --seed 1 -q -o " + set.string(), KNITBENCH_EXE);
+  ASSERT_EQ(x.code, 0) << x.output;
+  const cv::Mat after = cv::imread((set / "case_000" / "photo.png").string());
+  ASSERT_EQ(after.size(), before.size());
+  EXPECT_GT(cv::norm(after, before, cv::NORM_L1), 0);  // 1 spp, not the preset's samples
+  std::ifstream tin(set / "case_000" / "truth.json");
+  const std::string truth((std::istreambuf_iterator<char>(tin)), std::istreambuf_iterator<char>());
+  EXPECT_NE(truth.find("\"renderer\": \"external (linear.exr)\""), std::string::npos);
+  // One of another size is refused with the file named, and kept.
+  knit::Film small;
+  small.width = 4, small.height = 3;
+  small.pixels.assign(12, knit::Rgb(0.2f, 0.2f, 0.2f));
+  knit::writeExr(set / "case_001" / "linear.exr", small, {});
+  Result bad = run("generate --preset ci --count 3 --seed 1 -q -o " + set.string(), KNITBENCH_EXE);
+  EXPECT_EQ(bad.code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("case_001/linear.exr: a linear render of the case's camera"), std::string::npos) << bad.output;
+  EXPECT_EQ(std::count(bad.output.begin(), bad.output.end(), '\n'), 1) << bad.output;
+  EXPECT_TRUE(fs::exists(set / "case_001" / "linear.exr"));
+  EXPECT_FALSE(fs::exists(set / "case_001" / "truth.json"));
 }
 
 TEST_F(Cli, KnitbenchRejectsBadInputWithOneLine) {

@@ -33,6 +33,7 @@
 #include "core/text_file.h"
 #include "evaluation/chart.h"
 #include "evaluation/scan_case.h"
+#include "render/image_io.h"
 #include "farm/manifest.h"
 #include "progress_bar.h"
 
@@ -183,7 +184,7 @@ int writeGenerateManifest(const std::string& outDir, const BenchPreset& preset, 
   return 0;
 }
 
-int generate(const std::string& outDir, const std::string& presetName, int count, uint64_t seed, int spp, bool quiet,
+int generate(const std::string& outDir, const std::string& presetName, int count, uint64_t seed, int spp, bool quiet, bool exportMitsubaScenes,
              int only, bool manifest) {
   if (presetName != "ci" && presetName != "full" && presetName != "eval") throw InputError("--preset", presetName, "full, eval or ci");
   const BenchPreset preset = presetName == "ci" ? BenchPreset::ci() : presetName == "eval" ? BenchPreset::evaluation() : BenchPreset::full();
@@ -208,8 +209,25 @@ int generate(const std::string& outDir, const std::string& presetName, int count
     const fs::path dir = fs::path(outDir) / caseName(i);
     ScanCase c = drawCase(preset, seed, i);
     if (spp > 0) c.scene.integrator.spp = spp;
-    // A case already generated from the same scene is kept.
-    if (fs::exists(dir / "truth.json") && fs::exists(dir / "photo.png")) {
+    // Another renderer's image of the case's scene, where the folder holds one.
+    const fs::path linear = dir / "linear.exr";
+    const bool external = !exportMitsubaScenes && fs::exists(linear);
+    auto progress = [&](const std::string& stage, double f) {
+      // One stage for the whole set, so that the ETA is the set's (each case is build + render).
+      const double part = stage == "render" ? 0.5 + 0.5 * std::clamp(f, 0.0, 1.0) : 0.5 * std::clamp(f, 0.0, 1.0);
+      return bar.update("generate " + std::to_string(selected) + " cases", (i - first + part) / selected);
+    };
+    if (exportMitsubaScenes) {
+      if (fs::exists(linear) || fs::exists(dir / "mitsuba" / "scene.json")) continue;
+      fs::create_directories(dir);
+      writeFileAtomically(dir / "scene.json", c.sceneJson);
+      exportCaseToMitsuba(c, dir / "mitsuba", progress);
+      continue;
+    }
+    // A case already generated from the same scene is kept (unless another renderer's image
+    // came after its photo).
+    const bool newerRender = external && fs::exists(dir / "photo.png") && fs::last_write_time(linear) > fs::last_write_time(dir / "photo.png");
+    if (fs::exists(dir / "truth.json") && fs::exists(dir / "photo.png") && !newerRender) {
       std::ifstream in(dir / "scene.json");
       std::stringstream old;
       old << in.rdbuf();
@@ -222,16 +240,17 @@ int generate(const std::string& outDir, const std::string& presetName, int count
       if (old.str() == c.sceneJson && spp <= 0 && readable) continue;
     }
     fs::create_directories(dir);
-    auto progress = [&](const std::string& stage, double f) {
-      // One stage for the whole set, so that the ETA is the set's (each case is build + render).
-      const double part = stage == "render" ? 0.5 + 0.5 * std::clamp(f, 0.0, 1.0) : 0.5 * std::clamp(f, 0.0, 1.0);
-      return bar.update("generate " + std::to_string(selected) + " cases", (i - first + part) / selected);
-    };
     try {
       writeFileAtomically(dir / "scene.json", c.sceneJson);
-      Film film = renderCase(c, progress);
       CaseTruth truth = computeTruth(c.scene, c.repeat);
-      cv::Mat img = filmToMat(film);
+      cv::Mat img;
+      if (external) {
+        img = readExternalRender(c, linear);
+        const std::string by = readImageAttribute(linear, "knit:renderer");
+        truth.renderer = by.empty() ? "external (linear.exr)" : by;
+      } else {
+        img = filmToMat(renderCase(c, progress));
+      }
       applySensor(img, c.sensor, truth);
       const cv::Mat photo = toneMap(img);
       AtomicFile png(dir / "photo.png"), overlay(dir / "truth_overlay.png");
@@ -241,7 +260,12 @@ int generate(const std::string& outDir, const std::string& presetName, int count
       png.commit();
       writeTruth(dir, truth, &c);  // last: a case with a truth.json is complete
     } catch (...) {
-      fs::remove_all(dir);
+      // A case made from another renderer's image keeps that image (and its scene).
+      if (external) {
+        for (const char* f : {"photo.png", "truth_overlay.png", "mask.png", "truth.json"}) fs::remove(dir / f);
+      } else {
+        fs::remove_all(dir);
+      }
       throw;
     }
   }
@@ -298,7 +322,7 @@ int evaluate(const std::string& dirName, const std::string& configList, double i
 
   ProgressBar bar(quiet);
   std::ostringstream csv;
-  csv << "case,config,grid_found,grid_ok,rows_miscounted,cols_miscounted,grid,true_cols,true_rows,cells,unmatched,missing,e_px,e_g,e_p,repeat_ok,repeat,angle_error_deg,align_method,align_sigma_deg,angles_tried,grid_strategy,seconds,align_s,match_s,strips_s,grid_s,repeat_s,failure\n";
+  csv << "case,renderer,config,grid_found,grid_ok,rows_miscounted,cols_miscounted,grid,true_cols,true_rows,cells,unmatched,missing,e_px,e_g,e_p,repeat_ok,repeat,angle_error_deg,align_method,align_sigma_deg,angles_tried,grid_strategy,seconds,align_s,match_s,strips_s,grid_s,repeat_s,failure\n";
   std::vector<Summary> sums(cfgs.size());
   const size_t total = cases.size() * cfgs.size();
   size_t done = 0;
@@ -311,7 +335,7 @@ int evaluate(const std::string& dirName, const std::string& configList, double i
       const Run r = scanCase(photo, photoFile, truth, *cfgs[k], ilpTimeLimit);
       sums[k].add(r);
       auto st = [&](const char* s) { auto it = r.stages.find(s); return it == r.stages.end() ? 0.0 : it->second; };
-      csv << cdir.filename().string() << ',' << cfgs[k]->name << ',' << r.m.grid.found << ',' << r.m.grid.sizeOk << ','
+      csv << cdir.filename().string() << ',' << csvEscape(truth.renderer) << ',' << cfgs[k]->name << ',' << r.m.grid.found << ',' << r.m.grid.sizeOk << ','
           << r.m.grid.rowsMiscounted << ',' << r.m.grid.colsMiscounted << ',' << r.m.gridCols << 'x' << r.m.gridRows << ','
           << r.m.grid.colsTruthMin << '-' << r.m.grid.colsTruthMax << ',' << r.m.grid.rowsTruthMin << '-' << r.m.grid.rowsTruthMax << ','
           << r.m.grid.cells << ',' << r.m.grid.unmatched << ','
@@ -665,6 +689,10 @@ int main(int argc, char** argv) {
   bool manifest = false;
   gen->add_option("--only", only, "generate case I of the set alone (what a farm job runs)")->transform(integerIn(0, 100000 - 1));
   gen->add_flag("--manifest", manifest, "write the case scenes and a knitfarm job list (jobs.jsonl) instead of rendering");
+  bool exportMitsubaScenes = false;
+  gen->add_flag("--export-mitsuba", exportMitsubaScenes,
+                "write each case's scene and its medium for Mitsuba 3 (CASE/mitsuba/, SGGX) instead of rendering; "
+                "bench/mitsuba_photos.py renders them into CASE/linear.exr, which a later generate makes the photo from");
 
   auto* ev = app.add_subcommand("evaluate", "scan every photo of a set with each configuration and measure it");
   std::string evDir, configList = "bbsg,bbs,ncc,sad,bbsg-greedy";
@@ -703,7 +731,7 @@ int main(int argc, char** argv) {
     // An output folder must take new files before any photo is rendered.
     if (*gen) checkOutputFolderFillable({"-o", genOut});
     if (*sw) checkOutputFolderFillable({"-o", swOut});
-    if (*gen) return generate(genOut, preset, count, seed, spp, quiet, only, manifest);
+    if (*gen) return generate(genOut, preset, count, seed, spp, quiet, exportMitsubaScenes, only, manifest);
     if (*ev) return evaluate(evDir, configList, ilpTime, checkEG, quiet);
     if (*ch) {
       const bool sa = fs::exists(fs::path(chDir) / "speed_accuracy.csv"), sweepCsv = fs::exists(fs::path(chDir) / "sweep.csv");

@@ -18,6 +18,7 @@
 #include "core/text_file.h"
 #include "render/fiber_object.h"
 #include "render/image_io.h"
+#include "render/mitsuba_export.h"
 #include "yarn/sampler.h"
 #include "yarn/yarn_io.h"
 
@@ -354,6 +355,24 @@ Film renderCase(const ScanCase& c, const ProgressFn& progress) {
   return renderScene(scene, volume, ro);
 }
 
+void exportCaseToMitsuba(const ScanCase& c, const std::filesystem::path& dir, const ProgressFn& progress) {
+  Scene scene = c.scene;
+  scene.object.phaseFunction = FiberObject::PhaseFunction::Sggx;
+  scene.object.isotropicExtinction = false;
+  fitMemoryBudget(scene, false, false);
+  const FiberVolume volume = buildFiberVolume(scene, progress);
+  exportMitsuba(scene, volume, dir);
+}
+
+cv::Mat readExternalRender(const ScanCase& c, const std::filesystem::path& file) {
+  const Film f = readImage(file);
+  if (f.width != c.scene.camera.width || f.height != c.scene.camera.height)
+    throw InputError(file.string(), "", "a linear render of the case's camera, " + std::to_string(c.scene.camera.width) + "x" +
+                                            std::to_string(c.scene.camera.height) + " pixels, got " + std::to_string(f.width) + "x" +
+                                            std::to_string(f.height));
+  return filmToMat(f);
+}
+
 CaseTruth computeTruth(const Scene& scene, const Pattern& repeat, double band) {
   CaseTruth t;
   const Projector cam(scene.camera);
@@ -501,6 +520,7 @@ void writeTruth(const std::filesystem::path& dir, const CaseTruth& t, const Scan
             {"pixel_convention", "opencv: the centre of pixel (0, 0) is (0, 0)"},
             {"stitch_px", {t.stitchPx.width, t.stitchPx.height}},
             {"grid_angle_deg", t.gridAngleDeg},
+            {"renderer", t.renderer},
             {"repeat", {{"rows", t.repeatRows}, {"cols", t.repeatCols}}},
             {"templates", {{"knit", rect(t.knitTemplate)}, {"purl", rect(t.purlTemplate)}}},
             {"mask", "mask.png"},
@@ -543,6 +563,7 @@ CaseTruth readTruth(const std::filesystem::path& dir) {
     t.size = cv::Size(integer(j.at("width"), "/width", 1, kMaxSide), integer(j.at("height"), "/height", 1, kMaxSide));
     t.stitchPx = cv::Size2d(j.at("stitch_px").at(0).get<double>(), j.at("stitch_px").at(1).get<double>());
     t.gridAngleDeg = j.at("grid_angle_deg").get<double>();
+    if (j.contains("renderer")) t.renderer = j.at("renderer").get<std::string>();
     t.repeatRows = integer(j.at("repeat").at("rows"), "/repeat/rows", 1, kMaxPatternSide);
     t.repeatCols = integer(j.at("repeat").at("cols"), "/repeat/cols", 1, kMaxPatternSide);
     auto rect = [&](const char* k) {

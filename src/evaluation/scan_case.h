@@ -73,6 +73,15 @@ ScanCase drawCase(const BenchPreset& preset, uint64_t seed, int index);
 /// Builds the medium and renders the case's scene (linear RGB).
 Film renderCase(const ScanCase& c, const ProgressFn& progress = {});
 
+/// Builds the case's medium and exports it to Mitsuba 3 (exportMitsuba) into `dir`, with the
+/// SGGX phase function (Mitsuba has no fiber microflake): another renderer's photo of the
+/// same case, rendered by bench/mitsuba_photos.py into the case's linear.exr.
+void exportCaseToMitsuba(const ScanCase& c, const std::filesystem::path& dir, const ProgressFn& progress = {});
+
+/// Another renderer's linear RGB image of the case (a linear.exr at the camera's resolution)
+/// as linear BGR; throws InputError naming the file when it has another size.
+cv::Mat readExternalRender(const ScanCase& c, const std::filesystem::path& file);
+
 /// The ground truth of a scene's photo: every stitch centre projected through the camera (after
 /// the patch's irregularity warp), the stitch-type mask (each pixel's ray met with the patch
 /// plane, the warp undone; a band of `bandStitches` of a stitch at type transitions), the

@@ -38,6 +38,7 @@ struct CaseTruth {
   cv::Mat mask;                       ///< CV_8U, photo size: 0 knit, 1 purl, kMaskBand, kMaskIgnore
   int repeatRows = 0, repeatCols = 0; ///< the chart's smallest repeat
   cv::Rect knitTemplate, purlTemplate;///< a typical stitch of each type, photo pixels
+  std::string renderer = "knitrender"; ///< what rendered the photo (knitrender, or another renderer's linear.exr)
 };
 
 /// e_Px over the pixels of `valid` whose mask is a stitch type; `labels` (CV_8U) holds the type
