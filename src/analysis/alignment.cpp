@@ -16,6 +16,18 @@ constexpr int kBins = 360;  // 0.5 degree bins over [0, 180)
 }
 
 namespace {
+/// The photo in grey (float), smoothed by a Gaussian of 1 px against pixel noise.
+cv::Mat smoothedGray(const cv::Mat& image) {
+  cv::Mat gray;
+  if (image.channels() == 3)
+    cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
+  else
+    gray = image;
+  gray.convertTo(gray, CV_32F);
+  cv::GaussianBlur(gray, gray, cv::Size(0, 0), 1.0);
+  return gray;
+}
+
 /// Power of a profile (a row or column of means) at periods in [lo, hi] pixels: the DFT of the
 /// mean-free profile, summed over those frequencies.
 double bandPower(const cv::Mat& profile, double lo, double hi) {
@@ -39,13 +51,7 @@ Alignment estimateAlignment(const cv::Mat& image, double maxAngleDeg, cv::Size2d
   auto check = [&] {
     if (keepGoing && !keepGoing()) throw Cancelled{};
   };
-  cv::Mat gray, gx, gy;
-  if (image.channels() == 3)
-    cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
-  else
-    gray = image;
-  gray.convertTo(gray, CV_32F);
-  cv::GaussianBlur(gray, gray, cv::Size(0, 0), 1.0);
+  cv::Mat gray = smoothedGray(image), gx, gy;
   cv::Sobel(gray, gx, CV_32F, 1, 0, 3);
   cv::Sobel(gray, gy, CV_32F, 0, 1, 3);
   // Histogram of oriented gradients over the centred disc (one cell: the whole fabric).
@@ -253,13 +259,7 @@ Alignment estimateLatticeAlignment(const cv::Mat& image, const std::vector<cv::R
   none.size = image.size();
   none.rotation = (cv::Mat_<double>(2, 3) << 1, 0, 0, 0, 1, 0);
   if (templates.empty()) return none;
-  cv::Mat gray;
-  if (image.channels() == 3)
-    cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
-  else
-    gray = image;
-  gray.convertTo(gray, CV_32F);
-  cv::GaussianBlur(gray, gray, cv::Size(0, 0), 1.0);
+  const cv::Mat gray = smoothedGray(image);
   double w = 0, h = 0;
   for (const auto& t : templates) w += t.width / double(templates.size()), h += t.height / double(templates.size());
   const double side = std::min(w, h);

@@ -231,13 +231,13 @@ void scanAligned(ScanResult& res, const cv::Mat& img, const std::vector<cv::Rect
       int minW = 1 << 30, maxW = 0, minH = 1 << 30, maxH = 0;
       for (const auto& t : res.templates)
         minW = std::min(minW, t.width), maxW = std::max(maxW, t.width), minH = std::min(minH, t.height), maxH = std::max(maxH, t.height);
-      constexpr double kPeriodicityBar = 8;
+      const double bar = o.periodicityBar;
       const double ex = periodicityEvidence(g, 0, 0.5 * minW, 1.5 * maxW), ey = periodicityEvidence(g, 1, 0.5 * minH, 1.5 * maxH);
-      if (std::max(ex, ey) < kPeriodicityBar) {
+      if (std::max(ex, ey) < bar) {
         char buf[200];
         std::snprintf(buf, sizeof buf,
                       "the photo shows no stitch structure: nothing in it repeats at about the templates' size (periodicity "
-                      "%.1f across, %.1f up, where white noise stays below %.0f)", ex, ey, kPeriodicityBar);
+                      "%.1f across, %.1f up, where white noise stays below %.0f)", ex, ey, bar);
         res.failure = buf;
         return;
       }
@@ -379,27 +379,27 @@ void scanAligned(ScanResult& res, const cv::Mat& img, const std::vector<cv::Rect
   if (o.greedyGrid) attempts.resize(1);
 
   progress("grid", 0);
-  // When no count is feasible at a floor below 0.4 (a setting, not the default), a strategy
-  // repeats its search once with the size uncertainty floored at 0.4 (wider P_max, narrower
-  // P_min and cells).
+  // When no count is feasible at a floor below widenedFloor (a setting, not the default), a
+  // strategy repeats its search once with the size uncertainty floored there (wider P_max,
+  // narrower P_min and cells).
   std::vector<GridOptions> floors{gridOptions};
-  if (o.widenUncertainty && !o.greedyGrid && o.grid.minUncertainty < 0.4) {
+  if (o.widenUncertainty && !o.greedyGrid && o.grid.minUncertainty < o.widenedFloor) {
     GridOptions w = gridOptions;
-    w.minUncertainty = 0.4;
-    w.maxUncertainty = std::max(0.45, w.maxUncertainty);
+    w.minUncertainty = o.widenedFloor;
+    w.maxUncertainty = std::max(o.widenedFloor + 0.05, w.maxUncertainty);
     floors.push_back(w);
   }
   // A template's centre in aligned-image pixels (pixel centres at integers).
   auto templateCentre = [](const cv::Rect& t) { return cv::Point2d(t.x + 0.5 * t.width - 0.5, t.y + 0.5 * t.height - 0.5); };
   // The templates are stitches the user marked (Sec. 4.2), so a centre lies on each: a grid
-  // with every template more than 0.3 pitch from its nearest centre lies off them.
+  // with every template more than offTemplatesPitch from its nearest centre lies off them.
   auto offTemplates = [&](const std::vector<cv::Point2f>& pts, const StitchExtent& ex) {
     if (pts.empty()) return false;
     for (const auto& t : gridTemplates) {
       const cv::Point2d c = templateCentre(t);
       double best = 1e30;
       for (const auto& q : pts) best = std::min(best, std::max(std::abs(q.x - c.x) / ex.w, std::abs(q.y - c.y) / ex.h));
-      if (best <= 0.3) return false;
+      if (best <= o.offTemplatesPitch) return false;
     }
     return true;
   };

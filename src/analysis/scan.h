@@ -29,7 +29,17 @@ struct ScanOptions {
   bool latticeAlignment = true;   ///< the angle from the templates' lattice; false: projection profiles alone
   LatticeOptions lattice;         ///< the alignment's lattice (estimateLatticeAlignment)
   bool greedyGrid = false;        ///< the greedy baseline of Sec. 5 instead of the ILP
-  bool widenUncertainty = true;   ///< below a floor of 0.4, retry an infeasible grid with the uncertainty floored at 0.4
+  bool widenUncertainty = true;   ///< below a floor of widenedFloor, retry an infeasible grid with the uncertainty floored there
+  double widenedFloor = 0.4;      ///< the floor of that retry: the default floor (GridOptions::minUncertainty)
+  /// A grid lies off the templates when every template's centre is farther than this share of
+  /// a pitch from its nearest centre (the strategy "through templates" then solves again): a
+  /// centre within a stitch window lies within 0.5 of a pitch, and the ILP's candidates (local
+  /// maxima of the half-size map) sit within about 0.2 of the stitch's centre.
+  double offTemplatesPitch = 0.3;
+  /// A photo whose mean profiles show no periodicity above this at the templates' size is
+  /// refused: white-noise profiles stay below 8 (periodicity.h; tests/analysis_test.cpp
+  /// draws the null distribution).
+  double periodicityBar = 8;
   bool anchorTemplates = true;    ///< a centre must lie near each template's centre (an Eq. 8 cell there)
   bool regularizeGrid = true;     ///< move centres off the lattice of the others onto it (regularizeGrid)
   bool elasticGrid = true;        ///< where no grid meets every Eq. 7-8 "at least one" row, solve once with them elastic

@@ -45,7 +45,6 @@ struct GridOptions {
   std::function<bool()> keepGoing;
 };
 
-/// One ILP's outcome.
 /// How a point-selection ILP ended.
 enum class IlpStatus {
   NotRun,              ///< not solved yet
@@ -62,6 +61,7 @@ enum class IlpStatus {
 /// without candidates)", ...).
 const char* ilpStatusText(IlpStatus s);
 
+/// One ILP's outcome.
 struct IlpStats {
   int variables = 0, constraints = 0, nonzeros = 0;
   double seconds = 0, objective = 0;  ///< objective: the selected points' summed likelihood

@@ -19,46 +19,37 @@ Pattern Pattern::tiled(int r, int c) const {
   return p;
 }
 
-void Pattern::findSmallestTilingRepeat() {
-  auto colPeriodOk = [&](int q) {
-    if (cols % q != 0) return false;
-    for (int r = 0; r < rows; ++r)
-      for (int c = 0; c < cols; ++c)
-        if (at(r, c) != at(r, (c + q) % cols)) return false;
-    return true;
-  };
-  auto rowPeriodOk = [&](int q) {
-    if (rows % q != 0) return false;
-    for (int r = 0; r < rows; ++r)
-      for (int c = 0; c < cols; ++c)
-        if (at(r, c) != at((r + q) % rows, c)) return false;
-    return true;
-  };
+namespace {
+
+/// The smallest column and row periods q with `holds(q, axis)` (axis 0: columns, 1: rows).
+template <class Holds>
+void smallestPeriods(Pattern& p, Holds holds) {
   int qc = 1, qr = 1;
-  while (qc < cols && !colPeriodOk(qc)) ++qc;
-  while (qr < rows && !rowPeriodOk(qr)) ++qr;
-  repeatCols = qc;
-  repeatRows = qr;
+  while (qc < p.cols && !holds(qc, 0)) ++qc;
+  while (qr < p.rows && !holds(qr, 1)) ++qr;
+  p.repeatCols = qc;
+  p.repeatRows = qr;
+}
+
+}  // namespace
+
+void Pattern::findSmallestTilingRepeat() {
+  smallestPeriods(*this, [&](int q, int axis) {
+    if ((axis == 0 ? cols : rows) % q != 0) return false;
+    for (int r = 0; r < rows; ++r)
+      for (int c = 0; c < cols; ++c)
+        if (at(r, c) != (axis == 0 ? at(r, (c + q) % cols) : at((r + q) % rows, c))) return false;
+    return true;
+  });
 }
 
 void Pattern::findSmallestRepeatOfView() {
-  auto colPeriodOk = [&](int q) {
-    for (int r = 0; r < rows; ++r)
-      for (int c = q; c < cols; ++c)
-        if (at(r, c) != at(r, c % q)) return false;
+  smallestPeriods(*this, [&](int q, int axis) {
+    for (int r = axis == 1 ? q : 0; r < rows; ++r)
+      for (int c = axis == 0 ? q : 0; c < cols; ++c)
+        if (at(r, c) != (axis == 0 ? at(r, c % q) : at(r % q, c))) return false;
     return true;
-  };
-  auto rowPeriodOk = [&](int q) {
-    for (int r = q; r < rows; ++r)
-      for (int c = 0; c < cols; ++c)
-        if (at(r, c) != at(r % q, c)) return false;
-    return true;
-  };
-  int qc = 1, qr = 1;
-  while (qc < cols && !colPeriodOk(qc)) ++qc;
-  while (qr < rows && !rowPeriodOk(qr)) ++qr;
-  repeatCols = qc;
-  repeatRows = qr;
+  });
 }
 
 std::vector<std::string> Pattern::chartRows() const {
