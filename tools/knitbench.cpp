@@ -23,6 +23,7 @@
 #include <set>
 #include <sstream>
 
+#include "analysis/auto_templates.h"
 #include "analysis/photo_io.h"
 #include "analysis/scan.h"
 #include "cli_main.h"
@@ -50,6 +51,7 @@ struct Config {
   std::string name, description;
   std::function<void(ScanOptions&)> set;
   bool contextTemplates = false;  ///< a second template per type (contextTemplate)
+  bool autoTemplates = false;     ///< templates proposed from the photo (proposeTemplates), not the truth's
 };
 
 const std::vector<Config>& configs() {
@@ -69,6 +71,7 @@ const std::vector<Config>& configs() {
       {"sad-window-read", "SAD, types read over +-0.2 stitch (as BBSg), not at the centre's pixel", [](ScanOptions& o) { o.match.method = MatchMethod::SAD; o.readWindow = 0.2; }},
       {"bbs-pixel-read", "BBS, types read at the centre's pixel", [](ScanOptions& o) { o.match.method = MatchMethod::BBS; o.readWindow = 0; }},
       {"bbsg-context", "BBSg with a second template per type: a stitch of it among the other type", [](ScanOptions&) {}, true},
+      {"bbsg-auto-templates", "BBSg with templates proposed from the photo alone (knitscan --templates auto)", [](ScanOptions&) {}, false, true},
       {"bbsg-greedy", "BBSg likelihoods, greedy grid (Sec. 5 baseline)", [](ScanOptions& o) { o.greedyGrid = true; }},
       {"bbsg-k5", "BBSg with 5x5 patches", [](ScanOptions& o) { o.match.patchSize = 5; }},
       {"bbsg-full-map", "BBSg, ILP on the full-size map (no 0.5 downsizing)", [](ScanOptions& o) { o.grid.downsize = 1.0; }},
@@ -119,6 +122,11 @@ Run scanCase(const cv::Mat& photo, const std::string& name, const CaseTruth& tru
   const auto t0 = Clock::now();
   ScanResult res;
   try {
+    if (cfg.autoTemplates) {
+      const ProposedTemplates p = proposeTemplates(photo);
+      if (!p.ok()) throw InputError(name, "--templates auto", p.failure);
+      templates = p.templates;
+    }
     res = scanPhoto(photo, name, templates, o);
   } catch (const InputError& e) {
     // A template that the scale makes too small: the scan is refused, which counts as lost.

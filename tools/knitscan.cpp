@@ -12,11 +12,13 @@
 #include <filesystem>
 #include <fstream>
 
+#include "analysis/auto_templates.h"
 #include "analysis/photo_io.h"
 #include "analysis/scan_output.h"
 #include "analysis/templates_io.h"
 #include "cli_main.h"
 #include "core/atomic_file.h"
+#include "core/budget.h"
 #include "core/error.h"
 #include "core/json_object.h"
 #include "core/output_paths.h"
@@ -36,7 +38,7 @@ int main(int argc, char** argv) {
   float blur = 3.f, lambdaG = 100.f;
   bool noAlign = false, debug = false, quiet = false;
   app.add_option("photo", photo, "photo of the fabric (PNG, JPEG, TIFF, ...)")->required();
-  app.add_option("--templates", templates, "one rectangle per stitch type (or more: a type's map is the maximum over its templates): TYPE:X,Y,W,H in photo pixels")->expected(1, 16);
+  app.add_option("--templates", templates, "one rectangle per stitch type (or more: a type's map is the maximum over its templates): TYPE:X,Y,W,H in photo pixels; or auto: one knit and one purl template proposed from the photo")->expected(1, 16);
   app.add_option("--templates-file", templatesFile, "templates as JSON: {\"templates\": [{\"type\": \"knit\", \"rect\": [x,y,w,h]}]}");
   app.add_option("--method", method, "likelihood maps: bbsg (default), bbs, ncc or sad")
       ->check(CLI::IsMember({"bbsg", "bbs", "ncc", "sad"}));
@@ -58,10 +60,33 @@ int main(int argc, char** argv) {
   ProgressBar bar(quiet);
   return runReportingErrors("knitscan", [&] {
     std::vector<TemplateSpec> specs;
-    for (const auto& t : templates) specs.push_back(parseTemplateOption(t));
+    const bool autoTemplates = templates.size() == 1 && templates[0] == "auto";
+    if (autoTemplates && !templatesFile.empty())
+      throw InputError("--templates", "auto", "either --templates auto or --templates-file, not both");
+    if (!autoTemplates)
+      for (const auto& t : templates) specs.push_back(parseTemplateOption(t));
     if (!templatesFile.empty())
       for (auto& t : loadTemplatesFile(templatesFile)) specs.push_back(t);
-    if (specs.empty()) throw InputError(photo, "--templates", "one template per stitch type (--templates or --templates-file)");
+    ProposedTemplates proposed;
+    cv::Mat img;
+    if (autoTemplates) {
+      // The proposal's stitches are at most a third of the photo a side; the budget is checked
+      // again with the templates proposed, before the scan.
+      img = readPhoto(photo, scanBytesPerPixel({}, scale), "scanning");
+      proposed = proposeTemplates(img);
+      if (!proposed.ok()) {
+        std::fprintf(stderr, "knitscan: %s: --templates auto: %s\n", photo.c_str(), proposed.failure.c_str());
+        return 3;
+      }
+      specs = proposed.templates;
+      checkMemory(photo, "--templates auto", double(img.cols) * img.rows * scanBytesPerPixel(specs, scale), "scanning the photo");
+      if (!quiet)
+        std::fprintf(stderr, "knitscan: templates proposed: knit:%d,%d,%d,%d purl:%d,%d,%d,%d (stitch %.1f x %.1f px; %d and %d windows of each look)\n",
+                     specs[0].rect.x, specs[0].rect.y, specs[0].rect.width, specs[0].rect.height, specs[1].rect.x, specs[1].rect.y,
+                     specs[1].rect.width, specs[1].rect.height, proposed.stitch.width, proposed.stitch.height, proposed.windows[0],
+                     proposed.windows[1]);
+    }
+    if (specs.empty()) throw InputError(photo, "--templates", "one template per stitch type (--templates, --templates-file or --templates auto)");
     // The chart, the instructions and knitout know knit and purl; another type is refused
     // before any work instead of scanned into a report without a pattern.
     for (const auto& t : specs)
@@ -69,7 +94,7 @@ int main(int argc, char** argv) {
         throw InputError(templatesFile.empty() ? std::string("--templates") : templatesFile, t.type,
                          "a stitch type knit or purl (the pattern forms know no other)");
     // Its size is checked against the memory budget before it is decoded.
-    const cv::Mat img = readPhoto(photo, scanBytesPerPixel(specs, scale), "scanning");
+    if (img.empty()) img = readPhoto(photo, scanBytesPerPixel(specs, scale), "scanning");
     // The fixed names written into DIR must not be the photo or the templates file.
     std::vector<std::string> types;
     for (const auto& t : specs)

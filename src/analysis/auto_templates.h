@@ -1,0 +1,63 @@
+// Templates proposed from the photo alone (beyond Trunz et al. 2019, whose user marks one stitch
+// of each type, Sec. 4.2): the stitch size from the photo's autocorrelation, the stitches found
+// by a probe window's matches, their windows clustered into two looks, and the knit and purl
+// labels from their appearance.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "analysis/scan.h"
+
+namespace knit {
+
+/// The constants of the proposal, each with its reason.
+struct AutoTemplateOptions {
+  /// The stitch period along an axis is the first autocorrelation peak that reaches this share
+  /// of the axis' highest peak: a knit V's two legs and the purl bumps' half-stitch offsets give
+  /// weaker peaks at half a stitch, a chart's repeat stronger ones at several stitches (on the
+  /// 10 photos of knitbench's judgement set with seed 11, the sub-stitch peaks reached at most
+  /// 0.35 of the highest, the stitch's at least 0.85).
+  double firstPeakShare = 0.5;
+  /// Knitted stitches are wider than tall: h / w within this range (the benchmark draws
+  /// 0.78-0.84; hand-knit stockinette gauges give 0.65-0.85); outside, no stitch was found.
+  double minAspect = 0.55, maxAspect = 1.15;
+  /// The axes are searched this far (degrees) around the profiles' alignment, which chart
+  /// motifs can pull several degrees off (the lattice alignment then corrects the angle).
+  double coneDeg = 8;
+  /// A look held by fewer than this share of the windows is not a stitch type.
+  double minClusterShare = 0.05;
+};
+
+struct ProposedTemplates {
+  std::vector<TemplateSpec> templates;  ///< one knit and one purl rectangle, photo pixels
+  cv::Size2d stitch;                    ///< the stitch size found (pixels)
+  double angleDeg = 0;                  ///< the profiles' alignment the axes were searched around
+  int windows[2] = {0, 0};              ///< windows of each look (knit, purl)
+  std::string failure;                  ///< empty where templates were proposed
+  bool ok() const { return failure.empty(); }
+};
+
+/// Proposes one knit and one purl template for `photoBgr8`.
+/// 1. The grid's rough angle: the projection profiles (estimateAlignment without a stitch size).
+/// 2. The stitch size: the photo's normalized autocorrelation (central square, high-passed,
+///    Hann-windowed) along the row and column directions (within +-coneDeg), each axis' first
+///    peak reaching firstPeakShare of its highest; h / w within [minAspect, maxAspect].
+/// 3. The stitches: a probe window of that size at the photo's centre, matched by normalized
+///    cross-correlation; the strongest local maxima, one per stitch-sized area.
+/// 4. The two looks: the windows (each normalized to zero mean and unit norm) split by their
+///    correlation with the probe at Otsu's threshold, refined by k-means (k = 2) from there;
+///    the look whose mean window has the more near-vertical strands is knit (a knit stitch
+///    shows two legs, a purl stitch bumps across).
+/// 5. The knit template: the knit look's most typical window near the centre, moved across
+///    the row to where its look's mean is most like a V (strands running down to the axis).
+///    The purl template lies on the knit template's own lattice (estimateLatticeAlignment of its
+///    matches): of the lattice's windows within 4 stitches, those below Otsu's cut of their
+///    correlation with the knit template are purl, and the one most like the others is chosen.
+ProposedTemplates proposeTemplates(const cv::Mat& photoBgr8, const AutoTemplateOptions& options = {},
+                                   const std::function<bool()>& keepGoing = {});
+
+}  // namespace knit
