@@ -10,6 +10,7 @@
 #include <random>
 
 #include "analysis/alignment.h"
+#include "analysis/auto_templates.h"
 #include "analysis/periodicity.h"
 #include "analysis/photo_io.h"
 #include "analysis/repeat.h"
@@ -113,16 +114,18 @@ TEST(Alignment, UprightPhotoStaysAndARotatedOneIsMeasured) {
   }
 }
 
-/// A drawn fabric: stitches w x h on a lattice turned counter-clockwise by `deg`, each a knit V
+/// A drawn fabric: stitches w x h on a lattice turned counter-clockwise by `deg` (stitch (0, 0)
+/// at the photo's centre moved by `shift` lattice steps), each a knit V
 /// (two slanted legs) or a purl bump (a flat arc) by `purl(row, col)`, blurred and noisy, with
 /// grey discs over `discs` scattered stitches. Also the rectangles of a knit and a purl stitch
 /// near the centre, upright in the photo, as a user draws them.
 cv::Mat drawnFabric(double deg, double w, double h, const std::function<bool(int, int)>& purl, int discs,
-                    std::vector<TemplateSpec>& templates, uint32_t seed) {
+                    std::vector<TemplateSpec>& templates, uint32_t seed, cv::Point2d shift = {0, 0}) {
   const cv::Size size(520, 440);
   cv::Mat img(size, CV_8UC3, cv::Scalar(40, 60, 90));
   const double t = deg * M_PI / 180, c = std::cos(t), s = std::sin(t);
-  const cv::Point2d a1(w * c, -w * s), a2(h * s, h * c), o(0.5 * size.width, 0.5 * size.height);
+  const cv::Point2d a1(w * c, -w * s), a2(h * s, h * c);
+  const cv::Point2d o = cv::Point2d(0.5 * size.width, 0.5 * size.height) + shift.x * a1 + shift.y * a2;
   auto at = [&](double i, double j) { return o + i * a1 + j * a2; };
   auto pt = [](cv::Point2d p) { return cv::Point(int(std::lround(p.x * 16)), int(std::lround(p.y * 16))); };
   std::mt19937 rng(seed);
@@ -209,6 +212,47 @@ TEST(Alignment, BlocksBandsRibsAndDiscsDoNotTurnTheLattice) {
       ASSERT_EQ(a.method, AlignmentMethod::Lattice) << name << " at " << deg;
       EXPECT_NEAR(a.angleDeg, deg, 0.5) << name << " at " << deg;
       EXPECT_NEAR(std::hypot(a.rowStep.x, a.rowStep.y), w, 0.05 * w) << name << " at " << deg;
+    }
+}
+
+TEST(AutoTemplates, ProposedTemplatesLieOnStitchesOfTheirType) {
+  // Drawn fabrics (knit Vs and purl bumps on a turned lattice whose stitches are off the
+  // photo's centre by a third of a stitch across and a fifth up): the stitch size is found,
+  // each template's centre is within a quarter stitch of a stitch of its own type across the
+  // row, and both templates share one phase up the column (the proposal keeps the probe's
+  // there, auto_templates.h), within half a stitch.
+  const std::vector<std::pair<std::string, std::function<bool(int, int)>>> charts = {
+      {"check 3x4 blocks", [](int r, int c) { return ((r + 400) / 4 + (c + 300) / 3) % 2 == 1; }},
+      {"welt 4/4", [](int r, int) { return (r + 400) / 4 % 2 == 1; }},
+      {"rib 2x2", [](int, int c) { return (c + 400) / 2 % 2 == 1; }},
+  };
+  uint32_t seed = 11;
+  const cv::Point2d shift(1.0 / 3, 0.2);
+  for (const auto& [name, purl] : charts)
+    for (double deg : {-9.0, 6.0}) {
+      std::vector<TemplateSpec> truth;
+      const double w = 36, h = 0.82 * w;
+      const cv::Mat img = drawnFabric(deg, w, h, purl, 0, truth, seed++, shift);
+      const ProposedTemplates p = proposeTemplates(img);
+      ASSERT_TRUE(p.ok()) << name << " at " << deg << ": " << p.failure;
+      EXPECT_NEAR(p.stitch.width, w, 0.05 * w) << name << " at " << deg;
+      EXPECT_NEAR(p.stitch.height, h, 0.05 * h) << name << " at " << deg;
+      const double t = deg * M_PI / 180, c = std::cos(t), s = std::sin(t);
+      const cv::Point2d a1(w * c, -w * s), a2(h * s, h * c);
+      const cv::Point2d o = cv::Point2d(0.5 * img.cols, 0.5 * img.rows) + shift.x * a1 + shift.y * a2;
+      std::vector<double> phaseUp;
+      for (const auto& spec : p.templates) {
+        // The template's centre in lattice coordinates (drawnFabric's stitch (i, j) is at o + i a1 + j a2).
+        const cv::Point2d d = cv::Point2d(spec.rect.x + 0.5 * spec.rect.width - 0.5, spec.rect.y + 0.5 * spec.rect.height - 0.5) - o;
+        const double det = a1.x * a2.y - a2.x * a1.y;
+        const double fi = (d.x * a2.y - a2.x * d.y) / det, fj = (a1.x * d.y - d.x * a1.y) / det;
+        const int i = int(std::lround(fi)), j = int(std::lround(fj));
+        EXPECT_LT(std::abs(fi - i), 0.25) << name << " at " << deg << ", " << spec.type;
+        EXPECT_EQ(purl(j, i), spec.type == "purl") << name << " at " << deg << ", " << spec.type;
+        phaseUp.push_back(fj - j);
+      }
+      ASSERT_EQ(phaseUp.size(), 2u);
+      EXPECT_LT(std::abs(std::remainder(phaseUp[0] - phaseUp[1], 1.0)), 0.15) << name << " at " << deg;
     }
 }
 

@@ -141,7 +141,7 @@ int main(int argc, char** argv) {
       else
         std::snprintf(angle, sizeof angle, "%.2f deg (%s)", r.alignment.angleDeg, alignmentMethodName(r.alignment.method));
       std::fprintf(stderr, "knitscan: rotated %s, grid %d x %d stitches (%s), repeat %d x %d (starting at row %d, col %d), %zu cells corrected, %.2f s; %s/\n",
-                   angle, r.grid.cols, r.grid.rows, r.repeat.cols, r.repeat.rows, r.repeat.startRow + 1,
+                   angle, r.grid.cols, r.grid.rows, gridStrategyName(r.gridStrategy), r.repeat.cols, r.repeat.rows, r.repeat.startRow + 1,
                    r.repeat.startCol + 1, r.repeat.correctedCells.size(), total, outDir.c_str());
     }
     return 0;

@@ -113,15 +113,18 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
     if (keepGoing && !keepGoing()) throw Cancelled{};
   };
   ProposedTemplates out;
-  cv::Mat img, gray;
-  photo.convertTo(img, CV_32FC3, 1.0 / 255);
-  cv::cvtColor(img, gray, cv::COLOR_BGR2GRAY);
-  if (std::min(gray.cols, gray.rows) < 48) {
+  cv::Mat full, img, gray;
+  photo.convertTo(full, CV_32FC3, 1.0 / 255);
+  if (std::min(full.cols, full.rows) < 48) {
     out.failure = "the photo is too small to find a stitch size in (at least 48 px a side)";
     return out;
   }
-  // 1. The rough angle (counter-clockwise positive; the rows run along (cos t, -sin t)).
-  out.angleDeg = estimateAlignment(img, 30, {}, keepGoing).angleDeg;
+  // 1. The rough angle, and the photo turned by it: the stitches' look is read upright (their
+  // proposed rectangles are mapped back into the photo at the end).
+  Alignment rough = estimateAlignment(full, 30, {}, keepGoing);
+  out.angleDeg = rough.angleDeg;
+  img = applyAlignment(full, rough);
+  cv::cvtColor(img, gray, cv::COLOR_BGR2GRAY);
   check();
   // 2. The stitch size.
   const cv::Mat a = autocorrelation(gray);
@@ -129,8 +132,8 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
     out.failure = "the photo is flat: no stitch size to find";
     return out;
   }
-  const double w = axisPeriod(a, -out.angleDeg, o.coneDeg, o.firstPeakShare);
-  const double h = axisPeriod(a, 90 - out.angleDeg, o.coneDeg, o.firstPeakShare);
+  const double w = axisPeriod(a, 0, o.coneDeg, o.firstPeakShare);
+  const double h = axisPeriod(a, 90, o.coneDeg, o.firstPeakShare);
   out.stitch = cv::Size2d(w, h);
   if (w < 8 || h < 8 || h / w < o.minAspect || h / w > o.maxAspect) {
     char buf[200];
@@ -246,7 +249,6 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
   }
   const int knit = gr[0] >= gr[1] ? 0 : 1;
   const int dx = shift[knit];
-  out.windows[0] = count[knit], out.windows[1] = count[1 - knit];
   const cv::Point2d mid(0.5 * gray.cols, 0.5 * gray.rows);
   // The knit template: the knit look's most typical window near the centre, at the V's phase.
   cv::Rect knitRect;
@@ -267,8 +269,8 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
     out.failure = "no knit window lies wholly inside the photo";
     return out;
   }
-  // The purl template on the same lattice: the knit template's own matches give the lattice
-  // (estimateLatticeAlignment), and of the lattice's windows within 4 stitches of the knit
+  // The purl template on the same lattice: the knit template's own matches give the lattice's
+  // directions (estimateLatticeAlignment), and of the lattice's windows within 4 stitches of the knit
   // template, those unlike it (below Otsu's cut of their correlation with it) are purl; the
   // purl template is the one most like the others.
   check();
@@ -278,6 +280,10 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
     return out;
   }
   const cv::Point2d k0(knitRect.x + 0.5 * tw, knitRect.y + 0.5 * th);
+  // The lattice's directions, and the autocorrelation's lengths (the matches of one type's
+  // template place the other type's stitches less exactly along the column).
+  const cv::Point2d rowStep = w / std::max(1e-9, cv::norm(lat.rowStep)) * lat.rowStep;
+  const cv::Point2d columnStep = h / std::max(1e-9, cv::norm(lat.columnStep)) * lat.columnStep;
   std::vector<cv::Rect> cells;
   std::vector<cv::Mat> vecs;
   std::vector<double> toKnit;
@@ -289,7 +295,7 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
   for (int j = -4; j <= 4; ++j)
     for (int i = -4; i <= 4; ++i) {
       if (i == 0 && j == 0) continue;
-      const cv::Point2d c = k0 + double(i) * lat.rowStep + double(j) * lat.columnStep;
+      const cv::Point2d c = k0 + double(i) * rowStep + double(j) * columnStep;
       const cv::Rect rect(int(std::lround(c.x - 0.5 * tw)), int(std::lround(c.y - 0.5 * th)), tw, th);
       if ((rect & cv::Rect(0, 0, gray.cols, gray.rows)) != rect) continue;
       cv::Mat v = smooth(rect).clone().reshape(1, 1);
@@ -326,7 +332,17 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
     out.failure = "no stitch around the knit template looks unlike it: no purl to propose a template for";
     return out;
   }
-  out.templates = {{"knit", knitRect}, {"purl", purlRect}};
+  // Back into the photo: each rectangle's centre through the inverse rotation.
+  cv::Mat back;
+  cv::invertAffineTransform(rough.rotation, back);
+  for (const auto& [type, r] : {std::pair{"knit", knitRect}, std::pair{"purl", purlRect}}) {
+    const double cx = r.x + 0.5 * r.width, cy = r.y + 0.5 * r.height;
+    const double x = back.at<double>(0, 0) * cx + back.at<double>(0, 1) * cy + back.at<double>(0, 2);
+    const double y = back.at<double>(1, 0) * cx + back.at<double>(1, 1) * cy + back.at<double>(1, 2);
+    cv::Rect p(int(std::lround(x - 0.5 * r.width)), int(std::lround(y - 0.5 * r.height)), r.width, r.height);
+    p.x = std::clamp(p.x, 0, full.cols - p.width), p.y = std::clamp(p.y, 0, full.rows - p.height);
+    out.templates.push_back({type, p});
+  }
   return out;
 }
 

@@ -54,6 +54,9 @@ struct ProposedTemplates {
 ///    shows two legs, a purl stitch bumps across).
 /// 5. The knit template: the knit look's most typical window near the centre, moved across
 ///    the row to where its look's mean is most like a V (strands running down to the axis).
+///    Up the column it keeps the probe's phase: a knit column is a chain of Vs, and the V's
+///    sawtooth of leg spread placed it no better than the probe on the judgement photos of
+///    seed 11 (e_G with lost grids as 1: 0.40 against 0.32).
 ///    The purl template lies on the knit template's own lattice (estimateLatticeAlignment of its
 ///    matches): of the lattice's windows within 4 stitches, those below Otsu's cut of their
 ///    correlation with the knit template are purl, and the one most like the others is chosen.
