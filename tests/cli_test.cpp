@@ -385,6 +385,33 @@ TEST_F(Cli, KnitscanRejectsBadInputWithOneLine) {
   EXPECT_NE(w.output.find("warning: template knit is 28x24 px"), std::string::npos) << w.output;
 }
 
+TEST_F(Cli, KnitscanProposesTemplatesWithAutoAndRefusesWhereItCannot) {
+  // On the test photo (stitches 40 x 32 px) the proposal's stitch size is printed and the scan
+  // finds the 11 x 11 grid with the 6 x 4 repeat the given templates find.
+  const std::string photo = std::string(TEST_DATA_DIR) + "/knitscan/photo.png";
+  const fs::path out = dir / "scan";
+  Result r = run(photo + " --templates auto -o " + out.string(), KNITSCAN_EXE);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("templates proposed: knit:"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("(stitch 40."), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("grid 11 x 11 stitches"), std::string::npos) << r.output;
+  const knit::Pattern p = knit::loadPattern(out / "pattern.json");
+  EXPECT_EQ(p.repeatWidth(), 6);
+  EXPECT_EQ(p.repeatHeight(), 4);
+  // A flat photo has no stitch size: exit 3 with the reason, nothing written.
+  cv::imwrite((dir / "flat.png").string(), cv::Mat(200, 240, CV_8UC3, cv::Scalar(90, 120, 150)));
+  Result f = run((dir / "flat.png").string() + " --templates auto -q -o " + (dir / "flat").string(), KNITSCAN_EXE);
+  EXPECT_EQ(f.code, 3) << f.output;
+  EXPECT_NE(f.output.find("flat.png: --templates auto: the photo is flat"), std::string::npos) << f.output;
+  EXPECT_EQ(std::count(f.output.begin(), f.output.end(), '\n'), 1) << f.output;
+  EXPECT_FALSE(fs::exists(dir / "flat"));
+  // auto and a templates file together are refused.
+  const fs::path tjson = write("t.json", "{\"templates\": [{\"type\": \"knit\", \"rect\": [1, 2, 30, 30]}]}");
+  Result b = run(photo + " --templates auto --templates-file " + tjson.string() + " -q -o " + (dir / "b").string(), KNITSCAN_EXE);
+  EXPECT_EQ(b.code, 2) << b.output;
+  EXPECT_NE(b.output.find("either --templates auto or --templates-file"), std::string::npos) << b.output;
+}
+
 TEST_F(Cli, KnitscanWithoutAGridExitsThreeAndKeepsTheEvidenceWithDebug) {
   // The greedy baseline of Sec. 5 places more centres than the 11 x 11 grid has: no pattern.
   const std::string photo = std::string(TEST_DATA_DIR) + "/knitscan/photo.png";

@@ -119,6 +119,15 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
     out.failure = "the photo is too small to find a stitch size in (at least 48 px a side)";
     return out;
   }
+  {
+    // As scanPhoto refuses it: less than one grey level of spread shows no stitch structure.
+    cv::Scalar mean, dev;
+    cv::meanStdDev(full, mean, dev);
+    if (255 * std::max({dev[0], dev[1], dev[2]}) < 1.0) {
+      out.failure = "the photo is flat: it shows no stitch structure to find a stitch size in";
+      return out;
+    }
+  }
   // 1. The rough angle, and the photo turned by it: the stitches' look is read upright (their
   // proposed rectangles are mapped back into the photo at the end).
   Alignment rough = estimateAlignment(full, 30, {}, keepGoing);
