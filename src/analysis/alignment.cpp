@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <unordered_map>
 #include <vector>
 
 #include "core/progress.h"
@@ -177,6 +178,33 @@ Alignment estimateAlignment(const cv::Mat& image, double maxAngleDeg, cv::Size2d
   return a;
 }
 
+std::vector<cv::Point2d> suppressNearPoints(const std::vector<cv::Point2d>& points, double radius, size_t limit) {
+  std::vector<cv::Point2d> kept;
+  if (!(radius > 0)) return kept;
+  std::unordered_map<long long, std::vector<cv::Point2d>> buckets;
+  auto key = [](long long bx, long long by) { return bx * 1000003LL + by; };
+  const double r2 = radius * radius;
+  for (const auto& p : points) {
+    if (kept.size() >= limit) break;
+    const long long bx = (long long)std::floor(p.x / radius), by = (long long)std::floor(p.y / radius);
+    bool near = false;
+    for (long long ny = by - 1; ny <= by + 1 && !near; ++ny)
+      for (long long nx = bx - 1; nx <= bx + 1 && !near; ++nx) {
+        const auto it = buckets.find(key(nx, ny));
+        if (it == buckets.end()) continue;
+        for (const auto& q : it->second)
+          if ((p - q).dot(p - q) < r2) {
+            near = true;
+            break;
+          }
+      }
+    if (near) continue;
+    kept.push_back(p);
+    buckets[key(bx, by)].push_back(p);
+  }
+  return kept;
+}
+
 const char* alignmentMethodName(AlignmentMethod m) {
   switch (m) {
     case AlignmentMethod::None: return "none";
@@ -290,18 +318,9 @@ Alignment estimateLatticeAlignment(const cv::Mat& image, const std::vector<cv::R
   std::sort(peaks.begin(), peaks.end(), [](const Peak& a, const Peak& b) { return a.value > b.value; });
   const double area = std::max(0.0, (gray.cols - w) * (gray.rows - h));
   const size_t wanted = size_t(std::max(0.0, std::round(o.peaksPerStitch * area / (w * h))));
-  std::vector<cv::Point2d> kept;
-  const double nms2 = 0.25 * side * side;
-  for (const auto& p : peaks) {
-    if (kept.size() >= wanted) break;
-    bool near = false;
-    for (const auto& q : kept)
-      if ((p.at - q).dot(p.at - q) < nms2) {
-        near = true;
-        break;
-      }
-    if (!near) kept.push_back(p.at);
-  }
+  std::vector<cv::Point2d> sortedPoints;
+  for (const auto& p : peaks) sortedPoints.push_back(p.at);
+  const std::vector<cv::Point2d> kept = suppressNearPoints(sortedPoints, 0.5 * side, wanted);
   if (int(kept.size()) < o.minPeaks) return none;
 
   // Their displacements within the reach (each pair once for the fit, both ways in the
@@ -309,11 +328,29 @@ Alignment estimateLatticeAlignment(const cv::Mat& image, const std::vector<cv::R
   check();
   const double reach = o.reachStitches * std::max(w, h);
   std::vector<cv::Point2d> disp;
-  for (size_t i = 0; i < kept.size(); ++i)
-    for (size_t j = i + 1; j < kept.size(); ++j) {
-      const cv::Point2d d = kept[j] - kept[i];
-      if (d.dot(d) <= reach * reach) disp.push_back(d);
+  {
+    // Buckets of the reach's size: each match meets the matches of its own and the 8 next buckets.
+    std::unordered_map<long long, std::vector<size_t>> buckets;
+    auto key = [&](long long bx, long long by) { return bx * 1000003LL + by; };
+    auto bucketOf = [&](const cv::Point2d& p) { return std::pair<long long, long long>(std::floor(p.x / reach), std::floor(p.y / reach)); };
+    for (size_t i = 0; i < kept.size(); ++i) {
+      const auto [bx, by] = bucketOf(kept[i]);
+      buckets[key(bx, by)].push_back(i);
     }
+    for (size_t i = 0; i < kept.size(); ++i) {
+      const auto [bx, by] = bucketOf(kept[i]);
+      for (long long ny = by - 1; ny <= by + 1; ++ny)
+        for (long long nx = bx - 1; nx <= bx + 1; ++nx) {
+          const auto it = buckets.find(key(nx, ny));
+          if (it == buckets.end()) continue;
+          for (size_t j : it->second) {
+            if (j <= i) continue;
+            const cv::Point2d d = kept[j] - kept[i];
+            if (d.dot(d) <= reach * reach) disp.push_back(d);
+          }
+        }
+    }
+  }
   const int half = int(std::ceil(reach)) + 1, n = 2 * half + 1;
   cv::Mat hist = cv::Mat::zeros(n, n, CV_32F);
   for (const auto& d0 : disp)

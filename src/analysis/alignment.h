@@ -76,6 +76,11 @@ struct LatticeOptions {
 Alignment estimateAlignment(const cv::Mat& image, double maxAngleDeg = 30, cv::Size2d stitch = {},
                             const std::function<bool()>& keepGoing = {});
 
+/// Points from strongest to weakest (`points` sorted so), each kept unless a kept one lies
+/// within `radius`, until `limit` are kept: the non-maximum suppression of template matches.
+/// Buckets of the radius' size make it linear in the points.
+std::vector<cv::Point2d> suppressNearPoints(const std::vector<cv::Point2d>& points, double radius, size_t limit);
+
 /// The grid angle from the stitch lattice (beyond Sec. 4.1, which uses the histogram of
 /// oriented gradients alone). Each template is matched over the photo by normalized cross-
 /// correlation; the strongest local maxima, one per stitch-sized area, are the stitches'

@@ -177,14 +177,10 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
       if (ncc.at<float>(y, x) > 0 && ncc.at<float>(y, x) >= dil.at<float>(y, x)) hits.push_back({{x, y}, ncc.at<float>(y, x)});
   std::sort(hits.begin(), hits.end(), [](const Hit& p, const Hit& q) { return p.v > q.v; });
   const size_t wanted = size_t(double(ncc.cols) * ncc.rows / (w * h));
+  std::vector<cv::Point2d> sortedHits;
+  for (const auto& hit : hits) sortedHits.emplace_back(hit.at);
   std::vector<cv::Point> kept;
-  const double nms2 = 0.25 * std::min(w, h) * std::min(w, h);
-  for (const auto& hit : hits) {
-    if (kept.size() >= wanted) break;
-    bool near = false;
-    for (const auto& k : kept) near = near || (cv::Point2d(hit.at - k).dot(cv::Point2d(hit.at - k)) < nms2);
-    if (!near) kept.push_back(hit.at);
-  }
+  for (const auto& p : suppressNearPoints(sortedHits, 0.5 * std::min(w, h), wanted)) kept.emplace_back(int(p.x), int(p.y));
   if (kept.size() < 8) {
     out.failure = "fewer than 8 stitches matched the probe window";
     return out;
