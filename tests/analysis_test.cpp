@@ -215,6 +215,35 @@ TEST(Alignment, BlocksBandsRibsAndDiscsDoNotTurnTheLattice) {
     }
 }
 
+TEST(Scan, EveryAngleLeftOpenIsScannedAndTheGridThatExplainsTheMapsBestIsKept) {
+  // The upright test photo scanned at the alignment's angle and at 6 and -11 degrees as well:
+  // the aligned angle must win on the mean likelihood at the grid's centres (a grid turned
+  // off the stitches is placed on weaker matches, or not found), and the result be the one
+  // the single-angle scan gives.
+  const cv::Mat img = cv::imread(kPhoto);
+  ASSERT_FALSE(img.empty());
+  const ScanResult one = scanPhoto(img, kPhoto, kTemplates, ScanOptions{});
+  ASSERT_TRUE(one.ok()) << one.failure;
+  ASSERT_EQ(one.anglesTried.size(), 1u);
+  ScanOptions o;
+  o.extraAnglesDeg = {6, -11};
+  const ScanResult all = scanPhoto(img, kPhoto, kTemplates, o);
+  ASSERT_TRUE(all.ok()) << all.failure;
+  ASSERT_EQ(all.anglesTried.size(), 3u);
+  EXPECT_TRUE(all.anglesTried[0].chosen);
+  EXPECT_FALSE(all.anglesTried[1].chosen);
+  EXPECT_FALSE(all.anglesTried[2].chosen);
+  EXPECT_NEAR(all.anglesTried[1].angleDeg, 6, 1e-9);
+  for (size_t k = 1; k < 3; ++k)
+    if (all.anglesTried[k].gridFound) EXPECT_LT(all.anglesTried[k].gridScore, all.anglesTried[0].gridScore) << k;
+  EXPECT_EQ(all.alignment.angleDeg, one.alignment.angleDeg);
+  EXPECT_EQ(all.grid.labels, one.grid.labels);
+  EXPECT_EQ(all.repeat.corrected.labels, one.repeat.corrected.labels);
+  bool timed = false;
+  for (const auto& st : all.stageSeconds) timed = timed || st.first == "other angles";
+  EXPECT_TRUE(timed);
+}
+
 TEST(AutoTemplates, ProposedTemplatesLieOnStitchesOfTheirType) {
   // Drawn fabrics (knit Vs and purl bumps on a turned lattice whose stitches are off the
   // photo's centre by a third of a stitch across and a fifth up): the stitch size is found,

@@ -157,6 +157,7 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
   }
   std::vector<double> angles{found.angleDeg};
   angles.insert(angles.end(), found.alternativesDeg.begin(), found.alternativesDeg.end());
+  angles.insert(angles.end(), o.extraAnglesDeg.begin(), o.extraAnglesDeg.end());
   std::vector<ScanResult> runs;
   for (double angle : angles) {
     runs.push_back(res);

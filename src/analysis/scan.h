@@ -28,6 +28,9 @@ struct ScanOptions {
   bool align = true;              ///< Sec. 4.1 rotation
   bool latticeAlignment = true;   ///< the angle from the templates' lattice; false: projection profiles alone
   LatticeOptions lattice;         ///< the alignment's lattice (estimateLatticeAlignment)
+  /// Further angles (degrees) to scan beside the alignment's and its alternatives: each is
+  /// scanned and the grid that explains the maps best is kept, as for the alternatives.
+  std::vector<double> extraAnglesDeg;
   bool greedyGrid = false;        ///< the greedy baseline of Sec. 5 instead of the ILP
   bool widenUncertainty = true;   ///< below a floor of widenedFloor, retry an infeasible grid with the uncertainty floored there
   double widenedFloor = 0.4;      ///< the floor of that retry: the default floor (GridOptions::minUncertainty)
