@@ -322,18 +322,44 @@ void scanAligned(ScanResult& res, const cv::Mat& img, const std::vector<cv::Rect
   // Counts from c_min = w / W_max to c_max = 2 w / W_min (Sec. 4.4.2). The lower bound matters:
   // objective / n rewards fewer, better points, so counts below the true one must be ruled out.
   const double u = o.grid.stripTolerance;
-  for (size_t i = 0; i < gridTemplates.size(); ++i) {
-    progress("grid size", double(i) / gridTemplates.size());
-    const cv::Rect& t = gridTemplates[i];
-    const double cy = (t.y + 0.5 * t.height) * d, cx = (t.x + 0.5 * t.width) * d;
-    const double hh = (0.5 + u) * t.height * d, hw = (0.5 + u) * t.width * d;
-    hStrips.push_back(countAlongStrip(small, valid, 0, int(std::floor(cy - hh)), int(std::ceil(cy + hh)), avgW * d,
-                                      int(valid.width / (maxW * d)), int(std::ceil(2 * valid.width / (minW * d))) + 1, gridOptions));
-    vStrips.push_back(countAlongStrip(small, valid, 1, int(std::floor(cx - hw)), int(std::ceil(cx + hw)), avgH * d,
-                                      int(valid.height / (maxH * d)), int(std::ceil(2 * valid.height / (minH * d))) + 1, gridOptions));
-  }
+  auto stripsAlong = [&](int axis, const GridOptions& g) {
+    std::vector<StripCount> strips;
+    for (size_t i = 0; i < gridTemplates.size(); ++i) {
+      progress("grid size", (axis + double(i) / gridTemplates.size()) / 2);
+      const cv::Rect& t = gridTemplates[i];
+      if (axis == 0) {
+        const double cy = (t.y + 0.5 * t.height) * d, hh = (0.5 + u) * t.height * d;
+        strips.push_back(countAlongStrip(small, valid, 0, int(std::floor(cy - hh)), int(std::ceil(cy + hh)), avgW * d,
+                                         int(valid.width / (maxW * d)), int(std::ceil(2 * valid.width / (minW * d))) + 1, g));
+      } else {
+        const double cx = (t.x + 0.5 * t.width) * d, hw = (0.5 + u) * t.width * d;
+        strips.push_back(countAlongStrip(small, valid, 1, int(std::floor(cx - hw)), int(std::ceil(cx + hw)), avgH * d,
+                                         int(valid.height / (maxH * d)), int(std::ceil(2 * valid.height / (minH * d))) + 1, g));
+      }
+    }
+    return strips;
+  };
+  hStrips = stripsAlong(0, gridOptions);
+  vStrips = stripsAlong(1, gridOptions);
   const StripCount *hWin, *vWin;
   auto colCounts = rankStripCounts(hStrips, o.meanStripCount, hWin), rowCounts = rankStripCounts(vStrips, o.meanStripCount, vWin);
+  // The candidates are the strips' local maxima; where along one axis they are too sparse for
+  // Eq. 7 at every count on every strip (a stitch type whose map is flat inside its blocks
+  // peaks at few places), that axis' strips are solved again over every pixel of their lines,
+  // problems of a few hundred variables. Every strip of the axis then has the same candidates,
+  // so their objectives stay comparable.
+  GridOptions everyPixel = gridOptions;
+  everyPixel.reduceCandidates = false;
+  if (colCounts.empty() && gridOptions.reduceCandidates) {
+    hStrips = stripsAlong(0, everyPixel);
+    colCounts = rankStripCounts(hStrips, o.meanStripCount, hWin);
+    res.stripsEveryPixel[0] = true;
+  }
+  if (rowCounts.empty() && gridOptions.reduceCandidates) {
+    vStrips = stripsAlong(1, everyPixel);
+    rowCounts = rankStripCounts(vStrips, o.meanStripCount, vWin);
+    res.stripsEveryPixel[1] = true;
+  }
   endStage("grid size");
   if (colCounts.empty() || rowCounts.empty()) {
     res.failure = "no feasible number of stitch columns or rows along the template strips (Sec. 4.4.2)";

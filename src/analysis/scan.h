@@ -104,6 +104,7 @@ struct ScanResult {
   std::vector<cv::Mat> maps;        ///< likelihood per type (aligned-image size), the maximum over its templates
   MergedLikelihood merged;
   StripCount columnsStrip, rowsStrip;  ///< the strips whose counts were chosen
+  bool stripsEveryPixel[2] = {false, false};  ///< columns' (rows') strips solved over every pixel (their maxima allowed no count)
   StitchGrid grid;
   GridStrategy gridStrategy = GridStrategy::None;  ///< the strategy whose grid was kept
   std::vector<GridAttempt> gridAttempts;           ///< every attempt, in order

@@ -126,6 +126,8 @@ json reportJson(const std::string& photo, const ScanResult& r, const ScanOptions
   };
   j["columns_strip"] = strip(r.columnsStrip);
   j["rows_strip"] = strip(r.rowsStrip);
+  j["columns_strip"]["every_pixel"] = r.stripsEveryPixel[0];
+  j["rows_strip"]["every_pixel"] = r.stripsEveryPixel[1];
   const StitchGrid& g = r.grid;
   j["grid"] = {{"rows", g.rows},
                {"cols", g.cols},
