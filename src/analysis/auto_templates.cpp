@@ -85,6 +85,32 @@ double gradientRatio(const cv::Mat& m0) {
   return ey > 0 ? ex / ey : 0.0;
 }
 
+/// A window of a grey image as one row, zero mean and unit norm (a flat window stays zero), so
+/// that dot products of two are their normalized cross-correlation.
+cv::Mat unitWindow(const cv::Mat& gray, const cv::Rect& r) {
+  cv::Mat v = gray(r).clone().reshape(1, 1);
+  v -= cv::mean(v)[0];
+  const double n = cv::norm(v);
+  if (n > 0) v /= n;
+  return v;
+}
+
+/// Otsu's threshold of a set of values: the cut between two sorted halves with the largest
+/// between-class variance (prefix sums, linear after the sort).
+double otsuCut(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  std::vector<double> prefix(v.size() + 1, 0.0);
+  for (size_t i = 0; i < v.size(); ++i) prefix[i + 1] = prefix[i] + v[i];
+  double best = -1, cut = v.empty() ? 0.0 : v[v.size() / 2];
+  for (size_t k = 1; k < v.size(); ++k) {
+    const double n0 = double(k), n1 = double(v.size() - k);
+    const double m0 = prefix[k] / n0, m1 = (prefix.back() - prefix[k]) / n1;
+    const double between = n0 * n1 * (m0 - m1) * (m0 - m1);
+    if (between > best) best = between, cut = 0.5 * (v[k - 1] + v[k]);
+  }
+  return cut;
+}
+
 /// How much a grey window looks like a V centred on its vertical axis: its strands, at a
 /// stitch's scale, run down towards the axis from both sides. A strand along (1, 1) (y down)
 /// has its gradient along (1, -1), so gx gy < 0 on the left half and > 0 on the right for a V,
@@ -189,11 +215,7 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
   check();
   cv::Mat samples(int(kept.size()), tw * th, CV_32F);
   for (size_t i = 0; i < kept.size(); ++i) {
-    cv::Mat win = smooth(cv::Rect(kept[i], cv::Size(tw, th))).clone().reshape(1, 1);
-    win -= cv::mean(win)[0];
-    const double n = cv::norm(win);
-    if (n > 0) win /= n;
-    win.copyTo(samples.row(int(i)));
+    unitWindow(smooth, cv::Rect(kept[i], cv::Size(tw, th))).copyTo(samples.row(int(i)));
   }
   // Split by the windows' correlation with the probe (a stitch of one type: its own type
   // correlates higher) at Otsu's threshold, then refined as k-means from that start.
@@ -202,18 +224,7 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
                                               return cv::norm(p - probe.tl()) < cv::norm(q - probe.tl());
                                             }) - kept.begin()));
   for (size_t i = 0; i < kept.size(); ++i) corr[i] = float(samples.row(int(i)).dot(probeRow));
-  std::vector<float> sorted = corr;
-  std::sort(sorted.begin(), sorted.end());
-  double bestVar = -1, cut = sorted[sorted.size() / 2];
-  for (size_t k = 1; k < sorted.size(); ++k) {
-    double m0 = 0, m1 = 0;
-    for (size_t i = 0; i < k; ++i) m0 += sorted[i];
-    for (size_t i = k; i < sorted.size(); ++i) m1 += sorted[i];
-    const double n0 = double(k), n1 = double(sorted.size() - k);
-    m0 /= n0, m1 /= n1;
-    const double between = n0 * n1 * (m0 - m1) * (m0 - m1);
-    if (between > bestVar) bestVar = between, cut = 0.5 * (sorted[k - 1] + sorted[k]);
-  }
+  const double cut = otsuCut(std::vector<double>(corr.begin(), corr.end()));
   cv::Mat labels(int(kept.size()), 1, CV_32S), centres;
   for (size_t i = 0; i < kept.size(); ++i) labels.at<int>(int(i)) = corr[i] >= cut ? 0 : 1;
   cv::kmeans(samples, 2, labels, cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 50, 1e-4), 1,
@@ -292,20 +303,14 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
   std::vector<cv::Rect> cells;
   std::vector<cv::Mat> vecs;
   std::vector<double> toKnit;
-  const cv::Mat knitVec = [&] {
-    cv::Mat v = smooth(knitRect).clone().reshape(1, 1);
-    v -= cv::mean(v)[0];
-    return cv::Mat(v / std::max(1e-12, cv::norm(v)));
-  }();
+  const cv::Mat knitVec = unitWindow(smooth, knitRect);
   for (int j = -4; j <= 4; ++j)
     for (int i = -4; i <= 4; ++i) {
       if (i == 0 && j == 0) continue;
       const cv::Point2d c = k0 + double(i) * rowStep + double(j) * columnStep;
       const cv::Rect rect(int(std::lround(c.x - 0.5 * tw)), int(std::lround(c.y - 0.5 * th)), tw, th);
       if ((rect & cv::Rect(0, 0, gray.cols, gray.rows)) != rect) continue;
-      cv::Mat v = smooth(rect).clone().reshape(1, 1);
-      v -= cv::mean(v)[0];
-      v /= std::max(1e-12, cv::norm(v));
+      const cv::Mat v = unitWindow(smooth, rect);
       cells.push_back(rect);
       toKnit.push_back(v.dot(knitVec));
       vecs.push_back(v);
@@ -314,16 +319,7 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
     out.failure = "fewer than 8 stitches lie around the knit template";
     return out;
   }
-  std::vector<double> sortedK = toKnit;
-  std::sort(sortedK.begin(), sortedK.end());
-  double bestBetween = -1, cutK = sortedK[sortedK.size() / 2];
-  for (size_t k = 1; k < sortedK.size(); ++k) {
-    double m0 = 0, m1 = 0;
-    for (size_t i = 0; i < k; ++i) m0 += sortedK[i] / k;
-    for (size_t i = k; i < sortedK.size(); ++i) m1 += sortedK[i] / (sortedK.size() - k);
-    const double between = double(k) * double(sortedK.size() - k) * (m1 - m0) * (m1 - m0);
-    if (between > bestBetween) bestBetween = between, cutK = 0.5 * (sortedK[k - 1] + sortedK[k]);
-  }
+  const double cutK = otsuCut(toKnit);
   double bestTypical = -1e30;
   cv::Rect purlRect;
   for (size_t a = 0; a < cells.size(); ++a) {
