@@ -171,14 +171,7 @@ TEST(Alignment, TheLatticeOfTheTemplatesMatchesGivesTheAngleOfThePhoto) {
     truth.angleDeg = -deg;
     const cv::Mat rotated = applyAlignment(img, truth, 0);
     std::vector<cv::Rect> rects;
-    for (const auto& t : kTemplates) {
-      const cv::Mat& R = truth.rotation;
-      const double cx = t.rect.x + 0.5 * t.rect.width, cy = t.rect.y + 0.5 * t.rect.height;
-      const double x = R.at<double>(0, 0) * cx + R.at<double>(0, 1) * cy + R.at<double>(0, 2);
-      const double y = R.at<double>(1, 0) * cx + R.at<double>(1, 1) * cy + R.at<double>(1, 2);
-      rects.emplace_back(int(std::lround(x - 0.5 * t.rect.width)), int(std::lround(y - 0.5 * t.rect.height)), t.rect.width,
-                         t.rect.height);
-    }
+    for (const auto& t : kTemplates) rects.push_back(moveRectCentre(truth.rotation, t.rect));
     const Alignment a = estimateLatticeAlignment(rotated, rects);
     ASSERT_EQ(a.method, AlignmentMethod::Lattice) << deg;
     EXPECT_NEAR(a.angleDeg, deg, 0.3) << deg;

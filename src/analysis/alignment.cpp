@@ -178,6 +178,13 @@ Alignment estimateAlignment(const cv::Mat& image, double maxAngleDeg, cv::Size2d
   return a;
 }
 
+cv::Rect moveRectCentre(const cv::Mat& A, const cv::Rect& r) {
+  const double cx = r.x + 0.5 * r.width, cy = r.y + 0.5 * r.height;
+  const double x = A.at<double>(0, 0) * cx + A.at<double>(0, 1) * cy + A.at<double>(0, 2);
+  const double y = A.at<double>(1, 0) * cx + A.at<double>(1, 1) * cy + A.at<double>(1, 2);
+  return cv::Rect(int(std::lround(x - 0.5 * r.width)), int(std::lround(y - 0.5 * r.height)), r.width, r.height);
+}
+
 std::vector<cv::Point2d> suppressNearPoints(const std::vector<cv::Point2d>& points, double radius, size_t limit) {
   std::vector<cv::Point2d> kept;
   if (!(radius > 0)) return kept;

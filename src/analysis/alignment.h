@@ -76,6 +76,10 @@ struct LatticeOptions {
 Alignment estimateAlignment(const cv::Mat& image, double maxAngleDeg = 30, cv::Size2d stitch = {},
                             const std::function<bool()>& keepGoing = {});
 
+/// The rectangle of r's size centred where the 2x3 affine map takes r's centre (a template
+/// carried into the aligned image, or back into the photo).
+cv::Rect moveRectCentre(const cv::Mat& affine2x3, const cv::Rect& r);
+
 /// Points from strongest to weakest (`points` sorted so), each kept unless a kept one lies
 /// within `radius`, until `limit` are kept: the non-maximum suppression of template matches.
 /// Buckets of the radius' size make it linear in the points.

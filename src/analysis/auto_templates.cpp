@@ -337,10 +337,7 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
   cv::Mat back;
   cv::invertAffineTransform(rough.rotation, back);
   for (const auto& [type, r] : {std::pair{"knit", knitRect}, std::pair{"purl", purlRect}}) {
-    const double cx = r.x + 0.5 * r.width, cy = r.y + 0.5 * r.height;
-    const double x = back.at<double>(0, 0) * cx + back.at<double>(0, 1) * cy + back.at<double>(0, 2);
-    const double y = back.at<double>(1, 0) * cx + back.at<double>(1, 1) * cy + back.at<double>(1, 2);
-    cv::Rect p(int(std::lround(x - 0.5 * r.width)), int(std::lround(y - 0.5 * r.height)), r.width, r.height);
+    cv::Rect p = moveRectCentre(back, r);
     p.x = std::clamp(p.x, 0, full.cols - p.width), p.y = std::clamp(p.y, 0, full.rows - p.height);
     out.templates.push_back({type, p});
   }

@@ -190,13 +190,8 @@ void scanAligned(ScanResult& res, const cv::Mat& img, const std::vector<cv::Rect
   GridOptions gridOptions = o.grid;
   gridOptions.keepGoing = keepGoing;
   res.aligned = o.align ? applyAlignment(img, res.alignment) : img;
-  const cv::Mat& R = res.alignment.rotation;
   for (size_t i = 0; i < rects.size(); ++i) {
-    const cv::Rect& r = rects[i];
-    const double cx = r.x + 0.5 * r.width, cy = r.y + 0.5 * r.height;
-    const double ax = R.at<double>(0, 0) * cx + R.at<double>(0, 1) * cy + R.at<double>(0, 2);
-    const double ay = R.at<double>(1, 0) * cx + R.at<double>(1, 1) * cy + R.at<double>(1, 2);
-    cv::Rect a(int(std::lround(ax - 0.5 * r.width)), int(std::lround(ay - 0.5 * r.height)), r.width, r.height);
+    cv::Rect a = moveRectCentre(res.alignment.rotation, rects[i]);
     a.x = std::clamp(a.x, 0, std::max(0, res.aligned.cols - a.width));
     a.y = std::clamp(a.y, 0, std::max(0, res.aligned.rows - a.height));
     if ((a & cv::Rect(0, 0, res.aligned.cols, res.aligned.rows)) != a)
