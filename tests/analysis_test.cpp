@@ -376,6 +376,64 @@ TEST(StitchGrid, ElasticRowsLeaveOnlyTheRowsNoGridCanMeetEmpty) {
   }
 }
 
+TEST(StitchGrid, CountsFollowTheLatticeAndKeepTheStitchesAtTheEnds) {
+  // A strip of n centres every `pitch` from `first`, objective / n `score`, gaps at `gap`.
+  auto sol = [](int n, double first, double pitch, double score, double gap) {
+    StripSolution s{n, score, {}};
+    for (int i = 0; i < n; ++i) s.positions.push_back(first + i * pitch);
+    s.gapLevel = gap;
+    return s;
+  };
+  auto order = [](const std::vector<std::pair<int, double>>& v) {
+    std::vector<int> c;
+    for (const auto& [n, score] : v) c.push_back(n);
+    return c;
+  };
+  // Skipped stitch (judgement case 6's columns, map pixels): 33 centres over 13..435 score
+  // 0.618, 34 over 13..443 score 0.611; the lattice's step is 12.885, so the span of 33 is
+  // 32.75 steps (a stitch passed), that of 34 is 33.4.
+  {
+    StripCount s;
+    s.solutions = {sol(33, 13, 422.0 / 32, 0.6181, 0.45), sol(34, 13, 430.0 / 33, 0.6106, 0.45)};
+    const std::vector<std::pair<int, double>> ranked{{33, 0.6181}, {34, 0.6106}};
+    CountChoice c;
+    EXPECT_EQ(order(chooseStripCount(ranked, {s}, 12.885, false, &c)), (std::vector<int>{34, 33}));
+    EXPECT_EQ(c.offLattice, (std::vector<int>{33}));
+    // Without the lattice the edge rule alone keeps 33: the 34th point scores 0.364, nearer the
+    // gaps (0.45) than the stitches (0.618).
+    EXPECT_EQ(order(chooseStripCount(ranked, {s}, 0, false, &c)), (std::vector<int>{33, 34}));
+    EXPECT_EQ(c.edgeStitches, 0);
+    EXPECT_TRUE(c.offLattice.empty());
+  }
+  // Edge stitch (case 6's rows): 6 rows score 0.6997, 7 rows 0.6932, so the 7th point adds
+  // 4.852 - 4.198 = 0.654, above the midpoint 0.60 between the stitches (0.70) and the gaps
+  // (0.50). Both spans are on the lattice (step 10.23).
+  {
+    StripCount s;
+    s.solutions = {sol(6, 7, 10.4, 0.6997, 0.50), sol(7, 7, 62.0 / 6, 0.6932, 0.50)};
+    const std::vector<std::pair<int, double>> ranked{{6, 0.6997}, {7, 0.6932}};
+    CountChoice c;
+    EXPECT_EQ(order(chooseStripCount(ranked, {s}, 10.23, false, &c)), (std::vector<int>{7, 6}));
+    EXPECT_EQ(c.edgeStitches, 1);
+    EXPECT_TRUE(c.offLattice.empty());
+    // With gaps as likely as the stitches (a flat map), no point is a stitch by that test.
+    s.solutions[0].gapLevel = 0.69;
+    EXPECT_EQ(order(chooseStripCount(ranked, {s}, 10.23, false, &c)), (std::vector<int>{6, 7}));
+    // An added count off the lattice is not taken either.
+    s.solutions[0].gapLevel = 0.50;
+    s.solutions[1] = sol(7, 7, 52.0 / 6, 0.6932, 0.50);
+    EXPECT_EQ(order(chooseStripCount(ranked, {s}, 10.23, false, &c)), (std::vector<int>{6, 7}));
+  }
+  // No count on the lattice: the lattice says nothing about the strips, the order stays.
+  {
+    StripCount s;
+    s.solutions = {sol(10, 0, 20, 0.7, 0.3), sol(11, 0, 18, 0.6, 0.3)};
+    CountChoice c;
+    EXPECT_EQ(order(chooseStripCount({{10, 0.7}, {11, 0.6}}, {s}, 31, false, &c)), (std::vector<int>{10, 11}));
+    EXPECT_TRUE(c.offLattice.empty());
+  }
+}
+
 TEST(StitchGrid, CountsAreRankedByTheBestStripOrTheMeanOverTheStrips) {
   // Benchmark photo 5's two column strips (normalized objectives): the second strip prefers
   // 18 columns by 0.2 %, the first 19 by 1 %; the photo has 19.
@@ -534,18 +592,22 @@ TEST(Scan, PhotoRenderedFromAKnownChartGivesTheChartBack) {
   const ScanResult r = scanPhoto(img, kPhoto, kTemplates, o);
   ASSERT_TRUE(r.ok()) << r.failure;
   EXPECT_LT(std::abs(r.alignment.angleDeg), 0.5);
-  // Stitch centres lie where the templates fit: patch columns and rows 1..11 of the 14 x 14 patch.
+  // Stitch centres lie where the templates fit: patch columns and rows 1..11 of the 14 x 14
+  // patch, and 12, whose centres lie on that area's far border (the photo shows columns and
+  // rows 1..12 whole), may be in the grid or not.
   const Pattern patch = patternFromChart(kChart).tiled(14, 14);
-  ASSERT_EQ(r.grid.rows, 11);
-  ASSERT_EQ(r.grid.cols, 11);
+  ASSERT_GE(r.grid.rows, 11);
+  ASSERT_LE(r.grid.rows, 12);
+  ASSERT_GE(r.grid.cols, 11);
+  ASSERT_LE(r.grid.cols, 12);
   int errorsBefore = 0;
-  for (int i = 0; i < 11; ++i)
-    for (int j = 0; j < 11; ++j) {
+  for (int i = 0; i < r.grid.rows; ++i)
+    for (int j = 0; j < r.grid.cols; ++j) {
       const int want = patch.at(i + 1, j + 1) == Stitch::Purl;
       EXPECT_EQ(r.repeat.corrected.at(i, j), want) << "row " << i << " col " << j;
-      errorsBefore += r.grid.labels[size_t(i) * 11 + j] != want;
+      errorsBefore += r.grid.labels[size_t(i * r.grid.cols + j)] != want;
     }
-  EXPECT_LE(errorsBefore, 6);  // e_G <= 0.05 before correction
+  EXPECT_LE(errorsBefore, 0.05 * r.grid.rows * r.grid.cols);  // e_G <= 0.05 before correction
   // The repeat is the chart, up to where it starts.
   const Pattern got = scannedPattern(r);
   EXPECT_EQ(got.repeatHeight(), 4);
@@ -563,8 +625,8 @@ TEST(Scan, PhotoRenderedFromAKnownChartGivesTheChartBack) {
 }
 
 TEST(Scan, OccludedStitchesKeepTheGridAndGetTheirTypesBackFromTheRepeat) {
-  // Grey discs 1.1 stitch heights across over 8 of the 121 stitches, as knitbench's occlusion
-  // sweep draws them: the 11 x 11 grid is still found, and error correction gives the covered
+  // Grey discs 1.1 stitch heights across over 8 of the grid's stitches, as knitbench's occlusion
+  // sweep draws them: the same grid is still found, and error correction gives the covered
   // stitches their types. (The elastic solve is tested on its own above: on this photo the
   // hard rows still hold at 8 discs, and with more the column count is lost.)
   const cv::Mat img = cv::imread(kPhoto);
@@ -572,14 +634,16 @@ TEST(Scan, OccludedStitchesKeepTheGridAndGetTheirTypesBackFromTheRepeat) {
   const ScanResult clean = scanPhoto(img, kPhoto, kTemplates, ScanOptions{});
   ASSERT_TRUE(clean.ok()) << clean.failure;
   ASSERT_EQ(clean.aligned.size(), img.size());  // upright: aligned pixels are photo pixels
-  ASSERT_EQ(clean.grid.rows * clean.grid.cols, 121);
+  const int rows = clean.grid.rows, cols = clean.grid.cols;
+  ASSERT_GE(rows, 11);
+  ASSERT_GE(cols, 11);
   cv::Mat occluded = img.clone();
   int covered = 0;
   // Scattered (row, column) picks: discs on a line would show the alignment a false direction.
   const std::vector<std::pair<int, int>> picks{{1, 8}, {2, 2}, {3, 5}, {6, 1}, {7, 9}, {9, 4}, {10, 7}, {5, 10}, {8, 6}, {0, 4}};
   for (const auto& [row, col] : picks) {
     if (covered == 8) break;
-    const cv::Point2f c = clean.grid.centers[size_t(row * 11 + col)];
+    const cv::Point2f c = clean.grid.centers[size_t(row * cols + col)];
     bool nearTemplate = false;
     for (const auto& t : kTemplates)
       nearTemplate = nearTemplate || (cv::Rect(t.rect.x - 40, t.rect.y - 32, t.rect.width + 80, t.rect.height + 64).contains(c));
@@ -594,14 +658,18 @@ TEST(Scan, OccludedStitchesKeepTheGridAndGetTheirTypesBackFromTheRepeat) {
   ASSERT_TRUE(r.ok()) << r.failure;
   EXPECT_EQ(r.alignment.method, AlignmentMethod::Lattice);
   EXPECT_LT(std::abs(r.alignment.angleDeg), 0.5);
-  ASSERT_EQ(r.grid.rows, 11);
-  ASSERT_EQ(r.grid.cols, 11);
+  // Patch rows and columns 1..11, and 12 or not (its centres lie on the far border of where
+  // the templates fit; see the test above).
+  ASSERT_GE(r.grid.rows, 11);
+  ASSERT_LE(r.grid.rows, 12);
+  ASSERT_GE(r.grid.cols, 11);
+  ASSERT_LE(r.grid.cols, 12);
   const Pattern patch = patternFromChart(kChart).tiled(14, 14);
   int wrongBefore = 0;
-  for (int i = 0; i < 11; ++i)
-    for (int j = 0; j < 11; ++j) {
+  for (int i = 0; i < r.grid.rows; ++i)
+    for (int j = 0; j < r.grid.cols; ++j) {
       const int want = patch.at(i + 1, j + 1) == Stitch::Purl;
-      wrongBefore += r.grid.labels[size_t(i) * 11 + j] != want;
+      wrongBefore += r.grid.labels[size_t(i * r.grid.cols + j)] != want;
       EXPECT_EQ(r.repeat.corrected.at(i, j), want) << "row " << i << " col " << j;
     }
   EXPECT_GT(wrongBefore, 0);  // the discs were read wrong, and the repeat put them right

@@ -65,7 +65,7 @@ const std::vector<Config>& configs() {
       {"bbsg-no-regularize", "BBSg, the ILP's centres as they are (Sec. 4.4.1), not moved onto the lattice", [](ScanOptions& o) { o.regularizeGrid = false; }},
       {"bbsg-pixel-read", "BBSg, each stitch type read at its centre's pixel of the label map (Sec. 4.5), not over a window", [](ScanOptions& o) { o.readWindow = 0; }},
       {"bbsg-mean-strip", "BBSg, stitch counts ranked by their mean over the template strips, not by the best strip", [](ScanOptions& o) { o.meanStripCount = true; }},
-      {"bbsg-no-tie", "BBSg, near-tied stitch counts not decided by the templates' size (the strips' best count)", [](ScanOptions& o) { o.nearTie = 0; }},
+      {"bbsg-paper-count", "BBSg, the strips' best count as in the paper (not checked against the lattice, no edge stitches added)", [](ScanOptions& o) { o.refineCounts = false; }},
       {"bbsg-hard-rows", "BBSg, no elastic last solve: a grid must meet every row of Eq. 7-8", [](ScanOptions& o) { o.elasticGrid = false; }},
       {"ncc-window-read", "NCC, types read over +-0.2 stitch (as BBSg), not at the centre's pixel", [](ScanOptions& o) { o.match.method = MatchMethod::NCC; o.readWindow = 0.2; }},
       {"sad-window-read", "SAD, types read over +-0.2 stitch (as BBSg), not at the centre's pixel", [](ScanOptions& o) { o.match.method = MatchMethod::SAD; o.readWindow = 0.2; }},

@@ -41,6 +41,24 @@ void spacing(const std::vector<const StripSolution*>& strips, double lo, double 
   u = std::clamp(mean > 0 ? dev / mean : hi, lo, hi);
 }
 
+/// The lattice's steps along the aligned image's x and y (pixels), where the alignment found
+/// the lattice: its basis turned by the alignment's rotation, each step taken along the axis
+/// it lies within 12 degrees of (LatticeOptions::maxShearDeg); 0 for an axis without one.
+cv::Point2d latticePitch(const Alignment& a) {
+  cv::Point2d pitch(0, 0);
+  if (a.method != AlignmentMethod::Lattice || a.rotation.empty()) return pitch;
+  const double tol = std::cos((90 - LatticeOptions{}.maxShearDeg) * M_PI / 180);
+  for (const cv::Point2d& v : {a.rowStep, a.columnStep}) {
+    const double x = a.rotation.at<double>(0, 0) * v.x + a.rotation.at<double>(0, 1) * v.y;
+    const double y = a.rotation.at<double>(1, 0) * v.x + a.rotation.at<double>(1, 1) * v.y;
+    const double len = std::hypot(x, y);
+    if (len <= 0) continue;
+    if (std::abs(y) / len < tol) pitch.x = std::abs(x);
+    else if (std::abs(x) / len < tol) pitch.y = std::abs(y);
+  }
+  return pitch;
+}
+
 /// The stages' clock and progress. The stage and fraction last reported are what the long
 /// steps inside a stage (a rotation tried, a window matched, GLPK's branch and bound) report
 /// again when they ask whether to go on, so that an interrupt is honoured within a fraction of
@@ -362,30 +380,17 @@ void scanAligned(ScanResult& res, const cv::Mat& img, const std::vector<cv::Rect
   }
   res.columnsStrip = *hWin;
   res.rowsStrip = *vWin;
-  // A runner-up count within `nearTie` of the best is a near tie: a row or column of stitches
-  // whose centres lie at the edge of the usable area scores nearly the same either way along a
-  // strip (benchmark photo 5: 18 and 19 columns within 0.2%). The user drew each template over
-  // one stitch (Sec. 4.2), so of two near-tied counts the one whose strip pitch is nearer the
-  // templates' mean extent goes first.
-  auto pitchAt = [](const std::vector<StripCount>& strips, int n) {
-    double sum = 0;
-    int k = 0;
-    for (const auto& s : strips)
-      if (const StripSolution* a = s.find(n); a && a->positions.size() > 1)
-        sum += (a->positions.back() - a->positions.front()) / double(a->positions.size() - 1), ++k;
-    return k ? sum / k : 0.0;
-  };
-  auto breakNearTie = [&](std::vector<std::pair<int, double>>& ranked, const std::vector<StripCount>& strips, double extent) {
-    if (ranked.size() < 2 || ranked[1].second < (1 - o.nearTie) * ranked[0].second) return;
-    const double p0 = pitchAt(strips, ranked[0].first), p1 = pitchAt(strips, ranked[1].first);
-    if (p1 > 0 && std::abs(p1 - extent) < std::abs(p0 - extent)) std::swap(ranked[0], ranked[1]);
-  };
-  breakNearTie(colCounts, hStrips, avgW * d);
-  breakNearTie(rowCounts, vStrips, avgH * d);
+  // The counts from the strips, checked against the lattice's step where the alignment found
+  // one, and raised for stitches at the ends of the usable area (chooseStripCount).
+  if (o.refineCounts) {
+    const cv::Point2d pitch = latticePitch(res.alignment);
+    colCounts = chooseStripCount(colCounts, hStrips, pitch.x * d, o.meanStripCount, &res.countChoice[0]);
+    rowCounts = chooseStripCount(rowCounts, vStrips, pitch.y * d, o.meanStripCount, &res.countChoice[1]);
+  }
   const int bestCols = colCounts[0].first, bestRows = rowCounts[0].first;
 
   // The counts to try: the best, then the runner-up, in order of the strips' scores given up
-  // (the sum over both axes of 1 - score / best, none for a near tie). Only the count that
+  // (the sum over both axes of 1 - score / chosen). Only the count that
   // matches the whole area keeps Eq. 7 feasible.
   auto top2 = [](const std::vector<std::pair<int, double>>& ranked) {
     return std::vector<std::pair<int, double>>(ranked.begin(), ranked.begin() + long(std::min<size_t>(2, ranked.size())));

@@ -47,8 +47,8 @@ struct ScanOptions {
   bool regularizeGrid = true;     ///< move centres off the lattice of the others onto it (regularizeGrid)
   bool elasticGrid = true;        ///< where no grid meets every Eq. 7-8 "at least one" row, solve once with them elastic
   bool meanStripCount = false;    ///< rank counts by their mean over the strips, not the best strip
-  double nearTie = 0.01;          ///< a runner-up count within this share of the best is a near tie,
-                                  ///< decided by the templates' size
+  bool refineCounts = true;       ///< the strips' counts checked against the lattice's step and raised
+                                  ///< for stitches at the ends (chooseStripCount); false: the paper's best count
   double readWindow = -1;         ///< stitch types from the maps' means over +-this many stitches
                                   ///< around each centre (readStitchTypes); 0: the label-map pixel;
                                   ///< < 0: the method's own (0.2 for BBSg and BBS, 0 for NCC and SAD)
@@ -105,6 +105,7 @@ struct ScanResult {
   MergedLikelihood merged;
   StripCount columnsStrip, rowsStrip;  ///< the strips whose counts were chosen
   bool stripsEveryPixel[2] = {false, false};  ///< columns' (rows') strips solved over every pixel (their maxima allowed no count)
+  CountChoice countChoice[2];       ///< how the columns' (rows') count was chosen from the strips
   StitchGrid grid;
   GridStrategy gridStrategy = GridStrategy::None;  ///< the strategy whose grid was kept
   std::vector<GridAttempt> gridAttempts;           ///< every attempt, in order

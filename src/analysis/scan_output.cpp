@@ -128,6 +128,11 @@ json reportJson(const std::string& photo, const ScanResult& r, const ScanOptions
   j["rows_strip"] = strip(r.rowsStrip);
   j["columns_strip"]["every_pixel"] = r.stripsEveryPixel[0];
   j["rows_strip"]["every_pixel"] = r.stripsEveryPixel[1];
+  for (int axis = 0; axis < 2; ++axis) {
+    const CountChoice& c = r.countChoice[axis];
+    j[axis == 0 ? "columns_strip" : "rows_strip"]["count_choice"] = {
+        {"lattice_pitch_map_px", c.latticePitch}, {"off_lattice", c.offLattice}, {"edge_stitches_added", c.edgeStitches}};
+  }
   const StitchGrid& g = r.grid;
   j["grid"] = {{"rows", g.rows},
                {"cols", g.cols},

@@ -345,6 +345,12 @@ StripCount countAlongStrip(const cv::Mat& score, const cv::Rect& valid, int axis
     StripSolution sol{n, st.objective / n, {}};
     for (const auto& p : pts) sol.positions.push_back(p.x);
     std::sort(sol.positions.begin(), sol.positions.end());
+    if (sol.positions.size() > 1) {
+      double gap = 0;
+      for (size_t i = 1; i < sol.positions.size(); ++i)
+        gap += line.at<float>(0, int(std::lround(0.5 * (sol.positions[i - 1] + sol.positions[i]))));
+      sol.gapLevel = gap / double(sol.positions.size() - 1);
+    }
     result.solutions.push_back(std::move(sol));
   }
   result.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
@@ -385,6 +391,62 @@ std::vector<std::pair<int, double>> rankStripCounts(const std::vector<StripCount
       if (const StripSolution* a = s.find(out[0].first); a && (!best || a->normalizedObjective > best->normalizedObjective))
         best = a, winner = &s;
   return out;
+}
+
+std::vector<std::pair<int, double>> chooseStripCount(std::vector<std::pair<int, double>> ranked, const std::vector<StripCount>& strips,
+                                                     double latticePitch, bool mean, CountChoice* choice) {
+  CountChoice c;
+  c.latticePitch = std::max(0.0, latticePitch);
+  // The mean span over the strips that reached count n (0 where none has two points).
+  auto span = [&](int n) {
+    double sum = 0;
+    int k = 0;
+    for (const auto& s : strips)
+      if (const StripSolution* a = s.find(n); a && a->positions.size() > 1) sum += a->positions.back() - a->positions.front(), ++k;
+    return k ? sum / k : 0.0;
+  };
+  if (c.latticePitch > 0) {
+    std::vector<std::pair<int, double>> on, off;
+    for (const auto& rc : ranked) {
+      const double s = span(rc.first);
+      const bool onLattice = rc.first < 2 || (s > 0 && std::abs(s / c.latticePitch - (rc.first - 1)) <= 0.5);
+      (onLattice ? on : off).push_back(rc);
+      if (!onLattice) c.offLattice.push_back(rc.first);
+    }
+    // Where no count is on the lattice, its step says nothing about these strips.
+    if (!on.empty()) {
+      ranked = on;
+      ranked.insert(ranked.end(), off.begin(), off.end());
+    } else {
+      c.offLattice.clear();
+    }
+  }
+  auto isOff = [&](int n) { return std::find(c.offLattice.begin(), c.offLattice.end(), n) != c.offLattice.end(); };
+  while (!ranked.empty()) {
+    const int n = ranked[0].first;
+    const auto next = std::find_if(ranked.begin(), ranked.end(), [&](const auto& rc) { return rc.first == n + 1; });
+    if (next == ranked.end() || isOff(n + 1)) break;
+    // Likelihood of the added point, the stitch level and the gap level at n.
+    double gain = 0, level = 0, gapLevel = 0, bestAtN = -1e300;
+    int k = 0;
+    for (const auto& s : strips) {
+      const StripSolution *a = s.find(n), *b = s.find(n + 1);
+      if (!a || !b || !std::isfinite(a->gapLevel)) continue;
+      const double g = (n + 1) * b->normalizedObjective - n * a->normalizedObjective;
+      if (mean) {
+        gain += g, level += a->normalizedObjective, gapLevel += a->gapLevel, ++k;
+      } else if (a->normalizedObjective > bestAtN) {
+        bestAtN = a->normalizedObjective;
+        gain = g, level = a->normalizedObjective, gapLevel = a->gapLevel, k = 1;
+      }
+    }
+    if (mean && k) gain /= k, level /= k, gapLevel /= k;
+    if (!k || gain < 0.5 * (level + gapLevel)) break;
+    std::rotate(ranked.begin(), next, next + 1);
+    ++c.edgeStitches;
+  }
+  if (choice) *choice = c;
+  return ranked;
 }
 
 StitchGrid sortIntoGrid(const std::vector<cv::Point2f>& points, int rows, int cols, const cv::Mat& label,

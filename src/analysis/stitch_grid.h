@@ -7,6 +7,7 @@
 #include <opencv2/core.hpp>
 
 #include <functional>
+#include <limits>
 #include <string>
 #include <utility>
 #include <vector>
@@ -88,6 +89,9 @@ struct StripSolution {
   int count = 0;
   double normalizedObjective = 0;
   std::vector<double> positions;  ///< selected centres along the strip (map pixels), sorted
+  /// The strip's mean likelihood half-way between consecutive centres (the gaps between
+  /// stitches); NaN for one centre.
+  double gapLevel = std::numeric_limits<double>::quiet_NaN();
 };
 struct StripCount {
   std::vector<StripSolution> solutions;  ///< one per feasible count, ascending
@@ -106,6 +110,33 @@ StripCount countAlongStrip(const cv::Mat& score, const cv::Rect& valid, int axis
 /// strips that have it (of the counts that the most strips have). `winner` is the strip that
 /// scored the first count best (for the report). Empty when no strip had a solution.
 std::vector<std::pair<int, double>> rankStripCounts(const std::vector<StripCount>& strips, bool mean, const StripCount*& winner);
+
+/// How chooseStripCount reordered one axis' ranked counts.
+struct CountChoice {
+  double latticePitch = 0;        ///< the lattice's step along the axis (map pixels); 0: none known
+  std::vector<int> offLattice;    ///< counts whose strip span is not (count - 1) lattice steps
+  int edgeStitches = 0;           ///< counts added above the ranking's first for stitches at the ends
+};
+
+/// The count of one axis from its ranked strip counts (beyond Sec. 4.4.2). The paper's
+/// objective / n is biased towards fewer points in two ways, and each is undone by evidence
+/// the ranking does not use:
+/// - Skipped stitch. Fewer points can cover the same span a little farther apart, passing a
+///   stitch in a weak stretch of the map (benchmark photo 5: 18 columns over 19 stitches).
+///   With the lattice's step p known (estimateLatticeAlignment, from displacements of up to a
+///   few stitches), a count n whose strips span s is on the lattice when s / p rounds to
+///   n - 1 (|s / p - (n - 1)| <= 1/2); counts on the lattice go first, in their order.
+/// - Edge stitch. A stitch at either end of the usable area, partly cut off, scores below the
+///   mean, so adding it lowers objective / n although it is there: with objective T_n = n S_n,
+///   a point of likelihood l > 0 moves the mean by (l - S_n) / (n + 1). The point added by
+///   n + 1 has likelihood T_{n+1} - T_n (less what the others give up to make room); it is a
+///   stitch when that lies nearer the stitch level S_n than the gap level between stitches
+///   (StripSolution::gapLevel), the midpoint being the two-class decision with equal spreads.
+///   Counts are raised one at a time while that holds, on the strip that scored n best (or,
+///   with `mean`, on the means over the strips having both counts).
+/// `latticePitch` <= 0 skips the first rule. Returns the counts reordered, the chosen first.
+std::vector<std::pair<int, double>> chooseStripCount(std::vector<std::pair<int, double>> ranked, const std::vector<StripCount>& strips,
+                                                     double latticePitch, bool mean, CountChoice* choice = nullptr);
 
 /// The recovered grid: rows x cols stitch centres in full-image pixels, row 0 the bottom row,
 /// each row left to right; the label and score at each.
