@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "analysis/alignment.h"
 #include "core/progress.h"
@@ -73,18 +74,6 @@ double axisPeriod(const cv::Mat& a, double deg, double cone, double share) {
   return 0;
 }
 
-/// Horizontal-gradient energy over vertical of a grey window, at the scale of a stitch's
-/// strands (smoothed by a tenth of its width), not of its fibers: a knit stitch's two legs run
-/// near-vertically (strong horizontal gradients), a purl stitch's bumps across.
-double gradientRatio(const cv::Mat& m0) {
-  cv::Mat m, gx, gy;
-  cv::GaussianBlur(m0, m, cv::Size(0, 0), std::max(1.0, 0.1 * m0.cols));
-  cv::Sobel(m, gx, CV_32F, 1, 0, 3);
-  cv::Sobel(m, gy, CV_32F, 0, 1, 3);
-  const double ex = gx.dot(gx), ey = gy.dot(gy);
-  return ey > 0 ? ex / ey : 0.0;
-}
-
 /// A window of a grey image as one row, zero mean and unit norm (a flat window stays zero), so
 /// that dot products of two are their normalized cross-correlation.
 cv::Mat unitWindow(const cv::Mat& gray, const cv::Rect& r) {
@@ -93,6 +82,70 @@ cv::Mat unitWindow(const cv::Mat& gray, const cv::Rect& r) {
   const double n = cv::norm(v);
   if (n > 0) v /= n;
   return v;
+}
+
+/// Horizontal-gradient energy over vertical of a stitch window, at the scale of a stitch's
+/// strands (smoothed by a tenth of its width), not of its fibers: a knit stitch's two legs run
+/// near-vertically (strong horizontal gradients), a purl stitch's bumps across. Taken per
+/// window and averaged over a look's windows (a mean window of windows a few pixels apart
+/// blurs the strands away). On the 19 development photos of seed 20261221 (knitbench's eval
+/// preset), windows on the true knit stitches averaged 1.29-5.21 a photo, on the purl
+/// 0.40-1.23, each photo's knit above its purl (the narrowest, a rib k6 p6: 1.42 against 1.23).
+double gradientRatio(const cv::Mat& gray, const cv::Rect& r) {
+  cv::Mat m, gx, gy;
+  cv::GaussianBlur(gray(r), m, cv::Size(0, 0), std::max(1.0, 0.1 * r.width));
+  cv::Sobel(m, gx, CV_32F, 1, 0, 3);
+  cv::Sobel(m, gy, CV_32F, 0, 1, 3);
+  const double ex = gx.dot(gx), ey = gy.dot(gy);
+  return ey > 0 ? ex / ey : 0.0;
+}
+
+/// The grid's angle (degrees, counter-clockwise, as Alignment::angleDeg) from the 2-D
+/// autocorrelation's lattice: its local maxima within a third of the square's side that reach
+/// `share` of the highest (the rule of axisPeriod, in every direction at once: sub-stitch peaks
+/// stay below it, the stitch's and the chart's repeats' reach it); of the pairs of them that
+/// meet at 90 +- 5 degrees, the one spanning the smallest cell is a basis of the grid or of its
+/// repeat, and the angle is that of its vector nearer the image's rows. 5 degrees lies above
+/// the shear of a view up to 8 degrees off the fabric's normal (under 2) and below the angle
+/// at which a checkerboard's diagonals meet (2 atan(h / w): 66-80 degrees for stitches of h / w
+/// in 0.65-0.85), whose peaks are the strongest of a moss or seed stitch. NaN without such a
+/// pair. The projection profiles, which a chart's diagonals or blocks can turn tens of degrees
+/// off, are the fallback.
+double latticeAngle(const cv::Mat& a, double share) {
+  const cv::Point o(a.cols / 2, a.rows / 2);
+  const int rMax = a.cols / 6;
+  cv::Mat dil;
+  cv::dilate(a, dil, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(5, 5)));
+  std::vector<std::pair<cv::Point2d, float>> peaks;
+  float highest = 0;
+  for (int y = o.y - rMax; y <= o.y + rMax; ++y)
+    for (int x = o.x - rMax; x <= o.x + rMax; ++x) {
+      const double r = std::hypot(x - o.x, y - o.y);
+      // One half-plane: a lattice vector and its negative are one peak.
+      if (r < 4 || r > rMax || y > o.y || (y == o.y && x < o.x)) continue;
+      const float v = a.at<float>(y, x);
+      if (v > 0 && v >= dil.at<float>(y, x)) peaks.push_back({cv::Point2d(x - o.x, y - o.y), v}), highest = std::max(highest, v);
+    }
+  std::vector<cv::Point2d> strong;
+  for (const auto& [p, v] : peaks)
+    if (v >= share * highest) strong.push_back(p);
+  std::sort(strong.begin(), strong.end(), [](const cv::Point2d& p, const cv::Point2d& q) { return cv::norm(p) < cv::norm(q); });
+  if (strong.size() < 2) return std::numeric_limits<double>::quiet_NaN();
+  // Of the pairs meeting at a right angle, the one spanning the smallest cell.
+  double bestArea = 1e300;
+  cv::Point2d row;
+  for (size_t i = 0; i < strong.size(); ++i)
+    for (size_t j = i + 1; j < strong.size(); ++j) {
+      const cv::Point2d p = strong[i], q = strong[j];
+      const double cosAngle = std::abs(p.dot(q)) / (cv::norm(p) * cv::norm(q));
+      const double area = std::abs(p.x * q.y - p.y * q.x);
+      if (cosAngle > std::sin(5 * M_PI / 180) || area >= bestArea) continue;
+      bestArea = area;
+      // The vector nearer the rows, pointing right.
+      row = std::abs(p.y) * cv::norm(q) < std::abs(q.y) * cv::norm(p) ? p : q;
+      if (row.x < 0) row = -row;
+    }
+  return bestArea < 1e300 ? std::atan2(-row.y, row.x) * 180 / M_PI : std::numeric_limits<double>::quiet_NaN();
 }
 
 /// Otsu's threshold of a set of values: the cut between two sorted halves with the largest
@@ -154,23 +207,53 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
       return out;
     }
   }
-  // 1. The rough angle, and the photo turned by it: the stitches' look is read upright (their
-  // proposed rectangles are mapped back into the photo at the end).
-  Alignment rough = estimateAlignment(full, 30, {}, keepGoing);
-  out.angleDeg = rough.angleDeg;
-  img = applyAlignment(full, rough);
-  cv::cvtColor(img, gray, cv::COLOR_BGR2GRAY);
-  check();
-  // 2. The stitch size.
-  const cv::Mat a = autocorrelation(gray);
-  if (a.empty()) {
-    out.failure = "the photo is flat: no stitch size to find";
-    return out;
+  // 1-2. The rough angle, the photo turned by it (the stitches' look is read upright; the
+  // proposed rectangles are mapped back into the photo at the end), and the stitch size along
+  // its axes. The angle is the autocorrelation's lattice's (latticeAngle) where it has one and
+  // the stitch size found along it has knitted proportions (a repeat's basis can meet at a
+  // right angle too, and then gives other proportions); else the projection profiles'.
+  struct Upright {
+    Alignment rough;
+    cv::Mat img, gray;
+    double w = 0, h = 0;
+    bool knitted = false;  ///< a stitch size with knitted proportions was found
+  };
+  auto uprightAt = [&](Alignment rough) {
+    Upright u;
+    u.img = applyAlignment(full, rough);
+    u.rough = rough;
+    cv::cvtColor(u.img, u.gray, cv::COLOR_BGR2GRAY);
+    const cv::Mat a = autocorrelation(u.gray);
+    if (a.empty()) return u;
+    u.w = axisPeriod(a, 0, o.coneDeg, o.firstPeakShare);
+    u.h = axisPeriod(a, 90, o.coneDeg, o.firstPeakShare);
+    u.knitted = u.w >= 8 && u.h >= 8 && u.h / u.w >= o.minAspect && u.h / u.w <= o.maxAspect;
+    return u;
+  };
+  std::vector<Upright> candidates;
+  {
+    cv::Mat g0;
+    cv::cvtColor(full, g0, cv::COLOR_BGR2GRAY);
+    const cv::Mat a0 = autocorrelation(g0);
+    if (a0.empty()) {
+      out.failure = "the photo is flat: no stitch size to find";
+      return out;
+    }
+    if (const double lattice = latticeAngle(a0, o.firstPeakShare); std::isfinite(lattice) && std::abs(lattice) <= 30) {
+      Alignment rough;
+      rough.angleDeg = lattice;
+      candidates.push_back(uprightAt(rough));
+    }
+    check();
+    candidates.push_back(uprightAt(estimateAlignment(full, 30, {}, keepGoing)));
   }
-  const double w = axisPeriod(a, 0, o.coneDeg, o.firstPeakShare);
-  const double h = axisPeriod(a, 90, o.coneDeg, o.firstPeakShare);
+  const Upright& up = candidates.front().knitted ? candidates.front() : candidates.back();
+  const Alignment rough = up.rough;
+  img = up.img, gray = up.gray;
+  const double w = up.w, h = up.h;
+  out.angleDeg = rough.angleDeg;
   out.stitch = cv::Size2d(w, h);
-  if (w < 8 || h < 8 || h / w < o.minAspect || h / w > o.maxAspect) {
+  if (!up.knitted) {
     char buf[200];
     std::snprintf(buf, sizeof buf,
                   "no stitch lattice with knitted proportions: the photo repeats every %.1f px along the rows and %.1f px "
@@ -179,6 +262,7 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
     out.failure = buf;
     return out;
   }
+  check();
   const int tw = int(std::lround(w)), th = int(std::lround(h));
   if (tw * 3 > gray.cols || th * 3 > gray.rows) {
     out.failure = "the stitches found are more than a third of the photo: too few to tell two types apart";
@@ -236,10 +320,9 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
                   std::to_string(labels.rows) + "): no second stitch type to propose a template for";
     return out;
   }
-  // The knit look: the one whose mean window has the more near-vertical strands
-  // (gradientRatio). Each look's mean over windows two stitches wide, and the shift of a
-  // stitch window inside it that looks most like a V (vScore): the knit look's shift puts the
-  // templates on the stitches' centres across the row.
+  // Each look's mean over windows two stitches wide, and the shift of a stitch window inside
+  // it that looks most like a V (vScore): the knit look's shift puts the templates on the
+  // stitches' centres across the row.
   double bestV[2] = {-1e30, -1e30};
   int shift[2] = {0, 0};
   for (int look = 0; look < 2; ++look) {
@@ -256,23 +339,56 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
       if (v > bestV[look]) bestV[look] = v, shift[look] = s;
     }
   }
-  double gr[2] = {0, 0};
-  for (int look = 0; look < 2; ++look) {
-    cv::Mat sum = cv::Mat::zeros(th, tw, CV_32F);
-    for (size_t i = 0; i < kept.size(); ++i)
-      if (labels.at<int>(int(i)) == look) sum += smooth(cv::Rect(kept[i], cv::Size(tw, th)));
-    gr[look] = gradientRatio(sum);
+  // The knit look, provisionally: the one whose windows have the more near-vertical strands
+  // (gradientRatio, averaged over the look's windows). The probe's windows, at the probe's
+  // phase, can straddle two stitches, so the naming is checked again on the lattice's windows
+  // around the templates, centred as they are, below.
+  double ratio[2] = {0, 0};
+  int ratioN[2] = {0, 0};
+  for (size_t i = 0; i < kept.size(); ++i) {
+    const cv::Rect rect(kept[i], cv::Size(tw, th));
+    if ((rect & cv::Rect(0, 0, gray.cols, gray.rows)) != rect) continue;
+    ratio[labels.at<int>(int(i))] += gradientRatio(gray, rect), ++ratioN[labels.at<int>(int(i))];
   }
-  const int knit = gr[0] >= gr[1] ? 0 : 1;
-  const int dx = shift[knit];
+  for (int look = 0; look < 2; ++look) ratio[look] = ratioN[look] ? ratio[look] / ratioN[look] : -1e30;
   const cv::Point2d mid(0.5 * gray.cols, 0.5 * gray.rows);
-  // The knit template: the knit look's most typical window near the centre, at the V's phase.
-  cv::Rect knitRect;
-  {
+  // The templates with look `knit` named knit: its template at its V's phase across, the purl
+  // one on its lattice, and the knit side's mean gradientRatio over the lattice's windows
+  // around them less the purl side's.
+  struct Naming {
+    cv::Rect knitRect, purlRect;
+    double margin = -1e30;  ///< knit side's mean gradientRatio less the purl side's
+    int windows[2] = {0, 0};
+    std::string failure;
+  };
+  auto nameLooks = [&](int knit) {
+    Naming nm;
+    const int dx = shift[knit];
+    // Up the column: the shift at which the knit look's windows have the most near-vertical
+    // strands (gradientRatio, averaged per window: a mean window of windows a few pixels apart
+    // blurs the strands away). A window on a V holds both its legs whole; half a stitch off it
+    // holds the loop heads across between two Vs (on the 19 development photos, the true knit
+    // centres scored above the windows half a stitch up on every photo).
+    int dy = 0;
+    {
+      double best = -1e30;
+      for (int t = -th / 2; t <= th / 2; ++t) {
+        double sum = 0;
+        int n = 0;
+        for (size_t i = 0; i < kept.size(); ++i) {
+          const cv::Rect rect(kept[i].x + dx, kept[i].y + t, tw, th);
+          if (labels.at<int>(int(i)) != knit || (rect & cv::Rect(0, 0, gray.cols, gray.rows)) != rect) continue;
+          sum += gradientRatio(gray, rect), ++n;
+        }
+        if (n && sum / n > best) best = sum / n, dy = t;
+      }
+    }
+    // The knit template: the knit look's most typical window near the centre, at the V's phase.
+    cv::Rect knitRect;
     double bestScore = -1e30;
     for (size_t i = 0; i < kept.size(); ++i) {
       if (labels.at<int>(int(i)) != knit) continue;
-      const cv::Rect rect(kept[i].x + dx, kept[i].y, tw, th);
+      const cv::Rect rect(kept[i].x + dx, kept[i].y + dy, tw, th);
       if ((rect & cv::Rect(0, 0, gray.cols, gray.rows)) != rect) continue;
       const double likeMean = samples.row(int(i)).dot(centres.row(knit)) / std::max(1e-12, cv::norm(centres.row(knit)));
       const cv::Point2d c(rect.x + 0.5 * tw, rect.y + 0.5 * th);
@@ -280,59 +396,78 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
       const double score = likeMean - 0.05 * cv::norm(c - mid) / std::max(gray.cols, gray.rows);
       if (score > bestScore) bestScore = score, knitRect = rect;
     }
-  }
-  if (knitRect.area() == 0) {
-    out.failure = "no knit window lies wholly inside the photo";
-    return out;
-  }
-  // The purl template on the same lattice: the knit template's own matches give the lattice's
-  // directions (estimateLatticeAlignment), and of the lattice's windows within 4 stitches of the knit
-  // template, those unlike it (below Otsu's cut of their correlation with it) are purl; the
-  // purl template is the one most like the others.
-  check();
-  const Alignment lat = estimateLatticeAlignment(img, {knitRect}, 30, {}, keepGoing);
-  if (lat.method != AlignmentMethod::Lattice) {
-    out.failure = "the knit template's matches form no stitch lattice";
-    return out;
-  }
-  const cv::Point2d k0(knitRect.x + 0.5 * tw, knitRect.y + 0.5 * th);
-  // The lattice's directions, and the autocorrelation's lengths (the matches of one type's
-  // template place the other type's stitches less exactly along the column).
-  const cv::Point2d rowStep = w / std::max(1e-9, cv::norm(lat.rowStep)) * lat.rowStep;
-  const cv::Point2d columnStep = h / std::max(1e-9, cv::norm(lat.columnStep)) * lat.columnStep;
-  std::vector<cv::Rect> cells;
-  std::vector<cv::Mat> vecs;
-  std::vector<double> toKnit;
-  const cv::Mat knitVec = unitWindow(smooth, knitRect);
-  for (int j = -4; j <= 4; ++j)
-    for (int i = -4; i <= 4; ++i) {
-      if (i == 0 && j == 0) continue;
-      const cv::Point2d c = k0 + double(i) * rowStep + double(j) * columnStep;
-      const cv::Rect rect(int(std::lround(c.x - 0.5 * tw)), int(std::lround(c.y - 0.5 * th)), tw, th);
-      if ((rect & cv::Rect(0, 0, gray.cols, gray.rows)) != rect) continue;
-      const cv::Mat v = unitWindow(smooth, rect);
-      cells.push_back(rect);
-      toKnit.push_back(v.dot(knitVec));
-      vecs.push_back(v);
+    if (knitRect.area() == 0) {
+      nm.failure = "no knit window lies wholly inside the photo";
+      return nm;
     }
-  if (cells.size() < 8) {
-    out.failure = "fewer than 8 stitches lie around the knit template";
+    // The purl template on the same lattice: the knit template's own matches give the
+    // lattice's directions (estimateLatticeAlignment), and of the lattice's windows within 4
+    // stitches of the knit template, those unlike it (below Otsu's cut of their correlation
+    // with it) are purl; the purl template is the one most like the others.
+    check();
+    const Alignment lat = estimateLatticeAlignment(img, {knitRect}, 30, {}, keepGoing);
+    if (lat.method != AlignmentMethod::Lattice) {
+      nm.failure = "the knit template's matches form no stitch lattice";
+      return nm;
+    }
+    const cv::Point2d k0(knitRect.x + 0.5 * tw, knitRect.y + 0.5 * th);
+    // The lattice's directions, and the autocorrelation's lengths (the matches of one type's
+    // template place the other type's stitches less exactly along the column).
+    const cv::Point2d rowStep = w / std::max(1e-9, cv::norm(lat.rowStep)) * lat.rowStep;
+    const cv::Point2d columnStep = h / std::max(1e-9, cv::norm(lat.columnStep)) * lat.columnStep;
+    std::vector<cv::Rect> cells;
+    std::vector<cv::Mat> vecs;
+    std::vector<double> toKnit;
+    const cv::Mat knitVec = unitWindow(smooth, knitRect);
+    for (int j = -4; j <= 4; ++j)
+      for (int i = -4; i <= 4; ++i) {
+        if (i == 0 && j == 0) continue;
+        const cv::Point2d c = k0 + double(i) * rowStep + double(j) * columnStep;
+        const cv::Rect rect(int(std::lround(c.x - 0.5 * tw)), int(std::lround(c.y - 0.5 * th)), tw, th);
+        if ((rect & cv::Rect(0, 0, gray.cols, gray.rows)) != rect) continue;
+        const cv::Mat v = unitWindow(smooth, rect);
+        cells.push_back(rect);
+        toKnit.push_back(v.dot(knitVec));
+        vecs.push_back(v);
+      }
+    if (cells.size() < 8) {
+      nm.failure = "fewer than 8 stitches lie around the knit template";
+      return nm;
+    }
+    const double cutK = otsuCut(toKnit);
+    double bestTypical = -1e30;
+    cv::Rect purlRect;
+    for (size_t a = 0; a < cells.size(); ++a) {
+      if (toKnit[a] >= cutK) continue;
+      double sum = 0;
+      for (size_t b = 0; b < cells.size(); ++b)
+        if (b != a && toKnit[b] < cutK) sum += vecs[a].dot(vecs[b]);
+      if (sum > bestTypical) bestTypical = sum, purlRect = cells[a];
+    }
+    if (purlRect.area() == 0) {
+      nm.failure = "no stitch around the knit template looks unlike it: no purl to propose a template for";
+      return nm;
+    }
+    double like[2] = {0, 0};
+    for (size_t a = 0; a <= cells.size(); ++a) {
+      const cv::Rect& rect = a < cells.size() ? cells[a] : knitRect;
+      const int side = a < cells.size() && toKnit[a] < cutK ? 1 : 0;
+      like[side] += gradientRatio(gray, rect), ++nm.windows[side];
+    }
+    if (nm.windows[0] && nm.windows[1]) nm.margin = like[0] / nm.windows[0] - like[1] / nm.windows[1];
+    nm.knitRect = knitRect, nm.purlRect = purlRect;
+    return nm;
+  };
+  const Naming chosen = nameLooks(ratio[0] >= ratio[1] ? 0 : 1);
+  if (!chosen.failure.empty()) {
+    out.failure = chosen.failure;
     return out;
   }
-  const double cutK = otsuCut(toKnit);
-  double bestTypical = -1e30;
-  cv::Rect purlRect;
-  for (size_t a = 0; a < cells.size(); ++a) {
-    if (toKnit[a] >= cutK) continue;
-    double sum = 0;
-    for (size_t b = 0; b < cells.size(); ++b)
-      if (b != a && toKnit[b] < cutK) sum += vecs[a].dot(vecs[b]);
-    if (sum > bestTypical) bestTypical = sum, purlRect = cells[a];
-  }
-  if (purlRect.area() == 0) {
-    out.failure = "no stitch around the knit template looks unlike it: no purl to propose a template for";
-    return out;
-  }
+  // Checked on the lattice's windows, centred as the templates are: where the purl side has
+  // the more near-vertical strands, the two templates swap their names.
+  cv::Rect knitRect = chosen.knitRect, purlRect = chosen.purlRect;
+  if (chosen.margin < 0 && chosen.margin > -1e30) std::swap(knitRect, purlRect);
+  out.windows[0] = chosen.windows[0], out.windows[1] = chosen.windows[1];
   // Back into the photo: each rectangle's centre through the inverse rotation.
   cv::Mat back;
   cv::invertAffineTransform(rough.rotation, back);

@@ -50,8 +50,9 @@ struct ProposedTemplates {
 ///    cross-correlation; the strongest local maxima, one per stitch-sized area.
 /// 4. The two looks: the windows (each normalized to zero mean and unit norm) split by their
 ///    correlation with the probe at Otsu's threshold, refined by k-means (k = 2) from there;
-///    the look whose mean window has the more near-vertical strands is knit (a knit stitch
-///    shows two legs, a purl stitch bumps across).
+///    the look whose windows have the more near-vertical strands is knit (a knit stitch shows
+///    two legs, a purl stitch bumps across), checked again on the lattice's windows around the
+///    templates (step 5), which are centred as the templates are.
 /// 5. The knit template: the knit look's most typical window near the centre, moved across
 ///    the row to where its look's mean is most like a V (strands running down to the axis).
 ///    Up the column it keeps the probe's phase: a knit column is a chain of Vs, and the V's
