@@ -363,26 +363,33 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
   };
   auto nameLooks = [&](int knit) {
     Naming nm;
-    const int dx = shift[knit];
-    // Up the column: the shift at which the knit look's windows have the most near-vertical
-    // strands (gradientRatio, averaged per window: a mean window of windows a few pixels apart
-    // blurs the strands away). A window on a V holds both its legs whole; half a stitch off it
-    // holds the loop heads across between two Vs (on the 19 development photos, the true knit
-    // centres scored above the windows half a stitch up on every photo).
-    int dy = 0;
-    {
-      double best = -1e30;
-      for (int t = -th / 2; t <= th / 2; ++t) {
+    // The shift over -half..half a stitch (across or up, from `base`) at which the knit look's
+    // windows score best on average (per window: a mean window of windows a few pixels apart
+    // blurs the strands away).
+    auto bestShift = [&](bool across, cv::Point base, const std::function<double(const cv::Rect&)>& score) {
+      int best = across ? base.x : base.y;
+      double bestMean = -1e30;
+      const int half = (across ? tw : th) / 2;
+      for (int d = -half; d <= half; ++d) {
         double sum = 0;
         int n = 0;
         for (size_t i = 0; i < kept.size(); ++i) {
-          const cv::Rect rect(kept[i].x + dx, kept[i].y + t, tw, th);
+          const cv::Rect rect(kept[i] + (across ? cv::Point(d, base.y) : cv::Point(base.x, d)), cv::Size(tw, th));
           if (labels.at<int>(int(i)) != knit || (rect & cv::Rect(0, 0, gray.cols, gray.rows)) != rect) continue;
-          sum += gradientRatio(gray, rect), ++n;
+          sum += score(rect), ++n;
         }
-        if (n && sum / n > best) best = sum / n, dy = t;
+        if (n && sum / n > bestMean) bestMean = sum / n, best = d;
       }
-    }
+      return best;
+    };
+    // Up the column, from the mean window's V phase across: where the knit windows have the
+    // most near-vertical strands (gradientRatio). A window on a V holds both its legs whole;
+    // half a stitch off it holds the loop heads across between two Vs (on the 19 development
+    // photos, the true knit centres scored above the windows half a stitch up on every photo).
+    // Then across again, at that phase: where they look most like a V (vScore; half a stitch
+    // off they show the Λ between two Vs; the true centres scored above on 19 of 19).
+    const int dy = bestShift(false, {shift[knit], 0}, [&](const cv::Rect& r) { return gradientRatio(gray, r); });
+    const int dx = bestShift(true, {shift[knit], dy}, [&](const cv::Rect& r) { return vScore(smooth(r)); });
     // The knit template: the knit look's most typical window near the centre, at the V's phase.
     cv::Rect knitRect;
     double bestScore = -1e30;
@@ -406,15 +413,16 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
     // with it) are purl; the purl template is the one most like the others.
     check();
     const Alignment lat = estimateLatticeAlignment(img, {knitRect}, 30, {}, keepGoing);
-    if (lat.method != AlignmentMethod::Lattice) {
-      nm.failure = "the knit template's matches form no stitch lattice";
-      return nm;
-    }
     const cv::Point2d k0(knitRect.x + 0.5 * tw, knitRect.y + 0.5 * th);
     // The lattice's directions, and the autocorrelation's lengths (the matches of one type's
-    // template place the other type's stitches less exactly along the column).
-    const cv::Point2d rowStep = w / std::max(1e-9, cv::norm(lat.rowStep)) * lat.rowStep;
-    const cv::Point2d columnStep = h / std::max(1e-9, cv::norm(lat.columnStep)) * lat.columnStep;
+    // template place the other type's stitches less exactly along the column). Where one
+    // type's matches form no lattice on their own (a check's blocks hold few of them in a
+    // row), the upright photo's axes.
+    cv::Point2d rowStep(w, 0), columnStep(0, h);
+    if (lat.method == AlignmentMethod::Lattice) {
+      rowStep = w / std::max(1e-9, cv::norm(lat.rowStep)) * lat.rowStep;
+      columnStep = h / std::max(1e-9, cv::norm(lat.columnStep)) * lat.columnStep;
+    }
     std::vector<cv::Rect> cells;
     std::vector<cv::Mat> vecs;
     std::vector<double> toKnit;
