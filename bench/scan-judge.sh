@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # knitscan judged on a set it was not developed on (docs/EVALUATION.md): the judgement set
 # (knitbench generate --preset eval: ribs, welts, checks, named and random charts, counts that
-# are not whole repeats) drawn with a new seed each run, then the default, the previous
-# alignment, the proposed templates and NCC on it. The seed is printed; report it beside the
-# development seed (1).
+# are not whole repeats) drawn with a new seed each run, then the default, the paper's strip
+# count, the previous alignment, the proposed templates and NCC on it. The seed is printed;
+# report it beside the development seeds.
 #   bench/scan-judge.sh [--count N] [--seed S]       (defaults: 60 photos, the current time)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -19,4 +19,4 @@ done
 out=build/bench/knitbench/judge-$seed
 echo "scan-judge.sh: judgement seed $seed, $count photos, in $out"
 ./build/tools/knitbench generate -o "$out" --preset eval --count "$count" --seed "$seed"
-./build/tools/knitbench evaluate "$out" --ilp-time-limit 10 --configs bbsg,bbsg-profile-align,bbsg-auto-templates,ncc
+./build/tools/knitbench evaluate "$out" --ilp-time-limit 10 --configs bbsg,bbsg-paper-count,bbsg-profile-align,bbsg-auto-templates,ncc

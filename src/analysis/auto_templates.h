@@ -42,10 +42,13 @@ struct ProposedTemplates {
 };
 
 /// Proposes one knit and one purl template for `photoBgr8`.
-/// 1. The grid's rough angle: the projection profiles (estimateAlignment without a stitch size).
+/// 1. The grid's rough angle: the 2-D autocorrelation's lattice (the pair of its strong peaks
+///    meeting at a right angle that spans the smallest cell), else the projection profiles
+///    (estimateAlignment without a stitch size), which a chart's diagonals can turn far off.
 /// 2. The stitch size: the photo's normalized autocorrelation (central square, high-passed,
 ///    Hann-windowed) along the row and column directions (within +-coneDeg), each axis' first
-///    peak reaching firstPeakShare of its highest; h / w within [minAspect, maxAspect].
+///    peak reaching firstPeakShare of its highest; h / w within [minAspect, maxAspect] (where
+///    the autocorrelation's angle gives other proportions, the profiles' angle is taken).
 /// 3. The stitches: a probe window of that size at the photo's centre, matched by normalized
 ///    cross-correlation; the strongest local maxima, one per stitch-sized area.
 /// 4. The two looks: the windows (each normalized to zero mean and unit norm) split by their
@@ -53,14 +56,15 @@ struct ProposedTemplates {
 ///    the look whose windows have the more near-vertical strands is knit (a knit stitch shows
 ///    two legs, a purl stitch bumps across), checked again on the lattice's windows around the
 ///    templates (step 5), which are centred as the templates are.
-/// 5. The knit template: the knit look's most typical window near the centre, moved across
-///    the row to where its look's mean is most like a V (strands running down to the axis).
-///    Up the column it keeps the probe's phase: a knit column is a chain of Vs, and the V's
-///    sawtooth of leg spread placed it no better than the probe on the judgement photos of
-///    seed 11 (e_G with lost grids as 1: 0.40 against 0.32).
+/// 5. The knit template: the knit look's most typical window near the centre, moved across the
+///    row to where its look's mean is most like a V (strands running down to the axis), then
+///    up the column to where its windows' strands run most vertically (a window on a V holds
+///    both legs whole, one half a stitch off the loop heads across), then across again to
+///    where its windows, one by one, are most like a V.
 ///    The purl template lies on the knit template's own lattice (estimateLatticeAlignment of its
-///    matches): of the lattice's windows within 4 stitches, those below Otsu's cut of their
-///    correlation with the knit template are purl, and the one most like the others is chosen.
+///    matches; the upright axes where they form none): of the lattice's windows within 4
+///    stitches, those below Otsu's cut of their correlation with the knit template are purl,
+///    and the one most like the others is chosen.
 ProposedTemplates proposeTemplates(const cv::Mat& photoBgr8, const AutoTemplateOptions& options = {},
                                    const std::function<bool()>& keepGoing = {});
 
