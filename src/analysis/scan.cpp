@@ -390,14 +390,20 @@ void scanAligned(ScanResult& res, const cv::Mat& img, const std::vector<cv::Rect
   const int bestCols = colCounts[0].first, bestRows = rowCounts[0].first;
 
   // The counts to try: the best, then the runner-up, in order of the strips' scores given up
-  // (the sum over both axes of 1 - score / chosen). Only the count that
-  // matches the whole area keeps Eq. 7 feasible.
-  auto top2 = [](const std::vector<std::pair<int, double>>& ranked) {
-    return std::vector<std::pair<int, double>>(ranked.begin(), ranked.begin() + long(std::min<size_t>(2, ranked.size())));
+  // (the sum over both axes of 1 - score / chosen). Only the count that matches the whole
+  // area keeps Eq. 7 feasible. Along an axis whose lattice step is known, chooseStripCount has
+  // weighed the neighbouring counts against it and against the stitches at the ends, so the
+  // runner-up is a count it ruled out or that scored lower on both: every strategy is tried
+  // at the chosen count alone (judgement case 21 of seed 20261222, a 2 x 2 rib: 22 columns,
+  // off the lattice, were feasible with the strips' cells where the true 21 were not, and
+  // that grid was kept; case 6, a rib k8 p7: 30 columns where the 31st is a stitch).
+  auto candidates = [&](const std::vector<std::pair<int, double>>& ranked, const CountChoice& choice) {
+    const size_t k = o.refineCounts && choice.latticePitch > 0 ? 1 : 2;
+    return std::vector<std::pair<int, double>>(ranked.begin(), ranked.begin() + long(std::min(k, ranked.size())));
   };
   std::vector<std::pair<std::pair<int, int>, double>> tries;  // ((cols, rows), loss)
-  for (const auto& [c, cs] : top2(colCounts))
-    for (const auto& [r, rs] : top2(rowCounts))
+  for (const auto& [c, cs] : candidates(colCounts, res.countChoice[0]))
+    for (const auto& [r, rs] : candidates(rowCounts, res.countChoice[1]))
       tries.push_back({{c, r}, (c == bestCols ? 0.0 : std::max(0.0, 1 - cs / colCounts[0].second)) +
                                    (r == bestRows ? 0.0 : std::max(0.0, 1 - rs / rowCounts[0].second))});
   std::stable_sort(tries.begin(), tries.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
