@@ -86,8 +86,8 @@ class Stages {
 };
 
 /// Everything after the rotation (Sec. 4.2-4.6) for one alignment angle: templates into the
-/// aligned image, the refusals of photos without stitch structure, likelihoods, counts, grid
-/// and repeat.
+/// aligned image, the refusals of photos without stitch structure, then the typed stages in
+/// turn (likelihoodStage, countStage, gridStage), the grid read and the repeat.
 void scanAligned(ScanResult& res, const cv::Mat& img, const std::vector<cv::Rect>& rects, const std::vector<TemplateSpec>& specs,
                  const std::string& photoName, const ScanOptions& o, Stages& stages, const std::function<bool()>& keepGoing);
 
@@ -201,6 +201,378 @@ ScanResult scanPhoto(const cv::Mat& photo, const std::string& photoName, const s
 
 namespace {
 
+/// The likelihood stage's output that the later stages use (Sec. 4.3).
+struct Likelihoods {
+  MergedLikelihood grid;                ///< merged over each type's first template: the map the grid is placed on
+  std::vector<cv::Rect> gridTemplates;  ///< each type's first template (aligned-image pixels)
+};
+
+/// The count stage's output (Sec. 4.4.2): the downsized map the ILPs run on, where centres can
+/// be found in it, the strips, and the (columns, rows) to try in order.
+struct CountHypotheses {
+  double d = 0.5;  ///< the map's downsizing (GridOptions::downsize)
+  cv::Mat small;
+  cv::Rect valid;
+  double avgW = 0, avgH = 0;  ///< the grid templates' mean size (aligned-image pixels)
+  std::vector<StripCount> hStrips, vStrips;
+  std::vector<std::pair<int, int>> attempts;
+};
+
+/// A grid one strategy found (aligned-image pixels).
+struct FoundGrid {
+  std::vector<cv::Point2f> centers;
+  int rows = 0, cols = 0;
+  StitchExtent full;
+  IlpStats ilp;
+  double floor = 0;  ///< the size uncertainty's floor it was found at
+};
+
+/// Sec. 4.3, the likelihood stage: the maps per type (the maximum over its templates), merged
+/// into the maximum-likelihood and label maps (in res), and the map the grid is placed on.
+/// False, with res.failure, where the maps hold no stitch structure.
+bool likelihoodStage(ScanResult& res, const ScanOptions& o, Stages& stages, Likelihoods& out) {
+  auto progress = [&](const std::string& stage, double f) { stages.report(stage, f); };
+  auto endStage = [&](const std::string& name) { stages.end(res, name); };
+// Sec. 4.3: likelihood maps per type (the maximum over its templates), merged into the
+  // maximum-likelihood and label maps. The grid (Sec. 4.4) is placed on each type's first
+  // template alone (its strips, its map, its anchor): the further templates are for reading
+  // types, and a stitch seen among the other type matches between stitches as well.
+  res.maps.resize(res.types.size());
+  std::vector<cv::Mat> firstMaps(res.types.size());
+  std::vector<cv::Rect>& gridTemplates = out.gridTemplates;
+  for (size_t i = 0; i < res.templates.size(); ++i) {
+    progress("match", double(i) / res.templates.size());
+    MatchOptions mo = o.match;
+    mo.progress = [&](double f) { return !o.progress || o.progress("match", (i + f) / res.templates.size()); };
+    const cv::Mat m = likelihoodMap(res.aligned, res.templates[i], mo);
+    cv::Mat& typeMap = res.maps[size_t(res.templateTypes[i])];
+    if (typeMap.empty()) {
+      typeMap = m;
+      firstMaps[size_t(res.templateTypes[i])] = m;
+      gridTemplates.push_back(res.templates[i]);
+    } else {
+      cv::Mat larger;  // a new matrix: the first template's map stays as it was
+      cv::max(typeMap, m, larger);
+      typeMap = larger;
+    }
+  }
+  res.merged = mergeLikelihoods(res.maps);
+  out.grid = gridTemplates.size() == res.templates.size() ? res.merged : mergeLikelihoods(firstMaps);
+  progress("match", 1);
+  endStage("match");
+  // Maps that do not differ between two types, or that are flat, hold no stitch structure.
+  for (size_t a = 0; a < res.maps.size(); ++a)
+    for (size_t b = a + 1; b < res.maps.size(); ++b)
+      if (cv::norm(res.maps[a], res.maps[b], cv::NORM_INF) < 1e-6) {
+        res.failure = "the likelihood maps of " + res.types[a] + " and " + res.types[b] +
+                      " are the same: their templates cannot tell the stitch types apart";
+        return false;
+      }
+  {
+    double lo = 0, hi = 0;
+    cv::minMaxLoc(res.merged.score, &lo, &hi);
+    if (hi - lo < 1e-6) {
+      res.failure = "the likelihood maps are flat: the photo shows no stitch structure matching the templates";
+      return false;
+    }
+  }
+
+  return true;
+}
+
+/// Sec. 4.4.2, the count stage: strips through each template on the downsized map, their
+/// counts ranked, checked against the lattice (chooseStripCount) and turned into the
+/// (columns, rows) to try in order. False, with res.failure, where no count is feasible.
+bool countStage(ScanResult& res, const Likelihoods& lik, const ScanOptions& o, const GridOptions& gridOptions, Stages& stages,
+                CountHypotheses& out) {
+  auto progress = [&](const std::string& stage, double f) { stages.report(stage, f); };
+  auto endStage = [&](const std::string& name) { stages.end(res, name); };
+// Sec. 4.4.2: columns and rows from strips through each template, on the downsized map.
+  const double d = out.d = o.grid.downsize;
+  cv::Mat& small = out.small;
+  cv::resize(lik.grid.score, small, cv::Size(), d, d, cv::INTER_AREA);
+  const std::vector<cv::Rect>& gridTemplates = lik.gridTemplates;
+  int maxW = 0, maxH = 0, minW = 1 << 30, minH = 1 << 30;
+  double& avgW = out.avgW;
+  double& avgH = out.avgH;
+  for (const auto& t : gridTemplates) {
+    maxW = std::max(maxW, t.width), maxH = std::max(maxH, t.height);
+    minW = std::min(minW, t.width), minH = std::min(minH, t.height);
+    avgW += double(t.width) / gridTemplates.size(), avgH += double(t.height) / gridTemplates.size();
+  }
+  // Where every template's window fits: the only place stitch centres can be found.
+  const cv::Rect validFull(maxW / 2, maxH / 2, res.aligned.cols - maxW, res.aligned.rows - maxH);
+  const cv::Rect valid = out.valid = cv::Rect(int(std::ceil(validFull.x * d)), int(std::ceil(validFull.y * d)),
+                                              int(std::floor(validFull.width * d)), int(std::floor(validFull.height * d)));
+  if (valid.width < 2 || valid.height < 2) {
+    res.failure = "the templates are nearly as large as the photo; no room for a grid";
+    return false;
+  }
+  std::vector<StripCount>& hStrips = out.hStrips;
+  std::vector<StripCount>& vStrips = out.vStrips;
+  // Counts from c_min = w / W_max to c_max = 2 w / W_min (Sec. 4.4.2). The lower bound matters:
+  // objective / n rewards fewer, better points, so counts below the true one must be ruled out.
+  const double u = o.grid.stripTolerance;
+  auto stripsAlong = [&](int axis, const GridOptions& g) {
+    std::vector<StripCount> strips;
+    for (size_t i = 0; i < gridTemplates.size(); ++i) {
+      progress("grid size", (axis + double(i) / gridTemplates.size()) / 2);
+      const cv::Rect& t = gridTemplates[i];
+      if (axis == 0) {
+        const double cy = (t.y + 0.5 * t.height) * d, hh = (0.5 + u) * t.height * d;
+        strips.push_back(countAlongStrip(small, valid, 0, int(std::floor(cy - hh)), int(std::ceil(cy + hh)), avgW * d,
+                                         int(valid.width / (maxW * d)), int(std::ceil(2 * valid.width / (minW * d))) + 1, g));
+      } else {
+        const double cx = (t.x + 0.5 * t.width) * d, hw = (0.5 + u) * t.width * d;
+        strips.push_back(countAlongStrip(small, valid, 1, int(std::floor(cx - hw)), int(std::ceil(cx + hw)), avgH * d,
+                                         int(valid.height / (maxH * d)), int(std::ceil(2 * valid.height / (minH * d))) + 1, g));
+      }
+    }
+    return strips;
+  };
+  hStrips = stripsAlong(0, gridOptions);
+  vStrips = stripsAlong(1, gridOptions);
+  const StripCount *hWin, *vWin;
+  auto colCounts = rankStripCounts(hStrips, o.meanStripCount, hWin), rowCounts = rankStripCounts(vStrips, o.meanStripCount, vWin);
+  // The candidates are the strips' local maxima; where along one axis they are too sparse for
+  // Eq. 7 at every count on every strip (a stitch type whose map is flat inside its blocks
+  // peaks at few places), that axis' strips are solved again over every pixel of their lines,
+  // problems of a few hundred variables. Every strip of the axis then has the same candidates,
+  // so their objectives stay comparable.
+  GridOptions everyPixel = gridOptions;
+  everyPixel.reduceCandidates = false;
+  if (colCounts.empty() && gridOptions.reduceCandidates) {
+    hStrips = stripsAlong(0, everyPixel);
+    colCounts = rankStripCounts(hStrips, o.meanStripCount, hWin);
+    res.stripsEveryPixel[0] = true;
+  }
+  if (rowCounts.empty() && gridOptions.reduceCandidates) {
+    vStrips = stripsAlong(1, everyPixel);
+    rowCounts = rankStripCounts(vStrips, o.meanStripCount, vWin);
+    res.stripsEveryPixel[1] = true;
+  }
+  endStage("grid size");
+  if (colCounts.empty() || rowCounts.empty()) {
+    res.failure = "no feasible number of stitch columns or rows along the template strips (Sec. 4.4.2)";
+    return false;
+  }
+  res.columnsStrip = *hWin;
+  res.rowsStrip = *vWin;
+  // The counts from the strips, checked against the lattice's step where the alignment found
+  // one, and raised for stitches at the ends of the usable area (chooseStripCount).
+  if (o.refineCounts) {
+    const cv::Point2d pitch = latticePitch(res.alignment);
+    colCounts = chooseStripCount(colCounts, hStrips, pitch.x * d, o.meanStripCount, &res.countChoice[0]);
+    rowCounts = chooseStripCount(rowCounts, vStrips, pitch.y * d, o.meanStripCount, &res.countChoice[1]);
+  }
+  const int bestCols = colCounts[0].first, bestRows = rowCounts[0].first;
+
+  // The counts to try: the best, then the runner-up, in order of the strips' scores given up
+  // (the sum over both axes of 1 - score / chosen). Only the count that matches the whole
+  // area keeps Eq. 7 feasible. Along an axis whose lattice step is known, chooseStripCount has
+  // weighed the neighbouring counts against it and against the stitches at the ends, so the
+  // runner-up is a count it ruled out or that scored lower on both: every strategy is tried
+  // at the chosen count alone (judgement case 21 of seed 20261222, a 2 x 2 rib: 22 columns,
+  // off the lattice, were feasible with the strips' cells where the true 21 were not, and
+  // that grid was kept; case 6, a rib k8 p7: 30 columns where the 31st is a stitch).
+  auto candidates = [&](const std::vector<std::pair<int, double>>& ranked, const CountChoice& choice) {
+    const size_t k = o.refineCounts && choice.latticePitch > 0 ? 1 : 2;
+    return std::vector<std::pair<int, double>>(ranked.begin(), ranked.begin() + long(std::min(k, ranked.size())));
+  };
+  std::vector<std::pair<std::pair<int, int>, double>> tries;  // ((cols, rows), loss)
+  for (const auto& [c, cs] : candidates(colCounts, res.countChoice[0]))
+    for (const auto& [r, rs] : candidates(rowCounts, res.countChoice[1]))
+      tries.push_back({{c, r}, (c == bestCols ? 0.0 : std::max(0.0, 1 - cs / colCounts[0].second)) +
+                                   (r == bestRows ? 0.0 : std::max(0.0, 1 - rs / rowCounts[0].second))});
+  std::stable_sort(tries.begin(), tries.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
+  for (const auto& t : tries) out.attempts.push_back(t.first);
+  if (o.greedyGrid) out.attempts.resize(1);
+  return true;
+}
+
+/// Sec. 4.4, the grid stage: the named strategies in turn over the counts to try, each ILP
+/// attempt recorded in res.gridAttempts. Empty, with res.failure, where none finds a grid.
+std::optional<FoundGrid> gridStage(ScanResult& res, const Likelihoods& lik, const CountHypotheses& counts, const ScanOptions& o,
+                                   const GridOptions& gridOptions, Stages& stages) {
+  auto progress = [&](const std::string& stage, double f) { stages.report(stage, f); };
+  auto endStage = [&](const std::string& name) { stages.end(res, name); };
+const double d = counts.d, u = o.grid.stripTolerance, avgW = counts.avgW, avgH = counts.avgH;
+  const cv::Mat& small = counts.small;
+  const cv::Rect& valid = counts.valid;
+  const std::vector<StripCount>& hStrips = counts.hStrips;
+  const std::vector<StripCount>& vStrips = counts.vStrips;
+  const std::vector<std::pair<int, int>>& attempts = counts.attempts;
+  const std::vector<cv::Rect>& gridTemplates = lik.gridTemplates;
+  const MergedLikelihood& gridMerged = lik.grid;
+  progress("grid", 0);
+  // When no count is feasible at a floor below widenedFloor (a setting, not the default), a
+  // strategy repeats its search once with the size uncertainty floored there (wider P_max,
+  // narrower P_min and cells).
+  std::vector<GridOptions> floors{gridOptions};
+  if (o.widenUncertainty && !o.greedyGrid && o.grid.minUncertainty < o.widenedFloor) {
+    GridOptions w = gridOptions;
+    w.minUncertainty = o.widenedFloor;
+    w.maxUncertainty = std::max(o.widenedFloor + 0.05, w.maxUncertainty);
+    floors.push_back(w);
+  }
+  // A template's centre in aligned-image pixels (pixel centres at integers).
+  auto templateCentre = [](const cv::Rect& t) { return cv::Point2d(t.x + 0.5 * t.width - 0.5, t.y + 0.5 * t.height - 0.5); };
+  // The templates are stitches the user marked (Sec. 4.2), so a centre lies on each: a grid
+  // with every template more than offTemplatesPitch from its nearest centre lies off them.
+  auto offTemplates = [&](const std::vector<cv::Point2f>& pts, const StitchExtent& ex) {
+    if (pts.empty()) return false;
+    for (const auto& t : gridTemplates) {
+      const cv::Point2d c = templateCentre(t);
+      double best = 1e30;
+      for (const auto& q : pts) best = std::min(best, std::max(std::abs(q.x - c.x) / ex.w, std::abs(q.y - c.y) / ex.h));
+      if (best <= o.offTemplatesPitch) return false;
+    }
+    return true;
+  };
+  // Last tried, for the failure's message.
+  int lastCols = attempts.empty() ? 0 : attempts[0].first, lastRows = attempts.empty() ? 0 : attempts[0].second;
+  IlpStats lastIlp;
+  // One strategy: its floors, and in each the counts in order, until a grid is found.
+  auto solveWith = [&](GridStrategy strategy) -> std::optional<FoundGrid> {
+    const bool anchor = strategy == GridStrategy::ThroughTemplates || strategy == GridStrategy::ElasticRows;
+    const bool elastic = strategy == GridStrategy::ElasticRows;
+    for (size_t fi = elastic ? floors.size() - 1 : 0; fi < floors.size(); ++fi) {
+      GridOptions g = floors[fi];
+      if (elastic) g.elasticPenalty = o.elasticPenalty;
+      for (size_t ai = 0; ai < attempts.size(); ++ai) {
+        const auto [tryCols, tryRows] = attempts[ai];
+        if (tryCols < 1 || tryRows < 1) continue;
+        if (elastic && ai > 0) break;
+        // Sec. 4.4.3: stitch extent and its uncertainty from the strips' solutions at this count.
+        std::vector<const StripSolution*> hAgree, vAgree;
+        for (const auto& st : hStrips)
+          if (const StripSolution* sol = st.find(tryCols)) hAgree.push_back(sol);
+        for (const auto& st : vStrips)
+          if (const StripSolution* sol = st.find(tryRows)) vAgree.push_back(sol);
+        StitchExtent e;
+        double x0, x1, y0, y1;
+        spacing(hAgree, g.minUncertainty, g.maxUncertainty, e.w, e.uw, x0, x1);
+        spacing(vAgree, g.minUncertainty, g.maxUncertainty, e.h, e.uh, y0, y1);
+        if (tryCols == 1) e.w = avgW * d, e.uw = u;
+        if (tryRows == 1) e.h = avgH * d, e.uh = u;
+        // Eq. 8 cells: an r x c regular grid over the span the strips found, each cell a pitch
+        // times (1 - u) wide and high around its regular position; through the templates, the
+        // cells are shifted by the templates' circular mean phase against them.
+        const double px = tryCols > 1 ? (x1 - x0) / (tryCols - 1) : e.w, py = tryRows > 1 ? (y1 - y0) / (tryRows - 1) : e.h;
+        if (anchor) {
+          auto phase = [&](bool xAxis) {
+            double sc = 0, cc = 0;
+            for (const auto& t : gridTemplates) {
+              // In the downsized map: (full + 0.5) d - 0.5.
+              const cv::Point2d c = (templateCentre(t) + cv::Point2d(0.5, 0.5)) * d - cv::Point2d(0.5, 0.5);
+              const double v = xAxis ? c.x : c.y;
+              const double ang = 2 * M_PI * (v - (xAxis ? x0 : y0)) / (xAxis ? px : py);
+              sc += std::sin(ang), cc += std::cos(ang);
+            }
+            return std::atan2(sc, cc) / (2 * M_PI);
+          };
+          if (tryCols > 1) x0 += phase(true) * px;
+          if (tryRows > 1) y0 += phase(false) * py;
+        }
+        std::vector<cv::Rect> cells;
+        for (int r = 0; r < tryRows; ++r)
+          for (int c = 0; c < tryCols; ++c) {
+            const double cx = x0 + c * px, cy = y0 + r * py;
+            const double hw = 0.5 * px * (1 - e.uw), hh = 0.5 * py * (1 - e.uh);
+            const cv::Rect cell = cv::Rect(cv::Point(int(std::floor(cx - hw)), int(std::floor(cy - hh))),
+                                           cv::Point(int(std::ceil(cx + hw)) + 1, int(std::ceil(cy + hh)) + 1)) & valid;
+            if (cell.area() > 0) cells.push_back(cell);
+          }
+        FoundGrid f;
+        f.cols = lastCols = tryCols, f.rows = lastRows = tryRows;
+        f.full = StitchExtent{e.w / d, e.h / d, e.uw, e.uh};
+        f.floor = g.minUncertainty;
+        GridAttempt rec{strategy, tryCols, tryRows, g.minUncertainty, false, IlpStatus::NotRun, 0};
+        // Sec. 4.4.1 (or the greedy baseline of Sec. 5): the stitch centres.
+        if (strategy == GridStrategy::Greedy) {
+          f.centers = greedyCenters(gridMerged.score, f.full, o.greedyThreshold);
+          rec.status = int(f.centers.size()) == tryRows * tryCols ? IlpStatus::Optimal : IlpStatus::Infeasible;
+          res.gridAttempts.push_back(rec);
+          return f;  // the baseline has one try; the caller checks its count
+        }
+        std::vector<cv::Point> pts = selectPoints(small, valid, e, cells, tryRows * tryCols, g, &f.ilp);
+        rec.status = f.ilp.status, rec.seconds = f.ilp.seconds;
+        res.gridAttempts.push_back(rec);
+        if (!f.ilp.solved() && g.reduceCandidates && g.candidateRadius != 1) {
+          // Local maxima of a noisy map can be too sparse for a lattice: retry with 3x3 maxima.
+          GridOptions dense = g;
+          dense.candidateRadius = 1;
+          pts = selectPoints(small, valid, e, cells, tryRows * tryCols, dense, &f.ilp);
+          rec.denseCandidates = true, rec.status = f.ilp.status, rec.seconds = f.ilp.seconds;
+          res.gridAttempts.push_back(rec);
+        }
+        lastIlp = f.ilp;
+        if (f.ilp.solved()) {
+          for (const auto& p : pts) f.centers.emplace_back(float((p.x + 0.5) / d - 0.5), float((p.y + 0.5) / d - 0.5));
+          return f;
+        }
+      }
+    }
+    return std::nullopt;
+  };
+
+  // The strategies in turn (Sec. 4.4, then what the benchmark needed beyond it):
+  // 1. strips: the cells where the strips put them (the paper's method);
+  // 2. through the templates: where one type matches at two phases (the purl bumps' brick
+  //    pattern) and the other's peaks are weak, the strips and the ILP can settle on a lattice
+  //    half a stitch off; a grid off the templates, or none, is solved again with its cells
+  //    through them, and the first grid stays if this fails;
+  // 3. elastic rows: where no grid meets every "at least one" row (an occluded stitch has no
+  //    likelihood peak), the best count once more with those rows elastic, through the
+  //    templates, at the widest floor.
+  std::optional<FoundGrid> kept;
+  if (o.greedyGrid) {
+    kept = solveWith(GridStrategy::Greedy);
+    if (kept && int(kept->centers.size()) != kept->rows * kept->cols) {
+      res.grid.rows = kept->rows, res.grid.cols = kept->cols;
+      res.grid.centers = kept->centers;
+      endStage("grid");
+      res.failure = "the greedy search placed " + std::to_string(kept->centers.size()) + " stitch centres, the grid needs " +
+                    std::to_string(kept->rows) + "x" + std::to_string(kept->cols) + " = " + std::to_string(kept->rows * kept->cols);
+      return std::nullopt;
+    }
+    if (kept) res.gridStrategy = GridStrategy::Greedy;
+  } else {
+    const std::optional<FoundGrid> first = solveWith(GridStrategy::Strips);
+    if (first && (!o.anchorTemplates || !offTemplates(first->centers, first->full))) {
+      kept = first, res.gridStrategy = GridStrategy::Strips;
+    } else if (o.anchorTemplates) {
+      kept = solveWith(GridStrategy::ThroughTemplates);
+      if (kept) {
+        res.gridStrategy = GridStrategy::ThroughTemplates;
+        res.warnings.push_back(!first ? "no grid was found where the strips put the cells; one with its cells through the templates was"
+                                      : "the grid was half a stitch off the templates; it was solved again with its cells through them");
+      } else if (first) {
+        kept = first, res.gridStrategy = GridStrategy::Strips;
+        res.warnings.push_back("the grid lies half a stitch off the templates, and no grid through them was found");
+      }
+    }
+    if (!kept && o.elasticGrid) {
+      kept = solveWith(GridStrategy::ElasticRows);
+      if (kept) {
+        res.gridStrategy = GridStrategy::ElasticRows;
+        res.warnings.push_back("no grid has a centre in every stitch-sized region (Eq. 7-8), as where stitches are occluded; this one leaves " +
+                               std::to_string(kept->ilp.unmetRows) + " such regions empty");
+      }
+    }
+  }
+  if (kept && kept->floor != floors.front().minUncertainty)
+    res.warnings.push_back("the grid needed the size uncertainty widened to " + std::to_string(kept->floor).substr(0, 4));
+  if (!kept) {
+    res.grid.rows = lastRows, res.grid.cols = lastCols;
+    res.grid.ilp = lastIlp;
+    endStage("grid");
+    res.failure = "the stitch-grid ILP (" + std::to_string(lastRows) + "x" + std::to_string(lastCols) + " stitches, " +
+                  std::to_string(lastIlp.variables) + " variables) has no solution: " + ilpStatusText(lastIlp.status);
+  }
+  return kept;
+}
+
 void scanAligned(ScanResult& res, const cv::Mat& img, const std::vector<cv::Rect>& rects, const std::vector<TemplateSpec>& specs,
                  const std::string& photoName, const ScanOptions& o, Stages& stages, const std::function<bool()>& keepGoing) {
   auto progress = [&](const std::string& stage, double f) { stages.report(stage, f); };
@@ -268,323 +640,15 @@ void scanAligned(ScanResult& res, const cv::Mat& img, const std::vector<cv::Rect
       }
   }
 
-  // Sec. 4.3: likelihood maps per type (the maximum over its templates), merged into the
-  // maximum-likelihood and label maps. The grid (Sec. 4.4) is placed on each type's first
-  // template alone (its strips, its map, its anchor): the further templates are for reading
-  // types, and a stitch seen among the other type matches between stitches as well.
-  res.maps.resize(res.types.size());
-  std::vector<cv::Mat> firstMaps(res.types.size());
-  std::vector<cv::Rect> gridTemplates;
-  for (size_t i = 0; i < res.templates.size(); ++i) {
-    progress("match", double(i) / res.templates.size());
-    MatchOptions mo = o.match;
-    mo.progress = [&](double f) { return !o.progress || o.progress("match", (i + f) / res.templates.size()); };
-    const cv::Mat m = likelihoodMap(res.aligned, res.templates[i], mo);
-    cv::Mat& typeMap = res.maps[size_t(res.templateTypes[i])];
-    if (typeMap.empty()) {
-      typeMap = m;
-      firstMaps[size_t(res.templateTypes[i])] = m;
-      gridTemplates.push_back(res.templates[i]);
-    } else {
-      cv::Mat larger;  // a new matrix: the first template's map stays as it was
-      cv::max(typeMap, m, larger);
-      typeMap = larger;
-    }
-  }
-  res.merged = mergeLikelihoods(res.maps);
-  const MergedLikelihood gridMerged = gridTemplates.size() == res.templates.size() ? res.merged : mergeLikelihoods(firstMaps);
-  progress("match", 1);
-  endStage("match");
-  // Maps that do not differ between two types, or that are flat, hold no stitch structure.
-  for (size_t a = 0; a < res.maps.size(); ++a)
-    for (size_t b = a + 1; b < res.maps.size(); ++b)
-      if (cv::norm(res.maps[a], res.maps[b], cv::NORM_INF) < 1e-6) {
-        res.failure = "the likelihood maps of " + res.types[a] + " and " + res.types[b] +
-                      " are the same: their templates cannot tell the stitch types apart";
-        return;
-      }
-  {
-    double lo = 0, hi = 0;
-    cv::minMaxLoc(res.merged.score, &lo, &hi);
-    if (hi - lo < 1e-6) {
-      res.failure = "the likelihood maps are flat: the photo shows no stitch structure matching the templates";
-      return;
-    }
-  }
+  Likelihoods lik;
+  if (!likelihoodStage(res, o, stages, lik)) return;
+  CountHypotheses counts;
+  if (!countStage(res, lik, o, gridOptions, stages, counts)) return;
+  const std::optional<FoundGrid> kept = gridStage(res, lik, counts, o, gridOptions, stages);
+  if (!kept) return;
 
-  // Sec. 4.4.2: columns and rows from strips through each template, on the downsized map.
-  const double d = o.grid.downsize;
-  cv::Mat small;
-  cv::resize(gridMerged.score, small, cv::Size(), d, d, cv::INTER_AREA);
-  int maxW = 0, maxH = 0, minW = 1 << 30, minH = 1 << 30;
-  double avgW = 0, avgH = 0;
-  for (const auto& t : gridTemplates) {
-    maxW = std::max(maxW, t.width), maxH = std::max(maxH, t.height);
-    minW = std::min(minW, t.width), minH = std::min(minH, t.height);
-    avgW += double(t.width) / gridTemplates.size(), avgH += double(t.height) / gridTemplates.size();
-  }
-  // Where every template's window fits: the only place stitch centres can be found.
-  const cv::Rect validFull(maxW / 2, maxH / 2, res.aligned.cols - maxW, res.aligned.rows - maxH);
-  const cv::Rect valid(int(std::ceil(validFull.x * d)), int(std::ceil(validFull.y * d)), int(std::floor(validFull.width * d)),
-                       int(std::floor(validFull.height * d)));
-  if (valid.width < 2 || valid.height < 2) {
-    res.failure = "the templates are nearly as large as the photo; no room for a grid";
-    return;
-  }
-  std::vector<StripCount> hStrips, vStrips;
-  // Counts from c_min = w / W_max to c_max = 2 w / W_min (Sec. 4.4.2). The lower bound matters:
-  // objective / n rewards fewer, better points, so counts below the true one must be ruled out.
-  const double u = o.grid.stripTolerance;
-  auto stripsAlong = [&](int axis, const GridOptions& g) {
-    std::vector<StripCount> strips;
-    for (size_t i = 0; i < gridTemplates.size(); ++i) {
-      progress("grid size", (axis + double(i) / gridTemplates.size()) / 2);
-      const cv::Rect& t = gridTemplates[i];
-      if (axis == 0) {
-        const double cy = (t.y + 0.5 * t.height) * d, hh = (0.5 + u) * t.height * d;
-        strips.push_back(countAlongStrip(small, valid, 0, int(std::floor(cy - hh)), int(std::ceil(cy + hh)), avgW * d,
-                                         int(valid.width / (maxW * d)), int(std::ceil(2 * valid.width / (minW * d))) + 1, g));
-      } else {
-        const double cx = (t.x + 0.5 * t.width) * d, hw = (0.5 + u) * t.width * d;
-        strips.push_back(countAlongStrip(small, valid, 1, int(std::floor(cx - hw)), int(std::ceil(cx + hw)), avgH * d,
-                                         int(valid.height / (maxH * d)), int(std::ceil(2 * valid.height / (minH * d))) + 1, g));
-      }
-    }
-    return strips;
-  };
-  hStrips = stripsAlong(0, gridOptions);
-  vStrips = stripsAlong(1, gridOptions);
-  const StripCount *hWin, *vWin;
-  auto colCounts = rankStripCounts(hStrips, o.meanStripCount, hWin), rowCounts = rankStripCounts(vStrips, o.meanStripCount, vWin);
-  // The candidates are the strips' local maxima; where along one axis they are too sparse for
-  // Eq. 7 at every count on every strip (a stitch type whose map is flat inside its blocks
-  // peaks at few places), that axis' strips are solved again over every pixel of their lines,
-  // problems of a few hundred variables. Every strip of the axis then has the same candidates,
-  // so their objectives stay comparable.
-  GridOptions everyPixel = gridOptions;
-  everyPixel.reduceCandidates = false;
-  if (colCounts.empty() && gridOptions.reduceCandidates) {
-    hStrips = stripsAlong(0, everyPixel);
-    colCounts = rankStripCounts(hStrips, o.meanStripCount, hWin);
-    res.stripsEveryPixel[0] = true;
-  }
-  if (rowCounts.empty() && gridOptions.reduceCandidates) {
-    vStrips = stripsAlong(1, everyPixel);
-    rowCounts = rankStripCounts(vStrips, o.meanStripCount, vWin);
-    res.stripsEveryPixel[1] = true;
-  }
-  endStage("grid size");
-  if (colCounts.empty() || rowCounts.empty()) {
-    res.failure = "no feasible number of stitch columns or rows along the template strips (Sec. 4.4.2)";
-    return;
-  }
-  res.columnsStrip = *hWin;
-  res.rowsStrip = *vWin;
-  // The counts from the strips, checked against the lattice's step where the alignment found
-  // one, and raised for stitches at the ends of the usable area (chooseStripCount).
-  if (o.refineCounts) {
-    const cv::Point2d pitch = latticePitch(res.alignment);
-    colCounts = chooseStripCount(colCounts, hStrips, pitch.x * d, o.meanStripCount, &res.countChoice[0]);
-    rowCounts = chooseStripCount(rowCounts, vStrips, pitch.y * d, o.meanStripCount, &res.countChoice[1]);
-  }
-  const int bestCols = colCounts[0].first, bestRows = rowCounts[0].first;
-
-  // The counts to try: the best, then the runner-up, in order of the strips' scores given up
-  // (the sum over both axes of 1 - score / chosen). Only the count that matches the whole
-  // area keeps Eq. 7 feasible. Along an axis whose lattice step is known, chooseStripCount has
-  // weighed the neighbouring counts against it and against the stitches at the ends, so the
-  // runner-up is a count it ruled out or that scored lower on both: every strategy is tried
-  // at the chosen count alone (judgement case 21 of seed 20261222, a 2 x 2 rib: 22 columns,
-  // off the lattice, were feasible with the strips' cells where the true 21 were not, and
-  // that grid was kept; case 6, a rib k8 p7: 30 columns where the 31st is a stitch).
-  auto candidates = [&](const std::vector<std::pair<int, double>>& ranked, const CountChoice& choice) {
-    const size_t k = o.refineCounts && choice.latticePitch > 0 ? 1 : 2;
-    return std::vector<std::pair<int, double>>(ranked.begin(), ranked.begin() + long(std::min(k, ranked.size())));
-  };
-  std::vector<std::pair<std::pair<int, int>, double>> tries;  // ((cols, rows), loss)
-  for (const auto& [c, cs] : candidates(colCounts, res.countChoice[0]))
-    for (const auto& [r, rs] : candidates(rowCounts, res.countChoice[1]))
-      tries.push_back({{c, r}, (c == bestCols ? 0.0 : std::max(0.0, 1 - cs / colCounts[0].second)) +
-                                   (r == bestRows ? 0.0 : std::max(0.0, 1 - rs / rowCounts[0].second))});
-  std::stable_sort(tries.begin(), tries.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
-  std::vector<std::pair<int, int>> attempts;  // (cols, rows)
-  for (const auto& t : tries) attempts.push_back(t.first);
-  if (o.greedyGrid) attempts.resize(1);
-
-  progress("grid", 0);
-  // When no count is feasible at a floor below widenedFloor (a setting, not the default), a
-  // strategy repeats its search once with the size uncertainty floored there (wider P_max,
-  // narrower P_min and cells).
-  std::vector<GridOptions> floors{gridOptions};
-  if (o.widenUncertainty && !o.greedyGrid && o.grid.minUncertainty < o.widenedFloor) {
-    GridOptions w = gridOptions;
-    w.minUncertainty = o.widenedFloor;
-    w.maxUncertainty = std::max(o.widenedFloor + 0.05, w.maxUncertainty);
-    floors.push_back(w);
-  }
-  // A template's centre in aligned-image pixels (pixel centres at integers).
-  auto templateCentre = [](const cv::Rect& t) { return cv::Point2d(t.x + 0.5 * t.width - 0.5, t.y + 0.5 * t.height - 0.5); };
-  // The templates are stitches the user marked (Sec. 4.2), so a centre lies on each: a grid
-  // with every template more than offTemplatesPitch from its nearest centre lies off them.
-  auto offTemplates = [&](const std::vector<cv::Point2f>& pts, const StitchExtent& ex) {
-    if (pts.empty()) return false;
-    for (const auto& t : gridTemplates) {
-      const cv::Point2d c = templateCentre(t);
-      double best = 1e30;
-      for (const auto& q : pts) best = std::min(best, std::max(std::abs(q.x - c.x) / ex.w, std::abs(q.y - c.y) / ex.h));
-      if (best <= o.offTemplatesPitch) return false;
-    }
-    return true;
-  };
-  struct Found {
-    std::vector<cv::Point2f> centers;
-    int rows = 0, cols = 0;
-    StitchExtent full;
-    IlpStats ilp;
-    double floor = 0;
-  };
-  // Last tried, for the failure's message.
-  int lastCols = attempts.empty() ? 0 : attempts[0].first, lastRows = attempts.empty() ? 0 : attempts[0].second;
-  IlpStats lastIlp;
-  // One strategy: its floors, and in each the counts in order, until a grid is found.
-  auto solveWith = [&](GridStrategy strategy) -> std::optional<Found> {
-    const bool anchor = strategy == GridStrategy::ThroughTemplates || strategy == GridStrategy::ElasticRows;
-    const bool elastic = strategy == GridStrategy::ElasticRows;
-    for (size_t fi = elastic ? floors.size() - 1 : 0; fi < floors.size(); ++fi) {
-      GridOptions g = floors[fi];
-      if (elastic) g.elasticPenalty = o.elasticPenalty;
-      for (size_t ai = 0; ai < attempts.size(); ++ai) {
-        const auto [tryCols, tryRows] = attempts[ai];
-        if (tryCols < 1 || tryRows < 1) continue;
-        if (elastic && ai > 0) break;
-        // Sec. 4.4.3: stitch extent and its uncertainty from the strips' solutions at this count.
-        std::vector<const StripSolution*> hAgree, vAgree;
-        for (const auto& st : hStrips)
-          if (const StripSolution* sol = st.find(tryCols)) hAgree.push_back(sol);
-        for (const auto& st : vStrips)
-          if (const StripSolution* sol = st.find(tryRows)) vAgree.push_back(sol);
-        StitchExtent e;
-        double x0, x1, y0, y1;
-        spacing(hAgree, g.minUncertainty, g.maxUncertainty, e.w, e.uw, x0, x1);
-        spacing(vAgree, g.minUncertainty, g.maxUncertainty, e.h, e.uh, y0, y1);
-        if (tryCols == 1) e.w = avgW * d, e.uw = u;
-        if (tryRows == 1) e.h = avgH * d, e.uh = u;
-        // Eq. 8 cells: an r x c regular grid over the span the strips found, each cell a pitch
-        // times (1 - u) wide and high around its regular position; through the templates, the
-        // cells are shifted by the templates' circular mean phase against them.
-        const double px = tryCols > 1 ? (x1 - x0) / (tryCols - 1) : e.w, py = tryRows > 1 ? (y1 - y0) / (tryRows - 1) : e.h;
-        if (anchor) {
-          auto phase = [&](bool xAxis) {
-            double sc = 0, cc = 0;
-            for (const auto& t : gridTemplates) {
-              // In the downsized map: (full + 0.5) d - 0.5.
-              const cv::Point2d c = (templateCentre(t) + cv::Point2d(0.5, 0.5)) * d - cv::Point2d(0.5, 0.5);
-              const double v = xAxis ? c.x : c.y;
-              const double ang = 2 * M_PI * (v - (xAxis ? x0 : y0)) / (xAxis ? px : py);
-              sc += std::sin(ang), cc += std::cos(ang);
-            }
-            return std::atan2(sc, cc) / (2 * M_PI);
-          };
-          if (tryCols > 1) x0 += phase(true) * px;
-          if (tryRows > 1) y0 += phase(false) * py;
-        }
-        std::vector<cv::Rect> cells;
-        for (int r = 0; r < tryRows; ++r)
-          for (int c = 0; c < tryCols; ++c) {
-            const double cx = x0 + c * px, cy = y0 + r * py;
-            const double hw = 0.5 * px * (1 - e.uw), hh = 0.5 * py * (1 - e.uh);
-            const cv::Rect cell = cv::Rect(cv::Point(int(std::floor(cx - hw)), int(std::floor(cy - hh))),
-                                           cv::Point(int(std::ceil(cx + hw)) + 1, int(std::ceil(cy + hh)) + 1)) & valid;
-            if (cell.area() > 0) cells.push_back(cell);
-          }
-        Found f;
-        f.cols = lastCols = tryCols, f.rows = lastRows = tryRows;
-        f.full = StitchExtent{e.w / d, e.h / d, e.uw, e.uh};
-        f.floor = g.minUncertainty;
-        GridAttempt rec{strategy, tryCols, tryRows, g.minUncertainty, false, IlpStatus::NotRun, 0};
-        // Sec. 4.4.1 (or the greedy baseline of Sec. 5): the stitch centres.
-        if (strategy == GridStrategy::Greedy) {
-          f.centers = greedyCenters(gridMerged.score, f.full, o.greedyThreshold);
-          rec.status = int(f.centers.size()) == tryRows * tryCols ? IlpStatus::Optimal : IlpStatus::Infeasible;
-          res.gridAttempts.push_back(rec);
-          return f;  // the baseline has one try; the caller checks its count
-        }
-        std::vector<cv::Point> pts = selectPoints(small, valid, e, cells, tryRows * tryCols, g, &f.ilp);
-        rec.status = f.ilp.status, rec.seconds = f.ilp.seconds;
-        res.gridAttempts.push_back(rec);
-        if (!f.ilp.solved() && g.reduceCandidates && g.candidateRadius != 1) {
-          // Local maxima of a noisy map can be too sparse for a lattice: retry with 3x3 maxima.
-          GridOptions dense = g;
-          dense.candidateRadius = 1;
-          pts = selectPoints(small, valid, e, cells, tryRows * tryCols, dense, &f.ilp);
-          rec.denseCandidates = true, rec.status = f.ilp.status, rec.seconds = f.ilp.seconds;
-          res.gridAttempts.push_back(rec);
-        }
-        lastIlp = f.ilp;
-        if (f.ilp.solved()) {
-          for (const auto& p : pts) f.centers.emplace_back(float((p.x + 0.5) / d - 0.5), float((p.y + 0.5) / d - 0.5));
-          return f;
-        }
-      }
-    }
-    return std::nullopt;
-  };
-
-  // The strategies in turn (Sec. 4.4, then what the benchmark needed beyond it):
-  // 1. strips: the cells where the strips put them (the paper's method);
-  // 2. through the templates: where one type matches at two phases (the purl bumps' brick
-  //    pattern) and the other's peaks are weak, the strips and the ILP can settle on a lattice
-  //    half a stitch off; a grid off the templates, or none, is solved again with its cells
-  //    through them, and the first grid stays if this fails;
-  // 3. elastic rows: where no grid meets every "at least one" row (an occluded stitch has no
-  //    likelihood peak), the best count once more with those rows elastic, through the
-  //    templates, at the widest floor.
-  std::optional<Found> kept;
-  if (o.greedyGrid) {
-    kept = solveWith(GridStrategy::Greedy);
-    if (kept && int(kept->centers.size()) != kept->rows * kept->cols) {
-      res.grid.rows = kept->rows, res.grid.cols = kept->cols;
-      res.grid.centers = kept->centers;
-      endStage("grid");
-      res.failure = "the greedy search placed " + std::to_string(kept->centers.size()) + " stitch centres, the grid needs " +
-                    std::to_string(kept->rows) + "x" + std::to_string(kept->cols) + " = " + std::to_string(kept->rows * kept->cols);
-      return;
-    }
-    if (kept) res.gridStrategy = GridStrategy::Greedy;
-  } else {
-    const std::optional<Found> first = solveWith(GridStrategy::Strips);
-    if (first && (!o.anchorTemplates || !offTemplates(first->centers, first->full))) {
-      kept = first, res.gridStrategy = GridStrategy::Strips;
-    } else if (o.anchorTemplates) {
-      kept = solveWith(GridStrategy::ThroughTemplates);
-      if (kept) {
-        res.gridStrategy = GridStrategy::ThroughTemplates;
-        res.warnings.push_back(!first ? "no grid was found where the strips put the cells; one with its cells through the templates was"
-                                      : "the grid was half a stitch off the templates; it was solved again with its cells through them");
-      } else if (first) {
-        kept = first, res.gridStrategy = GridStrategy::Strips;
-        res.warnings.push_back("the grid lies half a stitch off the templates, and no grid through them was found");
-      }
-    }
-    if (!kept && o.elasticGrid) {
-      kept = solveWith(GridStrategy::ElasticRows);
-      if (kept) {
-        res.gridStrategy = GridStrategy::ElasticRows;
-        res.warnings.push_back("no grid has a centre in every stitch-sized region (Eq. 7-8), as where stitches are occluded; this one leaves " +
-                               std::to_string(kept->ilp.unmetRows) + " such regions empty");
-      }
-    }
-  }
-  if (kept && kept->floor != floors.front().minUncertainty)
-    res.warnings.push_back("the grid needed the size uncertainty widened to " + std::to_string(kept->floor).substr(0, 4));
-  if (!kept) {
-    res.grid.rows = lastRows, res.grid.cols = lastCols;
-    res.grid.ilp = lastIlp;
-    endStage("grid");
-    res.failure = "the stitch-grid ILP (" + std::to_string(lastRows) + "x" + std::to_string(lastCols) + " stitches, " +
-                  std::to_string(lastIlp.variables) + " variables) has no solution: " + ilpStatusText(lastIlp.status);
-    return;
-  }
+  // The grid read: centres sorted into rows and columns, moved onto the fitted lattice where
+  // they stray, and their types read.
   const int rows = kept->rows, cols = kept->cols;
   const std::vector<cv::Point2f>& centers = kept->centers;
   const StitchExtent& full = kept->full;
