@@ -245,7 +245,7 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
       candidates.push_back(uprightAt(rough));
     }
     check();
-    candidates.push_back(uprightAt(estimateAlignment(full, 30, {}, keepGoing)));
+    if (candidates.empty() || !candidates.front().knitted) candidates.push_back(uprightAt(estimateAlignment(full, 30, {}, keepGoing)));
   }
   const Upright& up = candidates.front().knitted ? candidates.front() : candidates.back();
   const Alignment rough = up.rough;
@@ -352,17 +352,11 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
   }
   for (int look = 0; look < 2; ++look) ratio[look] = ratioN[look] ? ratio[look] / ratioN[look] : -1e30;
   const cv::Point2d mid(0.5 * gray.cols, 0.5 * gray.rows);
-  // The templates with look `knit` named knit: its template at its V's phase across, the purl
-  // one on its lattice, and the knit side's mean gradientRatio over the lattice's windows
-  // around them less the purl side's.
-  struct Naming {
-    cv::Rect knitRect, purlRect;
-    double margin = -1e30;  ///< knit side's mean gradientRatio less the purl side's
-    int windows[2] = {0, 0};
-    std::string failure;
-  };
-  auto nameLooks = [&](int knit) {
-    Naming nm;
+  // The knit template at its V's phase across, the purl one on its lattice, and the names
+  // checked on the lattice's windows around them.
+  const int knit = ratio[0] >= ratio[1] ? 0 : 1;
+  cv::Rect knitRectOut, purlRectOut;
+  {
     // The shift over -half..half a stitch (across or up, from `base`) at which the knit look's
     // windows score best on average (per window: a mean window of windows a few pixels apart
     // blurs the strands away).
@@ -404,8 +398,8 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
       if (score > bestScore) bestScore = score, knitRect = rect;
     }
     if (knitRect.area() == 0) {
-      nm.failure = "no knit window lies wholly inside the photo";
-      return nm;
+      out.failure = "no knit window lies wholly inside the photo";
+      return out;
     }
     // The purl template on the same lattice: the knit template's own matches give the
     // lattice's directions (estimateLatticeAlignment), and of the lattice's windows within 4
@@ -439,8 +433,8 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
         vecs.push_back(v);
       }
     if (cells.size() < 8) {
-      nm.failure = "fewer than 8 stitches lie around the knit template";
-      return nm;
+      out.failure = "fewer than 8 stitches lie around the knit template";
+      return out;
     }
     const double cutK = otsuCut(toKnit);
     double bestTypical = -1e30;
@@ -453,29 +447,20 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
       if (sum > bestTypical) bestTypical = sum, purlRect = cells[a];
     }
     if (purlRect.area() == 0) {
-      nm.failure = "no stitch around the knit template looks unlike it: no purl to propose a template for";
-      return nm;
+      out.failure = "no stitch around the knit template looks unlike it: no purl to propose a template for";
+      return out;
     }
     double like[2] = {0, 0};
     for (size_t a = 0; a <= cells.size(); ++a) {
       const cv::Rect& rect = a < cells.size() ? cells[a] : knitRect;
       const int side = a < cells.size() && toKnit[a] < cutK ? 1 : 0;
-      like[side] += gradientRatio(gray, rect), ++nm.windows[side];
+      like[side] += gradientRatio(gray, rect), ++out.windows[side];
     }
-    if (nm.windows[0] && nm.windows[1]) nm.margin = like[0] / nm.windows[0] - like[1] / nm.windows[1];
-    nm.knitRect = knitRect, nm.purlRect = purlRect;
-    return nm;
-  };
-  const Naming chosen = nameLooks(ratio[0] >= ratio[1] ? 0 : 1);
-  if (!chosen.failure.empty()) {
-    out.failure = chosen.failure;
-    return out;
+    // Where the purl side has the more near-vertical strands, the two templates swap names.
+    if (out.windows[0] && out.windows[1] && like[0] / out.windows[0] < like[1] / out.windows[1]) std::swap(knitRect, purlRect);
+    knitRectOut = knitRect, purlRectOut = purlRect;
   }
-  // Checked on the lattice's windows, centred as the templates are: where the purl side has
-  // the more near-vertical strands, the two templates swap their names.
-  cv::Rect knitRect = chosen.knitRect, purlRect = chosen.purlRect;
-  if (chosen.margin < 0 && chosen.margin > -1e30) std::swap(knitRect, purlRect);
-  out.windows[0] = chosen.windows[0], out.windows[1] = chosen.windows[1];
+  const cv::Rect knitRect = knitRectOut, purlRect = purlRectOut;
   // Back into the photo: each rectangle's centre through the inverse rotation.
   cv::Mat back;
   cv::invertAffineTransform(rough.rotation, back);
