@@ -43,11 +43,12 @@ void spacing(const std::vector<const StripSolution*>& strips, double lo, double 
 
 /// The lattice's steps along the aligned image's x and y (pixels), where the alignment found
 /// the lattice: its basis turned by the alignment's rotation, each step taken along the axis
-/// it lies within 12 degrees of (LatticeOptions::maxShearDeg); 0 for an axis without one.
-cv::Point2d latticePitch(const Alignment& a) {
+/// it lies within maxShearDeg of (the lattice's own tolerance, LatticeOptions::maxShearDeg); 0
+/// for an axis without one.
+cv::Point2d latticePitch(const Alignment& a, double maxShearDeg) {
   cv::Point2d pitch(0, 0);
   if (a.method != AlignmentMethod::Lattice || a.rotation.empty()) return pitch;
-  const double tol = std::cos((90 - LatticeOptions{}.maxShearDeg) * M_PI / 180);
+  const double tol = std::cos((90 - maxShearDeg) * M_PI / 180);
   for (const cv::Point2d& v : {a.rowStep, a.columnStep}) {
     const double x = a.rotation.at<double>(0, 0) * v.x + a.rotation.at<double>(0, 1) * v.y;
     const double y = a.rotation.at<double>(1, 0) * v.x + a.rotation.at<double>(1, 1) * v.y;
@@ -361,7 +362,7 @@ bool countStage(ScanResult& res, const Likelihoods& lik, const ScanOptions& o, c
   // The counts from the strips, checked against the lattice's step where the alignment found
   // one, and raised for stitches at the ends of the usable area (chooseStripCount).
   if (o.refineCounts) {
-    const cv::Point2d pitch = latticePitch(res.alignment);
+    const cv::Point2d pitch = latticePitch(res.alignment, o.lattice.maxShearDeg);
     colCounts = chooseStripCount(colCounts, hStrips, pitch.x * d, o.meanStripCount, &res.countChoice[0]);
     rowCounts = chooseStripCount(rowCounts, vStrips, pitch.y * d, o.meanStripCount, &res.countChoice[1]);
   }
