@@ -9,7 +9,7 @@
 #include "render/fiber_bsdf.h"
 #include "render/fiber_curves.h"
 #include "render/integrator.h"
-#include "render/microflake.h"
+#include "render/phase/fiber_microflake.h"
 #include "yarn/yarn_params.h"
 
 using namespace knit;

@@ -1,4 +1,5 @@
-// The fiber microflake phase function (Jakob et al. 2010): normalization, sampling, symmetry.
+// The phase functions (Jakob et al. 2010; Heitz et al. 2015) and their family: normalization,
+// sampling, symmetry; scene parsing.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -6,8 +7,9 @@
 #include <filesystem>
 #include <fstream>
 
-#include "render/microflake.h"
-#include "render/sggx.h"
+#include "render/phase/fiber_microflake.h"
+#include "render/phase/phase.h"
+#include "render/phase/sggx.h"
 #include "render/scene.h"
 #include "core/error.h"
 #include "core/json_object.h"
@@ -221,6 +223,66 @@ TEST(Sggx, ThinFiberMatchesTheFiberMicroflakesProjectedArea) {
   for (double c : {0.0, 0.4, 0.8}) {
     Eigen::Vector3f w(float(std::sqrt(1 - c * c)), 0, float(c));
     EXPECT_NEAR(sg.sigma(w), M_PI * mf.sigma(float(c)), 0.01) << c;
+  }
+}
+
+TEST(PhaseFamily, EveryKindIsNormalizedSamplesWhatItEvaluatesAndAgreesWithItsProjectedArea) {
+  // Through the renderer's one interface (render/phase/phase.h): the phase function each kind
+  // gives at a scattering point integrates to 1, its samples follow it (chi-square) with the
+  // pdf it reports, only diffuse SGGX lacks a pdf, and the material's projected area, which
+  // sets the extinction, is that of the point's own distribution.
+  using transport::PhaseFunction;
+  using Kind = PhaseFunction::Kind;
+  const Eigen::Vector3f f = Eigen::Vector3f(0.3f, -0.5f, 0.8f).normalized();
+  const Eigen::Vector3f wi = Eigen::Vector3f(0.1f, 0.7f, 0.7f).normalized();
+  Eigen::Matrix3f T = Eigen::Matrix3f::Zero();
+  T(0, 0) = 0.7f;
+  T(1, 1) = 0.3f;
+  for (Kind kind : {Kind::FiberMicroflake, Kind::Sggx, Kind::SggxDiffuse, Kind::Isotropic}) {
+    SCOPED_TRACE(int(kind));
+    const PhaseFunction pf(kind, 0.3);
+    const transport::PointPhase p = pf.at(f, nullptr);
+    EXPECT_EQ(transport::hasPdf(p), kind != Kind::SggxDiffuse);
+    Rng rng(21);
+    float pdf = 0;
+    EXPECT_NEAR(integrateSphere([&](const Eigen::Vector3f& wo) { return transport::evalPhase(p, wi, wo, rng, pdf); }), 1.0,
+                0.01);
+    // The density the samples follow: the value itself, or for diffuse flakes its reference
+    // evaluation (the point phase's own estimate is random).
+    auto density = [&](const Eigen::Vector3f& wo) {
+      if (kind == Kind::SggxDiffuse) return std::get<SggxDiffusePhase>(p).S.evalDiffuse(wi, wo, 16);
+      return transport::evalPhase(p, wi, wo, rng, pdf);
+    };
+    EXPECT_GT(chiSquarePValue([&] { Eigen::Vector3f wo; transport::samplePhase(p, wi, rng, wo); return wo; }, density, 200000),
+              0.01);
+    for (int k = 0; k < 50; ++k) {
+      Eigen::Vector3f wo;
+      const float sampled = transport::samplePhase(p, wi, rng, wo);
+      const float value = transport::evalPhase(p, wi, wo, rng, pdf);
+      EXPECT_FLOAT_EQ(sampled, pdf);
+      if (kind != Kind::SggxDiffuse) EXPECT_FLOAT_EQ(value, pdf);
+    }
+    // Projected area: the point distribution's, with SGGX divided by pi.
+    const float c = std::abs(wi.dot(f));
+    switch (kind) {
+      case Kind::Isotropic:
+        EXPECT_FLOAT_EQ(pf.sigma(c), 0.25f);
+        break;
+      case Kind::FiberMicroflake:
+        EXPECT_FLOAT_EQ(pf.sigma(c), FiberMicroflake(0.3).sigma(c));
+        break;
+      default: {
+        const Sggx& S = kind == Kind::Sggx ? std::get<SggxPhase>(p).S : std::get<SggxDiffusePhase>(p).S;
+        EXPECT_NEAR(pf.sigma(c), S.sigma(wi) / M_PI, 1e-6);
+        const transport::PointPhase q = pf.at(f, &T);
+        const Sggx& Sq = kind == Kind::Sggx ? std::get<SggxPhase>(q).S : std::get<SggxDiffusePhase>(q).S;
+        EXPECT_NEAR(pf.sigma(wi, T), Sq.sigma(wi) / M_PI, 1e-6);
+      }
+    }
+    // The mean projected area is the average over the sphere.
+    const double mean = integrateSphere([&](const Eigen::Vector3f& w) { return pf.sigma(std::abs(w.dot(f))); }) / (4 * M_PI);
+    EXPECT_NEAR(pf.mean(), mean, 1e-4);
+    EXPECT_GE(pf.sigmaMax() + 1e-6f, pf.sigma(0.f));
   }
 }
 

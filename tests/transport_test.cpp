@@ -9,7 +9,7 @@
 
 #include "camera_fixtures.h"
 #include "render/integrator.h"
-#include "render/microflake.h"
+#include "render/phase/fiber_microflake.h"
 
 using namespace knit;
 

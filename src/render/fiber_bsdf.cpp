@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "render/microflake.h"
+#include "render/frame.h"
 
 namespace knit {
 

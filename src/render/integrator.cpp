@@ -17,10 +17,9 @@
 #include "render/fiber_bsdf.h"
 #include "render/fiber_curves.h"
 #include "render/medium.h"
-#include "render/microflake.h"
-#include "render/phase.h"
+#include "render/frame.h"
+#include "render/phase/phase.h"
 #include "render/ray.h"
-#include "render/sggx.h"
 #include "render/sphere_light.h"
 
 namespace knit {
@@ -94,25 +93,17 @@ struct Vertex {
   bool fiberSurface = false;  // a hit on an explicit fiber curve
   Vec3 n;     // surface normal, facing wi
   Vec3 fdir;  // fiber direction
-  std::optional<Sggx> sggx;  // the vertex's SGGX, built once (fiber-like or from the voxel's tensor)
+  std::optional<PointPhase> phase;  // a scattering in the medium: its phase function there
   float f(const Context& C, const Vec3& wo, float& pdf, Rng& rng) const {
-    if (sggx && C.medium.phase.diffuse()) {
-      // Diffuse flakes have no closed form: an unbiased estimate, and no MIS (pdf 0), so
-      // lights reached by phase sampling are counted by next-event estimation alone.
-      pdf = 0;
-      return sggx->estimateDiffuse(wi, wo, rng);
-    }
+    if (phase) return evalPhase(*phase, wi, wo, rng, pdf);
     if (fiberSurface) {
       pdf = C.fiberBrdf.pdf(n, wi, wo);
       return C.fiberBrdf.eval(n, wi, wo);
     }
-    if (surface) {
-      float c = std::max(0.f, n.dot(wo));
-      pdf = float(c / M_PI);
-      return pdf;  // albedo applied by the caller
-    }
-    pdf = sggx ? sggx->eval(wi, wo) : C.medium.phase.eval(wi, wo, fdir);
-    return pdf;
+    // The ground: Lambertian, sampled by the cosine.
+    float c = std::max(0.f, n.dot(wo));
+    pdf = float(c / M_PI);
+    return pdf;  // albedo applied by the caller
   }
 };
 
@@ -222,8 +213,8 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler* vol, Ray ray, Rng& rng, ui
       v.x = ray.at(tHit);
       v.surface = false;
       Eigen::Matrix3f T;
-      if (C.medium.phase.sggx())
-        v.sggx = vol->directionTensor(v.x, T) ? C.medium.phase.sggxMixed(T) : Sggx::fiber(v.fdir, C.medium.phase.g);
+      const bool mixed = C.medium.phase.usesDirectionTensor() && vol->directionTensor(v.x, T);
+      v.phase = C.medium.phase.at(v.fdir, mixed ? &T : nullptr);
       Vec3 voxelAlbedo;
       beta *= vol->albedo(v.x, voxelAlbedo) ? Rgb(voxelAlbedo.array()) : C.medium.albedo;
     } else if (tSurface < tLight && tSurface < tGround) {
@@ -252,7 +243,7 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler* vol, Ray ray, Rng& rng, ui
     ++events;
 
     // Next-event estimation: the environment only where the scattering has no pdf.
-    prevEnvironment = v.sggx && C.medium.phase.diffuse();
+    prevEnvironment = v.phase && !hasPdf(*v.phase);
     L += beta * nextEvent(C, vol, v, rng, perSun, beta, prevEnvironment);
 
     // Continue the path by sampling the phase function or the BRDF (weight f / pdf = 1;
@@ -271,12 +262,7 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler* vol, Ray ray, Rng& rng, ui
       prevPdf = float(v.n.dot(wo) / M_PI);
       ray = {v.x + v.n * 1e-3f, wo};
     } else {
-      if (v.sggx && C.medium.phase.diffuse()) {
-        v.sggx->sampleDiffuse(v.wi, rng, wo);
-        prevPdf = 0;  // see Vertex::f: no MIS for diffuse flakes
-      } else {
-        prevPdf = v.sggx ? v.sggx->sample(v.wi, rng, wo) : C.medium.phase.sample(v.wi, v.fdir, rng, wo);
-      }
+      prevPdf = samplePhase(*v.phase, v.wi, rng, wo);  // 0 where it has no pdf: no MIS
       ray = {v.x, wo};
     }
     fromCamera = false;
@@ -293,7 +279,7 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler* vol, Ray ray, Rng& rng, ui
 
 }  // namespace
 
-float meanProjectedArea(const FiberObject& obj) { return Phase(obj.phaseFunction, obj.roughness).mean; }
+float meanProjectedArea(const FiberObject& obj) { return PhaseFunction(obj.phaseFunction, obj.roughness).mean(); }
 
 float fiberExtinctionScale(const YarnParams& yarn, double densityScale) {
   return float(densityScale * 2.0 / std::sqrt(yarn.fiberRadiusX * yarn.fiberRadiusY));

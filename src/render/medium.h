@@ -9,7 +9,7 @@
 #include <cstdint>
 
 #include "core/random.h"
-#include "render/phase.h"
+#include "render/phase/phase.h"
 #include "render/ray.h"
 #include "render/scene.h"
 #include "volume/fiber_volume.h"
@@ -26,14 +26,14 @@ inline thread_local double tRealShare = 0;
 struct Medium {
   const MajorantGrid& grid;
   float k;
-  Phase phase;
+  PhaseFunction phase;
   Rgb albedo;
   float majScale;  // k * sigma_max: majorant per unit of the grid's max density
   Vec3 lo, hi;
 
   Medium(const MajorantGrid& g, float kScale, const FiberObject& obj)
       : grid(g), k(kScale), phase(obj.phaseFunction, obj.roughness), albedo(obj.albedo), isotropic(obj.isotropicExtinction) {
-    majScale = k * (isotropic ? phase.mean : phase.sigmaMax());
+    majScale = k * (isotropic ? phase.mean() : phase.sigmaMax());
     lo = g.origin;
     hi = g.origin + g.cellSize * g.dims.cast<float>();
   }
@@ -94,9 +94,9 @@ struct Medium {
   float sigmaT(FiberVolume::Sampler& vol, const Vec3& p, const Vec3& d, Vec3& fdir) const {
     float rho = vol.lookup(p, fdir);
     if (rho <= 0) return 0.f;
-    if (isotropic) return k * rho * phase.mean;
+    if (isotropic) return k * rho * phase.mean();
     Eigen::Matrix3f T;
-    if (phase.sggx() && vol.directionTensor(p, T)) return k * rho * phase.sigmaMixed(d, T);
+    if (phase.usesDirectionTensor() && vol.directionTensor(p, T)) return k * rho * phase.sigma(d, T);
     return k * rho * phase.sigma(std::abs(d.dot(fdir)));
   }
 

@@ -5,7 +5,7 @@
 
 #include <algorithm>
 
-#include "render/microflake.h"
+#include "render/frame.h"
 #include "render/ray.h"
 #include "render/scene.h"
 

@@ -1,10 +1,10 @@
-#include "render/sggx.h"
+#include "render/phase/sggx.h"
 
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 
-#include "render/microflake.h"
+#include "render/frame.h"
 
 namespace knit {
 

@@ -9,6 +9,8 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
 
 #include "core/random.h"
 
@@ -19,6 +21,9 @@ class Sggx {
   explicit Sggx(const Eigen::Matrix3f& S);
   /// The fiber-like distribution around direction t (unit) with lobe width g.
   static Sggx fiber(const Eigen::Vector3f& t, float g);
+  /// Fibers of several directions in one voxel: S = I - (1 - g^2) T, the mean of their
+  /// fiber-like matrices, for the direction tensor T (the mean of t t^T).
+  static Sggx fibers(const Eigen::Matrix3f& T, float g) { return Sggx(Eigen::Matrix3f::Identity() - (1 - g * g) * T); }
 
   const Eigen::Matrix3f& matrix() const { return S_; }
   /// Projected area sigma(w) for unit w.
@@ -42,6 +47,17 @@ class Sggx {
  private:
   Eigen::Matrix3f S_, Sinv_;
   float sqrtDet_;
+};
+
+/// The specular SGGX phase function at a scattering point, for that point's S. Sampled
+/// exactly through visible normals (Sec. 5), so its pdf is its value and a sample's weight is 1.
+struct SggxPhase {
+  Sggx S;
+
+  /// f(wi -> wo), and the pdf of sample() for wo.
+  float eval(const Eigen::Vector3f& wi, const Eigen::Vector3f& wo, Rng&, float& pdf) const { return pdf = S.eval(wi, wo); }
+  /// wo with weight 1; returns its pdf.
+  float sample(const Eigen::Vector3f& wi, Rng& rng, Eigen::Vector3f& wo) const { return S.sample(wi, rng, wo); }
 };
 
 }  // namespace knit

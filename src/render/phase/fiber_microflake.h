@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/random.h"
+#include "render/frame.h"
 
 namespace knit {
 
@@ -40,7 +41,19 @@ class FiberMicroflake {
   std::vector<float> table_;  // sigma at |cos| = k / (N-1)
 };
 
-/// An orthonormal basis (t, b) completing unit vector n (Duff et al. 2017).
-void orthonormalBasis(const Eigen::Vector3f& n, Eigen::Vector3f& t, Eigen::Vector3f& b);
+/// The fiber microflake phase function at a scattering point of fiber direction f: the
+/// material's distribution (tabulated once) about f. Sampled exactly, so its pdf is its value
+/// and a sample's weight f / pdf is 1.
+struct FiberMicroflakePhase {
+  const FiberMicroflake* flakes;
+  Eigen::Vector3f f;
+
+  /// f(wi -> wo), and the pdf of sample() for wo.
+  float eval(const Eigen::Vector3f& wi, const Eigen::Vector3f& wo, Rng&, float& pdf) const {
+    return pdf = flakes->eval(wi, wo, f);
+  }
+  /// wo with weight 1; returns its pdf.
+  float sample(const Eigen::Vector3f& wi, Rng& rng, Eigen::Vector3f& wo) const { return flakes->sample(wi, f, rng, wo); }
+};
 
 }  // namespace knit

@@ -1,4 +1,4 @@
-#include "render/microflake.h"
+#include "render/phase/fiber_microflake.h"
 
 #include <algorithm>
 #include <cmath>
@@ -15,14 +15,6 @@ double absCosIntegral(double A, double B) {
   return 4 * A * phi0 + 4 * B * std::sqrt(std::max(0.0, 1 - A * A / (B * B))) - 2 * M_PI * A;
 }
 }  // namespace
-
-void orthonormalBasis(const Eigen::Vector3f& n, Eigen::Vector3f& t, Eigen::Vector3f& b) {
-  float sign = std::copysign(1.0f, n.z());
-  float a = -1.0f / (sign + n.z());
-  float bb = n.x() * n.y() * a;
-  t = Eigen::Vector3f(1.0f + sign * n.x() * n.x() * a, sign * bb, -sign * n.x());
-  b = Eigen::Vector3f(bb, sign + n.y() * n.y() * a, -n.y());
-}
 
 FiberMicroflake::FiberMicroflake(double roughness) : g_(roughness) {
   norm_ = 1.0 / (std::pow(2 * M_PI, 1.5) * g_ * std::erf(1.0 / (std::sqrt(2.0) * g_)));
