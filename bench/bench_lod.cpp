@@ -4,7 +4,7 @@
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
 
-#include "render/fiber_object.h"
+#include "scene/fiber_object.h"
 #include "render/integrator.h"
 
 using namespace knit;
@@ -39,7 +39,7 @@ static void BM_Build(benchmark::State& state) {
     o.spp = 1;
     o.threads = 2;
     RenderStats rs;
-    renderScene(s, v, o, &rs);
+    renderScene(s.renderSpec(), v, o, &rs);
     renderSeconds = rs.seconds;
   }
   state.counters["voxel_mm"] = st.voxelSizeMm;

@@ -6,7 +6,7 @@
 
 #include "core/random.h"
 #include "render/integrator.h"
-#include "render/fiber_object.h"
+#include "scene/fiber_object.h"
 #include "stitch/centerline.h"
 #include "yarn/generator.h"
 
@@ -76,7 +76,7 @@ static void BM_Render1spp(benchmark::State& state) {
   o.threads = int(state.range(0));
   RenderStats rs;
   for (auto _ : state) {
-    Film f = renderScene(defaultScene(), v, o, &rs);
+    Film f = renderScene(defaultScene().renderSpec(), v, o, &rs);
     benchmark::DoNotOptimize(f.pixels.data());
   }
   state.counters["samples_per_s"] = benchmark::Counter(double(rs.paths), benchmark::Counter::kIsIterationInvariantRate);

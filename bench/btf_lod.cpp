@@ -1,5 +1,5 @@
 // The BTF surface against the volume it stands for, at several distances: a knit patch and the
-// neural BTF of its material (render/btf_surface.h) are rendered with the same framing at film
+// neural BTF of its material (scene/btf_surface.h) are rendered with the same framing at film
 // widths --widths (a film half as wide is the patch seen from twice as far: a pixel's footprint
 // doubles). At each width the reference is the volume at the capture's voxel size (--voxel-mm,
 // the BTF's texel by default, as `knitrender --btf` builds it) and --ref-spp. Compared with it,
@@ -23,8 +23,8 @@
 
 #include "evaluation/chart.h"
 #include "neural/neural_btf.h"
-#include "render/btf_surface.h"
-#include "render/fiber_object.h"
+#include "scene/btf_surface.h"
+#include "scene/fiber_object.h"
 #include "render/image_io.h"
 #include "render/integrator.h"
 
@@ -130,21 +130,21 @@ int main(int argc, char** argv) {
       s.integrator.seed = base.integrator.seed + 1000;
       Film refVar;
       ro.variance = &refVar;
-      const Film ref = renderScene(s, vol, ro, &rs);
+      const Film ref = renderScene(s.renderSpec(), vol, ro, &rs);
       ro.variance = nullptr;
       const double refSeconds = rs.seconds;
       ro.spp = spp;
       s.integrator.seed = base.integrator.seed;
-      const Film volImg = renderScene(s, vol, ro, &rs);
+      const Film volImg = renderScene(s.renderSpec(), vol, ro, &rs);
       const double volRender = rs.seconds;
       s.object.voxelSizeMm = 0;
       BuildStats autoStats;
       t0 = std::chrono::steady_clock::now();
       const FiberVolume autoVol = buildFiberVolume(s, {}, &autoStats);
       const double autoBuild = seconds(t0);
-      const Film autoImg = renderScene(s, autoVol, ro, &rs);
+      const Film autoImg = renderScene(s.renderSpec(), autoVol, ro, &rs);
       const double autoRender = rs.seconds;
-      const Film surfImg = renderSurfaces(s, {&surface}, ro, &rs);
+      const Film surfImg = renderSurfaces(s.renderSpec(), {&surface}, ro, &rs);
       const double surfSeconds = rs.seconds;
       const Compare cv = compare(volImg, ref, refVar, mask), ca = compare(autoImg, ref, refVar, mask), cs = compare(surfImg, ref, refVar, mask);
       const double speedup = (autoBuild + autoRender) / surfSeconds;

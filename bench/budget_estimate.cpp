@@ -1,4 +1,4 @@
-// The memory estimate of a scene's build (render/fiber_object.h estimateBuild) beside what the
+// The memory estimate of a scene's build (scene/fiber_object.h estimateBuild) beside what the
 // build then used: touched blocks against the medium's leaf nodes, estimated peak against the
 // process's peak resident memory. One configuration per process, so the peak is its own:
 //   budget_estimate SCENE.json [VOXEL_MM|curves]   (bench/budget-estimate.sh runs a table)
@@ -8,8 +8,8 @@
 #include <cstdlib>
 #include <string>
 
-#include "render/fiber_object.h"
-#include "render/scene.h"
+#include "scene/fiber_object.h"
+#include "scene/scene.h"
 
 using namespace knit;
 

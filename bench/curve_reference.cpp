@@ -16,7 +16,7 @@
 #include <sstream>
 
 #include "evaluation/chart.h"
-#include "render/fiber_object.h"
+#include "scene/fiber_object.h"
 #include "render/image_io.h"
 #include "render/integrator.h"
 
@@ -76,7 +76,7 @@ int main(int argc, char** argv) {
                  curves.memoryBytes() / 1048576.0, curveBuild, refSpp);
     ro.spp = refSpp;
     RenderStats rs;
-    const Film ref = renderCurves(scene, curves, ro, &rs);
+    const Film ref = renderCurves(scene.renderSpec(), curves, ro, &rs);
     writeExr(fs::path(outDir) / "reference_curves.exr", ref, {{"knit:spp", std::to_string(refSpp)}});
     std::fprintf(stderr, "reference: %.1f s, mean %.4f\n", rs.seconds, mean(ref));
 
@@ -85,7 +85,7 @@ int main(int argc, char** argv) {
     char line[256];
     ro.spp = spp;
     scene.integrator.seed += 1;  // independent of the reference's samples
-    const Film cur = renderCurves(scene, curves, ro, &rs);
+    const Film cur = renderCurves(scene.renderSpec(), curves, ro, &rs);
     std::snprintf(line, sizeof line, "curves,,,%.1f,%.3f,%.3f,%d,%.5f,%.5f,%.5f\n", curves.memoryBytes() / 1048576.0, curveBuild, rs.seconds,
                   spp, rmse(cur, ref), rmseBlocks(cur, ref), mean(cur) / mean(ref) - 1);
     csv << line;
@@ -98,7 +98,7 @@ int main(int argc, char** argv) {
       BuildStats bs;
       FiberVolume vol = buildFiberVolume(scene, {}, &bs);
       const double build = seconds(t0);
-      const Film img = renderScene(scene, vol, ro, &rs);
+      const Film img = renderScene(scene.renderSpec(), vol, ro, &rs);
       const double e = rmse(img, ref), e4 = rmseBlocks(img, ref);
       std::snprintf(line, sizeof line, "voxels,%.3f,%zu,%.1f,%.3f,%.3f,%d,%.5f,%.5f,%.5f\n", v, vol.activeVoxelCount(),
                     vol.memoryBytes() / 1048576.0, build, rs.seconds, spp, e, e4, mean(img) / mean(ref) - 1);

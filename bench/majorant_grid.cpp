@@ -11,7 +11,7 @@
 #include <cstdio>
 #include <vector>
 
-#include "render/fiber_object.h"
+#include "scene/fiber_object.h"
 #include "render/integrator.h"
 
 using namespace knit;
@@ -43,7 +43,7 @@ int main(int argc, char** argv) {
       Film var;
       o.variance = &var;
       RenderStats rs;
-      renderScene(scene, volume, o, &rs);
+      renderScene(scene.renderSpec(), volume, o, &rs);
       double v = 0;
       for (const Rgb& p : var.pixels) v += p.cast<double>().sum();
       v /= 3.0 * double(var.pixels.size());

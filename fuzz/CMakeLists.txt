@@ -8,7 +8,7 @@ function(knit_fuzzer name)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer)
 endfunction()
 
-knit_fuzzer(fuzz_scene knit_render)
+knit_fuzzer(fuzz_scene knit_scene)
 knit_fuzzer(fuzz_yarn knit_yarn)
 knit_fuzzer(fuzz_pattern knit_stitch)
 knit_fuzzer(fuzz_templates knit_analysis)

@@ -1,10 +1,10 @@
-// Scene files (render/scene.h parseScene): JSON text in, a scene or knit::InputError out.
+// Scene files (scene/scene.h parseScene): JSON text in, a scene or knit::InputError out.
 #include <cstddef>
 #include <cstdint>
 #include <string>
 
 #include "core/error.h"
-#include "render/scene.h"
+#include "scene/scene.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);

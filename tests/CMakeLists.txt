@@ -17,19 +17,19 @@ knit_test(volume_test volume_test.cpp)
 target_link_libraries(volume_test PRIVATE knit_volume)
 
 knit_test(render_test render_test.cpp)
-target_link_libraries(render_test PRIVATE knit_render)
+target_link_libraries(render_test PRIVATE knit_scene)
 
 knit_test(btf_test btf_test.cpp)
-target_link_libraries(btf_test PRIVATE knit_render)
+target_link_libraries(btf_test PRIVATE knit_scene)
 knit_test(btf_surface_test btf_surface_test.cpp)
-target_link_libraries(btf_surface_test PRIVATE knit_render knit_neural)
+target_link_libraries(btf_surface_test PRIVATE knit_scene knit_neural)
 target_compile_definitions(btf_surface_test PRIVATE SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
 
 knit_test(curves_test curves_test.cpp)
-target_link_libraries(curves_test PRIVATE knit_render)
+target_link_libraries(curves_test PRIVATE knit_scene)
 
 knit_test(end_to_end_test end_to_end_test.cpp)
-target_link_libraries(end_to_end_test PRIVATE knit_render knit_analysis)
+target_link_libraries(end_to_end_test PRIVATE knit_scene knit_analysis)
 
 find_program(VDB_PRINT vdb_print)
 if(NOT VDB_PRINT)
@@ -55,7 +55,7 @@ else()
   add_test(NAME hostile_input COMMAND bash ${CMAKE_SOURCE_DIR}/bench/hostile.sh ${CMAKE_BINARY_DIR})
   set_tests_properties(hostile_input PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
 endif()
-target_link_libraries(cli_test PRIVATE knit_render opencv_imgcodecs opencv_core)
+target_link_libraries(cli_test PRIVATE knit_scene opencv_imgcodecs opencv_core)
 
 knit_test(yarn_model_test yarn_model_test.cpp)
 target_link_libraries(yarn_model_test PRIVATE knit_yarn)
@@ -64,19 +64,19 @@ knit_test(pattern_io_test pattern_io_test.cpp)
 target_link_libraries(pattern_io_test PRIVATE knit_stitch)
 
 knit_test(transport_test transport_test.cpp)
-target_link_libraries(transport_test PRIVATE knit_render)
+target_link_libraries(transport_test PRIVATE knit_scene)
 
 knit_test(analysis_test analysis_test.cpp)
 target_link_libraries(analysis_test PRIVATE knit_analysis opencv_imgcodecs opencv_imgproc)
 
 knit_test(regression_test regression_test.cpp)
-target_link_libraries(regression_test PRIVATE knit_render)
+target_link_libraries(regression_test PRIVATE knit_scene)
 
 knit_test(evaluation_test evaluation_test.cpp)
 target_link_libraries(evaluation_test PRIVATE knit_evaluation opencv_imgproc opencv_imgcodecs)
 
 knit_test(farm_test farm_test.cpp)
-target_link_libraries(farm_test PRIVATE knit_farm knit_render)
+target_link_libraries(farm_test PRIVATE knit_farm knit_scene)
 target_compile_definitions(farm_test PRIVATE TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 
 # knitfarm end to end: the local pool, and a real single-node Slurm cluster (needs root to start
@@ -95,7 +95,7 @@ set(LATENT_MODELS_DIR ${CMAKE_CURRENT_BINARY_DIR}/latent_models)
 add_test(NAME latent_models COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/latent/make_decoders.py ${LATENT_MODELS_DIR})
 set_tests_properties(latent_models PROPERTIES FIXTURES_SETUP latent_models)
 add_executable(latent_test latent_test.cpp)
-target_link_libraries(latent_test PRIVATE knit_neural knit_render GTest::gtest_main)
+target_link_libraries(latent_test PRIVATE knit_neural knit_scene GTest::gtest_main)
 target_compile_definitions(latent_test PRIVATE LATENT_MODELS_DIR="${LATENT_MODELS_DIR}")
 gtest_discover_tests(latent_test WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR} DISCOVERY_TIMEOUT 60
                      PROPERTIES FIXTURES_REQUIRED latent_models)
@@ -126,7 +126,7 @@ set_tests_properties(yarn_models PROPERTIES FIXTURES_SETUP yarn_models TIMEOUT 6
 add_test(NAME yarn_infer_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/yarn/pipeline_test.sh $<TARGET_FILE:knityarn> ${YARN_PIPELINE_DIR})
 set_tests_properties(yarn_infer_cli PROPERTIES FIXTURES_REQUIRED yarn_models)
 add_executable(yarn_inference_test yarn_inference_test.cpp)
-target_link_libraries(yarn_inference_test PRIVATE knit_inference knit_neural knit_render nlohmann_json::nlohmann_json
+target_link_libraries(yarn_inference_test PRIVATE knit_inference knit_neural knit_scene nlohmann_json::nlohmann_json
                       opencv_dnn opencv_imgcodecs opencv_imgproc GTest::gtest_main)
 target_compile_definitions(yarn_inference_test PRIVATE YARN_PIPELINE_DIR="${YARN_PIPELINE_DIR}")
 gtest_discover_tests(yarn_inference_test WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR} DISCOVERY_TIMEOUT 60

@@ -1,4 +1,4 @@
-// The BTF surface (render/btf_surface.h): its light transport against closed forms with an
+// The BTF surface (scene/btf_surface.h): its light transport against closed forms with an
 // analytic BTF (a Lambertian plane, a*cos(theta_i)/pi, under a sun, an environment and a sphere
 // light), its texel layout, its shadow on the ground, the level of detail by pixel footprint,
 // and the committed stockinette model (models/btf) against the volume it was captured from.
@@ -11,10 +11,10 @@
 #include "camera_fixtures.h"
 #include "core/error.h"
 #include "neural/neural_btf.h"
-#include "render/btf_surface.h"
-#include "render/fiber_object.h"
+#include "scene/btf_surface.h"
+#include "scene/fiber_object.h"
 #include "render/integrator.h"
-#include "render/scene.h"
+#include "scene/scene.h"
 #include "stitch/pattern.h"
 
 using namespace knit;
@@ -74,7 +74,7 @@ TEST(BtfSurface, LambertianBtfGivesTheClosedFormUnderASunAnEnvironmentAndASphere
   ro.threads = 2;
   Film var;
   ro.variance = &var;
-  const Film img = renderSurfaces(s, {&surf}, ro);
+  const Film img = renderSurfaces(s.renderSpec(), {&surf}, ro);
   // Irradiance: E cos(theta) from the sun, pi L from the environment's hemisphere, and
   // pi L sin^2(alpha) cos(theta_c) from a sphere of half-angle alpha wholly above the horizon.
   double z2 = 0, zSum = 0;
@@ -111,7 +111,7 @@ TEST(BtfSurface, RendersTheSameForAnyThreadCount) {
   RenderOptions one, two;
   one.threads = 1;
   two.threads = 2;
-  const Film a = renderSurfaces(s, {&surf}, one), b = renderSurfaces(s, {&surf}, two);
+  const Film a = renderSurfaces(s.renderSpec(), {&surf}, one), b = renderSurfaces(s.renderSpec(), {&surf}, two);
   for (size_t i = 0; i < a.pixels.size(); ++i) ASSERT_TRUE((a.pixels[i] == b.pixels[i]).all()) << "pixel " << i;
 }
 
@@ -140,7 +140,7 @@ TEST(BtfSurface, NonFiniteSamplesAreLeftOutOfTheMeanAndCounted) {
   RenderOptions ro;
   ro.threads = 2;
   RenderStats stats;
-  const Film img = renderSurfaces(s, {&surf}, ro, &stats);
+  const Film img = renderSurfaces(s.renderSpec(), {&surf}, ro, &stats);
   const Eigen::Array3d want = kAlbedo.cast<double>() / M_PI * sun.color.cast<double>() * sun.direction.z();
   EXPECT_GT(stats.nonFinite, stats.paths / 40);
   EXPECT_LT(stats.nonFinite, stats.paths / 4);
@@ -173,7 +173,7 @@ TEST(BtfSurface, IsOpaqueToTheSunOnTheGroundAndHidesIt) {
   s.ground.albedo = Rgb(0.5f, 0.5f, 0.5f);
   const BtfSurface surf = lambertian({0, 0}, {40, 32});
   RenderOptions ro;
-  const Film img = renderSurfaces(s, {&surf}, ro);
+  const Film img = renderSurfaces(s.renderSpec(), {&surf}, ro);
   int lit = 0, shadowed = 0, onSurface = 0;
   for (int y = 0; y < img.height; ++y)
     for (int x = 0; x < img.width; ++x) {
@@ -273,11 +273,11 @@ TEST(BtfSurface, StockinetteModelMatchesTheVolumeItWasCapturedFrom) {
   s.object.voxelSizeMm = 0.223;
   const BtfSurface surf = btfSurfaceFor(s, model);
   RenderOptions ro;
-  const Film a = renderSurfaces(s, {&surf}, ro);
+  const Film a = renderSurfaces(s.renderSpec(), {&surf}, ro);
   const FiberVolume vol = buildFiberVolume(s);
   Film var;
   ro.variance = &var;
-  const Film b = renderScene(s, vol, ro);
+  const Film b = renderScene(s.renderSpec(), vol, ro);
   Eigen::Array3d ma = Eigen::Array3d::Zero(), mb = Eigen::Array3d::Zero(), vb = Eigen::Array3d::Zero();
   int n = 0;
   for (int y = 0; y < a.height; ++y)

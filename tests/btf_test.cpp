@@ -1,4 +1,4 @@
-// BTF capture (render/btf.h): the dome's directions, the layout of the tile, values against
+// BTF capture (scene/btf.h): the dome's directions, the layout of the tile, values against
 // closed forms (a Lambertian ground; single scattering in an isotropic slab, Chandrasekhar's
 // solution), the texels' orientation, and an interrupted capture that resumes to the same
 // values.
@@ -11,8 +11,8 @@
 #include <unistd.h>
 
 #include "core/error.h"
-#include "render/btf.h"
-#include "render/fiber_object.h"
+#include "scene/btf.h"
+#include "scene/fiber_object.h"
 
 using namespace knit;
 namespace fs = std::filesystem;
@@ -27,7 +27,7 @@ struct Capture {
   BtfLayout layout;
   Scene scene;
 };
-Capture makeCapture(const std::vector<Eigen::Vector3d>& dirs, int spp, FiberObject::PhaseFunction phase, int maxDepth) {
+Capture makeCapture(const std::vector<Eigen::Vector3d>& dirs, int spp, PhaseKind phase, int maxDepth) {
   Capture s;
   s.spec.directions = dirs;
   s.spec.directionSet = "fibonacci";
@@ -39,7 +39,7 @@ Capture makeCapture(const std::vector<Eigen::Vector3d>& dirs, int spp, FiberObje
   s.layout.zTop = 0.6;
   s.scene.object.phaseFunction = phase;
   s.scene.object.albedo = Rgb::Constant(0.7f);
-  s.scene.object.isotropicExtinction = phase == FiberObject::PhaseFunction::Isotropic;
+  s.scene.object.isotropicExtinction = phase == PhaseKind::Isotropic;
   s.scene.integrator.spp = spp;
   s.scene.integrator.seed = 5;
   s.scene.integrator.maxDepth = maxDepth;
@@ -104,7 +104,7 @@ TEST(BtfValues, ALambertianGroundIsCosineOverPiForEveryPairAndTexel) {
   // Lambertian BRDF a / pi times cos(theta_i), exactly; paths that go on leave to black.
   const auto dirs = ubo2014Directions();
   std::vector<Eigen::Vector3d> some = {dirs[0], dirs[3], dirs[40], dirs[100], dirs[150]};
-  Capture s = makeCapture(some, 2, FiberObject::PhaseFunction::FiberMicroflake, 64);
+  Capture s = makeCapture(some, 2, PhaseKind::FiberMicroflake, 64);
   s.scene.ground.enabled = true;
   s.scene.ground.heightMm = -1;
   s.scene.ground.albedo = Rgb(0.2f, 0.5f, 0.8f);
@@ -113,7 +113,7 @@ TEST(BtfValues, ALambertianGroundIsCosineOverPiForEveryPairAndTexel) {
   RenderOptions ro;
   ro.threads = 2;
   for (int v = 0; v < int(some.size()); ++v) {
-    const std::vector<Rgb> out = renderBtfView(s.scene, empty, btfView(s.spec, s.layout, v), ro);
+    const std::vector<Rgb> out = renderBtfView(s.scene.renderSpec(), empty, btfView(s.spec, s.layout, v), ro);
     ASSERT_EQ(out.size(), some.size() * 24);
     for (int l = 0; l < int(some.size()); ++l)
       for (int t = 0; t < 24; ++t)
@@ -129,14 +129,14 @@ TEST(BtfValues, SingleScatteringInAnIsotropicSlabIsChandrasekharsSolution) {
   // (Chandrasekhar 1960, Sec. 1.5; the BTF's cosine is in mu0). Each pair's tile mean is
   // checked against it within 4.5 standard errors.
   const std::vector<Eigen::Vector3d> dirs = fibonacciDirections(7, 70);
-  Capture s = makeCapture(dirs, 128, FiberObject::PhaseFunction::Isotropic, 1);
+  Capture s = makeCapture(dirs, 128, PhaseKind::Isotropic, 1);
   const double h = 0.05, thickness = 0.5;
   const float rho = 0.01f;
   const FiberVolume slab = FiberVolume::uniformBox(h, Eigen::Vector3f(-15, -15, -float(thickness)), Eigen::Vector3f(16, 16, 0),
                                                    rho, Eigen::Vector3f::UnitX());
   // The voxel centres' span: the slab's optical depth as the medium holds it.
   const double L = std::round(thickness / h + 1) * h;
-  const double sigmaT = fiberExtinctionScale(s.scene.object.yarn, 1.0) * rho * meanProjectedArea(s.scene.object);
+  const double sigmaT = fiberExtinctionScale(s.scene.object.yarn, 1.0) * rho * meanProjectedArea(s.scene.object.material());
   const double tau = sigmaT * L, a = 0.7;
   ASSERT_GT(tau, 0.2);
   ASSERT_LT(tau, 2.0);
@@ -145,7 +145,7 @@ TEST(BtfValues, SingleScatteringInAnIsotropicSlabIsChandrasekharsSolution) {
   int checked = 0;
   for (int v = 0; v < int(dirs.size()); ++v) {
     std::vector<Rgb> var;
-    const std::vector<Rgb> out = renderBtfView(s.scene, slab, btfView(s.spec, s.layout, v), ro, &var);
+    const std::vector<Rgb> out = renderBtfView(s.scene.renderSpec(), slab, btfView(s.spec, s.layout, v), ro, &var);
     const double mu = dirs[v].z();
     for (int l = 0; l < int(dirs.size()); ++l) {
       const double mu0 = dirs[l].z();
@@ -166,12 +166,12 @@ TEST(BtfValues, SingleScatteringInAnIsotropicSlabIsChandrasekharsSolution) {
 TEST(BtfValues, RowZeroIsTheTilesTopAndColumnZeroItsLeft) {
   // A block of medium over the tile's upper right quarter only: seen from above, lit from
   // above, only the texels of the first rows and the last columns return light.
-  Capture s = makeCapture({Eigen::Vector3d::UnitZ()}, 32, FiberObject::PhaseFunction::Isotropic, 4);
+  Capture s = makeCapture({Eigen::Vector3d::UnitZ()}, 32, PhaseKind::Isotropic, 4);
   const FiberVolume block = FiberVolume::uniformBox(0.05, Eigen::Vector3f(0.65f, 0.45f, -0.4f), Eigen::Vector3f(3, 3, 0), 0.2f,
                                                     Eigen::Vector3f::UnitX());
   RenderOptions ro;
   ro.threads = 2;
-  const std::vector<Rgb> out = renderBtfView(s.scene, block, btfView(s.spec, s.layout, 0), ro);
+  const std::vector<Rgb> out = renderBtfView(s.scene.renderSpec(), block, btfView(s.spec, s.layout, 0), ro);
   for (int y = 0; y < 4; ++y)
     for (int x = 0; x < 6; ++x) {
       const bool inside = y < 2 && x >= 3;  // y in [0.4, 0.8] mm is rows 0-1; x in [0.6, 1.2] mm columns 3-5
@@ -197,7 +197,7 @@ TEST(BtfValues, TheTopViewOfAKnitTileIsWhatARenderFromFarAboveSees) {
   RenderOptions ro;
   ro.threads = 2;
   std::vector<Rgb> var;
-  const std::vector<Rgb> btf = renderBtfView(scene, volume, btfView(spec, L, 0), ro, &var);
+  const std::vector<Rgb> btf = renderBtfView(scene.renderSpec(), volume, btfView(spec, L, 0), ro, &var);
 
   Scene top = scene;
   const Eigen::Vector2d c = L.origin + 0.5 * Eigen::Vector2d(L.nx * L.texelX, L.ny * L.texelY);
@@ -211,7 +211,7 @@ TEST(BtfValues, TheTopViewOfAKnitTileIsWhatARenderFromFarAboveSees) {
   top.integrator.seed = 11;
   Film variance;
   ro.variance = &variance;
-  const Film film = renderScene(top, volume, ro);
+  const Film film = renderScene(top.renderSpec(), volume, ro);
   const int n = L.nx * L.ny;
   double a = 0, va = 0, b = 0, vb = 0, ab = 0, aa = 0, bb = 0;
   for (int t = 0; t < n; ++t) {
@@ -231,7 +231,7 @@ TEST(BtfValues, TheTopViewOfAKnitTileIsWhatARenderFromFarAboveSees) {
 
 TEST(BtfCapture, AnInterruptedCaptureResumesToTheSameValues) {
   const std::vector<Eigen::Vector3d> dirs = fibonacciDirections(5, 60);
-  Capture s = makeCapture(dirs, 4, FiberObject::PhaseFunction::FiberMicroflake, 8);
+  Capture s = makeCapture(dirs, 4, PhaseKind::FiberMicroflake, 8);
   s.spec.hash = 42;
   const FiberVolume slab = FiberVolume::uniformBox(0.05, Eigen::Vector3f(-5, -5, -0.3f), Eigen::Vector3f(6, 6, 0), 0.01f,
                                                    Eigen::Vector3f(1, 1, 0).normalized());

@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-#include "render/scene.h"
+#include "scene/scene.h"
 
 namespace knit {
 

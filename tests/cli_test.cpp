@@ -24,9 +24,9 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "render/btf.h"
+#include "scene/btf.h"
 #include "render/image_io.h"
-#include "render/scene.h"
+#include "scene/scene.h"
 #include "stitch/pattern_io.h"
 #include "yarn/yarn_io.h"
 

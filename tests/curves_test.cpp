@@ -10,6 +10,7 @@
 #include "render/fiber_curves.h"
 #include "render/integrator.h"
 #include "render/phase/fiber_microflake.h"
+#include "scene/scene.h"
 #include "yarn/yarn_params.h"
 
 using namespace knit;

@@ -4,8 +4,8 @@
 #include "analysis/periodicity.h"
 #include "render/integrator.h"
 #include "render/fiber_curves.h"
-#include "render/fiber_object.h"
-#include "render/scene.h"
+#include "scene/fiber_object.h"
+#include "scene/scene.h"
 
 using namespace knit;
 
@@ -23,9 +23,9 @@ const Rendered& tiny() {
     FiberVolume v = buildFiberVolume(out.scene, {}, &out.stats);
     RenderOptions o;
     o.threads = 1;
-    out.film1 = renderScene(out.scene, v, o);
+    out.film1 = renderScene(out.scene.renderSpec(), v, o);
     o.threads = 2;
-    out.film2 = renderScene(out.scene, v, o);
+    out.film2 = renderScene(out.scene.renderSpec(), v, o);
     return out;
   }();
   return r;
@@ -93,7 +93,7 @@ TEST(EndToEnd, StraightYarnShowsItsPlyPitchAndThickness) {
   o.threads = 2;
   // 32 spp: at the scene's 8 the measured period spreads by 12% over seeds 1-5, at 32 by 5%.
   o.spp = 32;
-  Film f = renderScene(sc, v, o);
+  Film f = renderScene(sc.renderSpec(), v, o);
   const CameraSpec& c = sc.camera;
   const double pxPerMm = c.height / (2 * c.position.z() * std::tan(c.fovDeg * M_PI / 360));
   GrayImage g;
@@ -166,9 +166,9 @@ TEST(EndToEnd, CurveReferenceAgreesWithTheMedium) {
   EXPECT_EQ(st.fibers, vox.stats.fibers);
   RenderOptions o;
   o.threads = 1;
-  const Film a = renderCurves(sc, curves, o);
+  const Film a = renderCurves(sc.renderSpec(), curves, o);
   o.threads = 2;
-  const Film b = renderCurves(sc, curves, o);
+  const Film b = renderCurves(sc.renderSpec(), curves, o);
   for (size_t i = 0; i < a.pixels.size(); ++i) ASSERT_TRUE((a.pixels[i] == b.pixels[i]).all()) << "pixel " << i;
   const double patchCurves = meanLuminance(a, 16, 16, 48, 48), patchVoxels = meanLuminance(vox.film1, 16, 16, 48, 48);
   EXPECT_NEAR(patchCurves, patchVoxels, 0.1 * patchVoxels);
@@ -185,7 +185,7 @@ TEST(EndToEnd, StripesColourTheirRowsInBothRepresentations) {
   FiberVolume v = buildFiberVolume(sc);
   ASSERT_TRUE(v.hasAlbedo());
   FiberCurves c = buildFiberCurves(sc);
-  for (const Film& f : {renderScene(sc, v, o), renderCurves(sc, c, o)}) {
+  for (const Film& f : {renderScene(sc.renderSpec(), v, o), renderCurves(sc.renderSpec(), c, o)}) {
     auto redOverBlue = [&](int y0, int y1) {
       double r = 0, b = 0;
       for (int y = y0; y < y1; ++y)

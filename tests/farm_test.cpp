@@ -14,7 +14,7 @@
 #include "farm/sweep.h"
 #include "farm/task.h"
 #include "render/image_io.h"
-#include "render/scene.h"
+#include "scene/scene.h"
 
 namespace fs = std::filesystem;
 using json = nlohmann::json;

@@ -10,7 +10,7 @@
 #include <cmath>
 #include <sstream>
 
-#include "render/fiber_object.h"
+#include "scene/fiber_object.h"
 #include "render/image_io.h"
 #include "render/integrator.h"
 
@@ -70,9 +70,9 @@ Film renderTest(const Scene& sc, bool curves) {
   RenderOptions o;
   o.threads = 2;
   o.spp = testSpp(curves);
-  if (curves) return renderCurves(sc, buildFiberCurves(sc), o);
+  if (curves) return renderCurves(sc.renderSpec(), buildFiberCurves(sc), o);
   FiberVolume v = buildFiberVolume(sc);
-  return renderScene(sc, v, o);
+  return renderScene(sc.renderSpec(), v, o);
 }
 
 Verdict compare(const Film& test, const std::string& base, bool curves) {

@@ -10,7 +10,7 @@
 #include "render/phase/fiber_microflake.h"
 #include "render/phase/phase.h"
 #include "render/phase/sggx.h"
-#include "render/scene.h"
+#include "scene/scene.h"
 #include "core/error.h"
 #include "core/json_object.h"
 #include "core/text_file.h"

@@ -14,7 +14,7 @@
 using namespace knit;
 
 namespace {
-Scene slabScene(float albedo, int res, int spp, FiberObject::PhaseFunction phase) {
+Scene slabScene(float albedo, int res, int spp, PhaseKind phase) {
   Scene sc;
   sc.object.phaseFunction = phase;
   sc.camera.position = Eigen::Vector3d(0, 0, 100);
@@ -47,10 +47,10 @@ Stats imageStats(const Film& f) {
 }
 }  // namespace
 
-class Transport : public ::testing::TestWithParam<FiberObject::PhaseFunction> {};
+class Transport : public ::testing::TestWithParam<PhaseKind> {};
 INSTANTIATE_TEST_SUITE_P(PhaseFunctions, Transport,
-                         ::testing::Values(FiberObject::PhaseFunction::FiberMicroflake, FiberObject::PhaseFunction::Sggx,
-                                           FiberObject::PhaseFunction::SggxDiffuse, FiberObject::PhaseFunction::Isotropic));
+                         ::testing::Values(PhaseKind::FiberMicroflake, PhaseKind::Sggx,
+                                           PhaseKind::SggxDiffuse, PhaseKind::Isotropic));
 
 TEST_P(Transport, TransmittanceThroughASlabIsBeerLambert) {
   // Albedo 0: a camera ray reaches the environment only if it is not absorbed, so the image
@@ -64,15 +64,15 @@ TEST_P(Transport, TransmittanceThroughASlabIsBeerLambert) {
     const double L = 21 * h;  // voxel centres at z = -0.5 .. 0.5: 21 voxels
     // The projected area across the view direction z, from the phase function's own model.
     const double c = std::abs(f.z()), g = sc.object.roughness;
-    const bool sggx = GetParam() == FiberObject::PhaseFunction::Sggx || GetParam() == FiberObject::PhaseFunction::SggxDiffuse;
+    const bool sggx = GetParam() == PhaseKind::Sggx || GetParam() == PhaseKind::SggxDiffuse;
     const double sigma = sggx                                                  ? std::sqrt(g * g * c * c + 1 - c * c) / M_PI
-                         : GetParam() == FiberObject::PhaseFunction::Isotropic ? 0.25
+                         : GetParam() == PhaseKind::Isotropic ? 0.25
                                                                                : FiberMicroflake(g).sigma(float(c));
     const double sigmaT = fiberExtinctionScale(sc.object.yarn, 1.0) * rho * sigma;
     const double expected = std::exp(-sigmaT * L);
     RenderOptions o;
     o.threads = 2;
-    Stats st = imageStats(renderScene(sc, v, o));
+    Stats st = imageStats(renderScene(sc.renderSpec(), v, o));
     const double binomial = std::sqrt(expected * (1 - expected) / (32.0 * 32 * 32));
     EXPECT_NEAR(st.mean, expected, 4 * binomial) << "fiber direction " << f.transpose() << ", sigma_t " << sigmaT;
   }
@@ -86,7 +86,7 @@ void expectFurnace(const Scene& sc) {
                                           Eigen::Vector3f(1, 0.3f, 0.2f));
   RenderOptions o;
   o.threads = 2;
-  Stats st = imageStats(renderScene(sc, v, o));
+  Stats st = imageStats(renderScene(sc.renderSpec(), v, o));
   EXPECT_NEAR(st.mean, 1.0, 4 * st.stderr_ + 1e-3) << "stderr " << st.stderr_;
 }
 }  // namespace
@@ -164,7 +164,7 @@ TEST(Ground, IsLambertianUnderAnEnvironmentAndASun) {
   o.threads = 2;
   Film var;
   o.variance = &var;
-  const Film img = renderSurfaces(sc, {}, o);
+  const Film img = renderSurfaces(sc.renderSpec(), {}, o);
   double sum[3] = {0, 0, 0}, sumVar[3] = {0, 0, 0};
   for (size_t i = 0; i < img.pixels.size(); ++i)
     for (int c = 0; c < 3; ++c) sum[c] += img.pixels[i][c], sumVar[c] += var.pixels[i][c];
@@ -176,7 +176,7 @@ TEST(Ground, IsLambertianUnderAnEnvironmentAndASun) {
   sun.direction = Eigen::Vector3d(0.4, -0.3, 0.8).normalized();
   sun.color = Rgb(2.0f, 1.0f, 0.5f);
   sc.lights = {sun};
-  const Film lit = renderSurfaces(sc, {}, o);
+  const Film lit = renderSurfaces(sc.renderSpec(), {}, o);
   for (const Rgb& p : lit.pixels)
     for (int c = 0; c < 3; ++c) ASSERT_NEAR(p[c], a[c] * sun.color[c] * sun.direction.z() / M_PI, 1e-5);
 }
@@ -209,7 +209,7 @@ TEST(SphereLight, DiffuseGroundUnderSpheresIsTheClosedForm) {
     o.threads = 2;
     Film var;
     o.variance = &var;
-    const Film img = renderSurfaces(sc, {}, o);
+    const Film img = renderSurfaces(sc.renderSpec(), {}, o);
     const auto [z2, zMean] = zStats(img, var, [&](int x, int y) {
       const Eigen::Vector3d p = pixelOnPlane(sc, x, y);
       Eigen::Array3d want = Eigen::Array3d::Zero();

@@ -17,7 +17,7 @@
 #include "inference/yarn_inference.h"
 #include "inference/yarn_labels.h"
 #include "neural/onnx_model.h"
-#include "render/scene.h"
+#include "scene/scene.h"
 #include "yarn/sampler.h"
 #include "yarn/yarn_io.h"
 

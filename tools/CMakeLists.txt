@@ -3,7 +3,7 @@ add_library(knit_cli STATIC progress_bar.cpp)
 target_include_directories(knit_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
 add_executable(knitrender knitrender.cpp)
-target_link_libraries(knitrender PRIVATE knit_render knit_neural knit_cli CLI11::CLI11)
+target_link_libraries(knitrender PRIVATE knit_scene knit_neural knit_cli CLI11::CLI11)
 
 add_executable(knityarn knityarn.cpp)
 target_link_libraries(knityarn PRIVATE knit_yarn knit_inference knit_cli CLI11::CLI11)

@@ -3,7 +3,7 @@
 // knitrender --btf SPEC.json [-o BTF.npy|BTF.exr] [--png SHEET.png] [--variance VAR.npy] [--spp N] [--threads N] [--seed S]
 // Renders a knitted patch end to end: pattern -> loops -> fibers -> voxels -> path tracing,
 // writing a float EXR (with spp, seed, time and scene hash) and a tone-mapped PNG beside it.
-// With --btf, captures the BTF of the material a spec names (render/btf.h, docs/btf-format.md):
+// With --btf, captures the BTF of the material a spec names (scene/btf.h, docs/btf-format.md):
 // the array, BTF.npy.json beside it that describes it, and a contact sheet PNG; finished views are
 // kept in BTF.npy.parts/ so that an interrupted capture resumes.
 #include <CLI/CLI.hpp>
@@ -21,13 +21,13 @@
 #include "progress_bar.h"
 #include "core/budget.h"
 #include "neural/neural_btf.h"
-#include "render/btf.h"
-#include "render/btf_surface.h"
+#include "scene/btf.h"
+#include "scene/btf_surface.h"
 #include "render/image_io.h"
 #include "render/integrator.h"
-#include "render/mitsuba_export.h"
-#include "render/fiber_object.h"
-#include "render/scene.h"
+#include "scene/mitsuba_export.h"
+#include "scene/fiber_object.h"
+#include "scene/scene.h"
 
 namespace fs = std::filesystem;
 using namespace knit;
@@ -178,7 +178,7 @@ int main(int argc, char** argv) {
     if (!mitsubaDir.empty())
       if (const std::string why = mitsubaExportRefusal(scene); !why.empty()) throw InputError(scenePath, "--export-mitsuba", why);
     // A patch with a neural BTF is drawn as its surface or as a volume by its level of detail
-    // (render/btf_surface.h).
+    // (scene/btf_surface.h).
     // btf_surface objects are drawn beside it. Each model's decoder runs on one ONNX Runtime
     // thread per render thread.
     std::shared_ptr<const NeuralBtf> btfModel;
@@ -250,9 +250,9 @@ int main(int argc, char** argv) {
     RenderStats rs;
     Film varianceFilm;
     if (!varPath.empty()) ro.variance = &varianceFilm;
-    Film film = surface ? renderSurfaces(scene, surfaces, ro, &rs)
-                : curves  ? renderCurves(scene, *curves, ro, &rs)
-                          : renderScene(scene, *volume, ro, &rs, surfaces);
+    Film film = surface ? renderSurfaces(scene.renderSpec(), surfaces, ro, &rs)
+                : curves  ? renderCurves(scene.renderSpec(), *curves, ro, &rs)
+                          : renderScene(scene.renderSpec(), *volume, ro, &rs, surfaces);
     bar.finish();
 
     char hash[17];

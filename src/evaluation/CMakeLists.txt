@@ -5,5 +5,5 @@ add_library(knit_chart STATIC chart.cpp)
 target_link_libraries(knit_chart PUBLIC knit_core opencv_core PRIVATE opencv_imgproc opencv_imgcodecs)
 
 add_library(knit_evaluation STATIC scan_case.cpp scan_metrics.cpp)
-target_link_libraries(knit_evaluation PUBLIC knit_render knit_analysis knit_chart opencv_core
+target_link_libraries(knit_evaluation PUBLIC knit_scene knit_analysis knit_chart opencv_core
                       PRIVATE opencv_imgproc opencv_imgcodecs nlohmann_json::nlohmann_json)

@@ -16,9 +16,9 @@
 #include "core/json_object.h"
 #include "core/random.h"
 #include "core/text_file.h"
-#include "render/fiber_object.h"
+#include "scene/fiber_object.h"
 #include "render/image_io.h"
-#include "render/mitsuba_export.h"
+#include "scene/mitsuba_export.h"
 #include "yarn/sampler.h"
 #include "yarn/yarn_io.h"
 
@@ -352,12 +352,12 @@ Film renderCase(const ScanCase& c, const ProgressFn& progress) {
   FiberVolume volume = buildFiberVolume(scene, progress);
   RenderOptions ro;
   ro.progress = progress;
-  return renderScene(scene, volume, ro);
+  return renderScene(scene.renderSpec(), volume, ro);
 }
 
 void exportCaseToMitsuba(const ScanCase& c, const std::filesystem::path& dir, const ProgressFn& progress) {
   Scene scene = c.scene;
-  scene.object.phaseFunction = FiberObject::PhaseFunction::Sggx;
+  scene.object.phaseFunction = PhaseKind::Sggx;
   scene.object.isotropicExtinction = false;
   fitMemoryBudget(scene, false, false);
   const FiberVolume volume = buildFiberVolume(scene, progress);

@@ -13,7 +13,7 @@
 #include "core/progress.h"
 #include "evaluation/scan_metrics.h"
 #include "render/integrator.h"
-#include "render/scene.h"
+#include "scene/scene.h"
 
 namespace knit {
 

@@ -9,4 +9,4 @@ target_link_libraries(knit_farm_run PUBLIC knit_core nlohmann_json::nlohmann_jso
 add_library(knit_farm STATIC sweep.cpp local_pool.cpp slurm.cpp collect.cpp)
 target_link_libraries(knit_farm
   PUBLIC knit_farm_run
-  PRIVATE knit_render knit_stitch OpenImageIO::OpenImageIO)
+  PRIVATE knit_scene knit_stitch OpenImageIO::OpenImageIO)

@@ -10,7 +10,7 @@
 #include "core/error.h"
 #include "core/json_object.h"
 #include "core/text_file.h"
-#include "render/scene.h"
+#include "scene/scene.h"
 #include "stitch/pattern.h"
 
 namespace knit::farm {

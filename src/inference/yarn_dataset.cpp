@@ -10,7 +10,7 @@
 #include "core/random.h"
 #include "farm/manifest.h"
 #include "inference/yarn_labels.h"
-#include "render/scene.h"
+#include "scene/scene.h"
 #include "yarn/sampler.h"
 #include "yarn/yarn_io.h"
 

@@ -16,10 +16,10 @@
 #include "inference/yarn_dataset.h"
 #include "inference/yarn_labels.h"
 #include "neural/onnx_model.h"
-#include "render/fiber_object.h"
+#include "scene/fiber_object.h"
 #include "render/image_io.h"
 #include "render/integrator.h"
-#include "render/scene.h"
+#include "scene/scene.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -178,7 +178,7 @@ void writeSideBySide(const fs::path& png, const YarnInference& inf, const YarnNe
   RenderOptions ro;
   ro.threads = threads;
   ro.progress = progress;
-  const Film film = renderScene(scene, volume, ro);
+  const Film film = renderScene(scene.renderSpec(), volume, ro);
   AtomicFile out(png);
   std::vector<unsigned char> renderRgb = displayPixels(film, scene.film.exposureEv);
   cv::Mat render;

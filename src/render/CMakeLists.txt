@@ -1,6 +1,8 @@
-# Scene description, the patch pipeline, phase functions, the integrator, image output.
-add_library(knit_render STATIC scene.cpp fiber_object.cpp phase/fiber_microflake.cpp phase/sggx.cpp integrator.cpp image_io.cpp mitsuba_export.cpp
-            fiber_curves.cpp fiber_bsdf.cpp btf.cpp btf_surface.cpp)
+# The renderer: camera, lights, the phase-function family, the fiber medium, the integrator,
+# the explicit-curve reference and image output. It knows no scene files, yarns or stitches
+# (src/scene assembles those into its inputs).
+add_library(knit_render STATIC phase/fiber_microflake.cpp phase/sggx.cpp integrator.cpp image_io.cpp fiber_curves.cpp
+            fiber_bsdf.cpp)
 target_link_libraries(knit_render
-  PUBLIC knit_volume knit_stitch knit_yarn knit_core Eigen3::Eigen Threads::Threads
-  PRIVATE knit_neural nlohmann_json::nlohmann_json OpenImageIO::OpenImageIO embree)
+  PUBLIC knit_volume knit_core Eigen3::Eigen Threads::Threads
+  PRIVATE OpenImageIO::OpenImageIO embree)

@@ -1,9 +1,9 @@
-// The pinhole camera of a scene (render/scene.h's CameraSpec): primary rays through pixel
+// The pinhole camera of a scene (render/render_spec.h's CameraSpec): primary rays through pixel
 // positions. Internal to the renderer.
 #pragma once
 
 #include "render/ray.h"
-#include "render/scene.h"
+#include "render/render_spec.h"
 
 namespace knit::transport {
 

@@ -31,7 +31,7 @@ float powerHeuristic(float a, float b) { return a * a / (a * a + b * b); }
 
 /// Everything a path needs, shared read-only by all threads.
 struct Context {
-  const Scene& scene;
+  const RenderSpec& spec;
   Camera camera;
   Medium medium;
   std::vector<SphereLight> spheres;
@@ -128,8 +128,8 @@ Rgb nextEvent(const Context& C, FiberVolume::Sampler* vol, const Vertex& v, Rng&
     if (C.curves) return C.curves->occluded(r.o, r.d, 0.f, dist) ? 0.f : 1.f;
     return vol ? C.medium.transmittance(*vol, r, dist, rng) : 1.f;
   };
-  for (size_t i = 0; i < C.scene.lights.size(); ++i) {
-    const LightSpec& l = C.scene.lights[i];
+  for (size_t i = 0; i < C.spec.lights.size(); ++i) {
+    const LightSpec& l = C.spec.lights[i];
     if (l.type == LightSpec::Type::Sun) {
       Vec3 wl = l.direction.cast<float>();
       float pdf, f = v.f(C, wl, pdf, rng);
@@ -155,7 +155,7 @@ Rgb nextEvent(const Context& C, FiberVolume::Sampler* vol, const Vertex& v, Rng&
 
 /// A path that meets the BTF surface from above at x ends there: the light each light sends
 /// to x (suns and spheres sampled toward them, the environment uniformly over the upper
-/// hemisphere) times the BTF value, queued in `batch` for `sample` (render/btf_surface.h).
+/// hemisphere) times the BTF value, queued in `batch` for `sample` (scene/btf_surface.h).
 void queueSurface(const Context& C, const BtfSurface& surface, const Vec3& x, const Vec3& wo, const Rgb& beta, Rng& rng,
                   SurfaceBatch& batch, uint32_t sample) {
   const int texel = surface.texelAt(x.x(), x.y());
@@ -166,7 +166,7 @@ void queueSurface(const Context& C, const BtfSurface& surface, const Vec3& x, co
     q.weights.push_back(w);
     q.samples.push_back(sample);
   };
-  for (const LightSpec& l : C.scene.lights) {
+  for (const LightSpec& l : C.spec.lights) {
     if (l.type == LightSpec::Type::Sun) {
       queue(l.direction.cast<float>(), beta * l.color);
     } else if (l.type == LightSpec::Type::Environment) {
@@ -234,7 +234,7 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler* vol, Ray ray, Rng& rng, ui
       v.n = ray.d.z() < 0 ? Vec3::UnitZ() : Vec3(-Vec3::UnitZ());
       beta *= C.groundAlbedo;
     } else {
-      for (const LightSpec& l : C.scene.lights)
+      for (const LightSpec& l : C.spec.lights)
         if (l.type == LightSpec::Type::Environment)
           L += beta * (fromCamera || !prevEnvironment ? 1.f : powerHeuristic(prevPdf, kInv4Pi)) * l.color;
       break;
@@ -279,11 +279,7 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler* vol, Ray ray, Rng& rng, ui
 
 }  // namespace
 
-float meanProjectedArea(const FiberObject& obj) { return PhaseFunction(obj.phaseFunction, obj.roughness).mean(); }
-
-float fiberExtinctionScale(const YarnParams& yarn, double densityScale) {
-  return float(densityScale * 2.0 / std::sqrt(yarn.fiberRadiusX * yarn.fiberRadiusY));
-}
+float meanProjectedArea(const FiberMaterial& m) { return PhaseFunction(m.phase, m.roughness).mean(); }
 
 namespace {
 
@@ -308,26 +304,26 @@ void runWorkers(const RenderOptions& opt, const std::function<void()>& worker, c
   if (stop) throw Cancelled{};
 }
 
-Context makeContext(const Scene& scene, const MajorantGrid& grid) {
-  Context C{scene,
-            Camera(scene.camera),
-            Medium(grid, fiberExtinctionScale(scene.object.yarn, scene.object.densityScale), scene.object),
+Context makeContext(const RenderSpec& spec, const MajorantGrid& grid) {
+  Context C{spec,
+            Camera(spec.camera),
+            Medium(grid, spec.fibers),
             {},
-            scene.ground.enabled,
-            float(scene.ground.heightMm),
-            scene.ground.albedo,
-            scene.integrator.maxDepth,
-            scene.integrator.rrDepth};
-  for (const LightSpec& l : scene.lights)
+            spec.ground.enabled,
+            float(spec.ground.heightMm),
+            spec.ground.albedo,
+            spec.integrator.maxDepth,
+            spec.integrator.rrDepth};
+  for (const LightSpec& l : spec.lights)
     if (l.type == LightSpec::Type::Sphere) C.spheres.push_back({l.position.cast<float>(), float(l.radius), l.color});
   return C;
 }
 
-Film renderWith(const Scene& scene, const Context& C, const FiberVolume* volume, const RenderOptions& opt, RenderStats* stats) {
+Film renderWith(const RenderSpec& spec, const Context& C, const FiberVolume* volume, const RenderOptions& opt, RenderStats* stats) {
   auto start = std::chrono::steady_clock::now();
 
-  const int W = scene.camera.width, H = scene.camera.height;
-  const int spp = opt.spp > 0 ? opt.spp : scene.integrator.spp;
+  const int W = spec.camera.width, H = spec.camera.height;
+  const int spp = opt.spp > 0 ? opt.spp : spec.integrator.spp;
   Film film;
   film.width = W;
   film.height = H;
@@ -397,7 +393,7 @@ Film renderWith(const Scene& scene, const Context& C, const FiberVolume* volume,
           batch.clear(C.surfaces.size());
           for (size_t i = 0; i < n; ++i) {
             const auto [x, y] = pixels[g0 + i];
-            Rng rng(scene.integrator.seed, uint64_t(y) * W + x);
+            Rng rng(spec.integrator.seed, uint64_t(y) * W + x);
             for (int s = 0; s < spp; ++s) {
               Ray r = C.camera.generate(x + rng.uniformF(), y + rng.uniformF());
               samples[i * spp + s] = tracePath(C, vol ? &*vol : nullptr, r, rng, localEvents, nullptr, &batch, uint32_t(i * spp + s));
@@ -421,7 +417,7 @@ Film renderWith(const Scene& scene, const Context& C, const FiberVolume* volume,
       }
       for (int y = y0; y < std::min(y0 + kTile, H); ++y)
         for (int x = x0; x < std::min(x0 + kTile, W); ++x) {
-          Rng rng(scene.integrator.seed, uint64_t(y) * W + x);
+          Rng rng(spec.integrator.seed, uint64_t(y) * W + x);
           PixelSum p;
           for (int s = 0; s < spp; ++s) {
             if ((s & 63) == 63 && stop) break;  // cancelled: the image is discarded
@@ -454,15 +450,15 @@ Film renderWith(const Scene& scene, const Context& C, const FiberVolume* volume,
 
 }  // namespace
 
-Film renderScene(const Scene& scene, const FiberVolume& volume, const RenderOptions& opt, RenderStats* stats,
+Film renderScene(const RenderSpec& spec, const FiberVolume& volume, const RenderOptions& opt, RenderStats* stats,
                  const std::vector<const BtfSurface*>& surfaces) {
   const MajorantGrid grid = volume.majorants(opt.blockVoxels);
-  Context C = makeContext(scene, grid);
+  Context C = makeContext(spec, grid);
   for (const BtfSurface* s : surfaces) {
     if (!s || !s->evaluate) throw std::invalid_argument("renderScene: a surface has no BTF");
     C.surfaces.push_back(s);
   }
-  return renderWith(scene, C, &volume, opt, stats);
+  return renderWith(spec, C, &volume, opt, stats);
 }
 
 int BtfSurface::texelAt(double x, double y) const {
@@ -473,36 +469,36 @@ int BtfSurface::texelAt(double x, double y) const {
   return (ny - 1 - rowUp) * nx + col;
 }
 
-Film renderSurfaces(const Scene& scene, const std::vector<const BtfSurface*>& surfaces, const RenderOptions& opt,
+Film renderSurfaces(const RenderSpec& spec, const std::vector<const BtfSurface*>& surfaces, const RenderOptions& opt,
                     RenderStats* stats) {
   MajorantGrid none;
   none.origin.setZero();
-  Context C = makeContext(scene, none);
+  Context C = makeContext(spec, none);
   for (const BtfSurface* s : surfaces) {
     if (!s || !s->evaluate) throw std::invalid_argument("renderSurfaces: a surface has no BTF");
     C.surfaces.push_back(s);
   }
-  return renderWith(scene, C, nullptr, opt, stats);
+  return renderWith(spec, C, nullptr, opt, stats);
 }
 
-Film renderCurves(const Scene& scene, const FiberCurves& curves, const RenderOptions& opt, RenderStats* stats) {
+Film renderCurves(const RenderSpec& spec, const FiberCurves& curves, const RenderOptions& opt, RenderStats* stats) {
   MajorantGrid none;
   none.origin.setZero();
-  Context C = makeContext(scene, none);
+  Context C = makeContext(spec, none);
   C.curves = &curves;
-  C.fiberBrdf = RoughSpecular(float(scene.object.roughness));
-  return renderWith(scene, C, nullptr, opt, stats);
+  C.fiberBrdf = RoughSpecular(float(spec.fibers.roughness));
+  return renderWith(spec, C, nullptr, opt, stats);
 }
 
-std::vector<Rgb> renderBtfView(const Scene& scene, const FiberVolume& volume, const BtfView& view, const RenderOptions& opt,
+std::vector<Rgb> renderBtfView(const RenderSpec& spec, const FiberVolume& volume, const BtfView& view, const RenderOptions& opt,
                                std::vector<Rgb>* variance, RenderStats* stats) {
   auto start = std::chrono::steady_clock::now();
-  for (const LightSpec& l : scene.lights)
+  for (const LightSpec& l : spec.lights)
     if (l.type != LightSpec::Type::Sun) throw std::invalid_argument("renderBtfView: every light must be a sun");
   const MajorantGrid grid = volume.majorants(opt.blockVoxels);
-  const Context C = makeContext(scene, grid);
-  const int nl = int(scene.lights.size()), nx = view.nx, ny = view.ny;
-  const int spp = opt.spp > 0 ? opt.spp : scene.integrator.spp;
+  const Context C = makeContext(spec, grid);
+  const int nl = int(spec.lights.size()), nx = view.nx, ny = view.ny;
+  const int spp = opt.spp > 0 ? opt.spp : spec.integrator.spp;
   const size_t plane = size_t(nx) * ny;
   std::vector<Rgb> out(plane * nl, Rgb::Zero());
   if (variance) variance->assign(plane * nl, Rgb::Zero());
@@ -523,7 +519,7 @@ std::vector<Rgb> renderBtfView(const Scene& scene, const FiberVolume& volume, co
     for (int y; !stop && (y = nextRow++) < ny;) {
       for (int x = 0; x < nx; ++x) {
         const size_t texel = size_t(y) * nx + x;
-        Rng rng(scene.integrator.seed, view.stream + texel);
+        Rng rng(spec.integrator.seed, view.stream + texel);
         std::fill(sum.begin(), sum.end(), Eigen::Array3d::Zero());
         std::fill(sum2.begin(), sum2.end(), Eigen::Array3d::Zero());
         int valid = 0;

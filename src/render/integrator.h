@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "core/progress.h"
-#include "render/scene.h"
+#include "render/render_spec.h"
 #include "volume/fiber_volume.h"
 
 namespace knit {
@@ -41,19 +41,13 @@ struct RenderStats {
   double realCollisionShare = 0;
 };
 
-/// Extinction per unit volume fraction and unit projected area (1/mm) of fibers of the
-/// given cross-section: a fiber of radius r at volume fraction rho blocks 2 rho / (pi r) per
-/// mm across its axis, which the microflake's projected area sigma = 1/pi reproduces with
-/// this factor 2 / r (r = sqrt(t_x t_y)).
-float fiberExtinctionScale(const YarnParams& yarn, double densityScale);
-
-/// The fibers' projected area averaged over all directions, under the object's phase
+/// The fibers' projected area averaged over all directions, under the material's phase
 /// function (what `extinction: isotropic` multiplies k rho by).
-float meanProjectedArea(const FiberObject& object);
+float meanProjectedArea(const FiberMaterial& material);
 
 class FiberCurves;
 
-/// One view of a BTF capture (render/btf.h): parallel rays along -direction through the
+/// One view of a BTF capture (scene/btf.h): parallel rays along -direction through the
 /// texels of a rectangle of the reference plane z = 0, each path lit by every sun of the
 /// scene at once.
 struct BtfView {
@@ -70,7 +64,7 @@ struct BtfView {
 /// value L_o / E. Every path scatters once for all lights: its next-event estimate is kept
 /// per sun. Samples with a non-finite value for any light are left out of the mean (and
 /// counted in stats->nonFinite). `variance`, if set, receives the variance of each mean.
-std::vector<Rgb> renderBtfView(const Scene& scene, const FiberVolume& volume, const BtfView& view, const RenderOptions& options,
+std::vector<Rgb> renderBtfView(const RenderSpec& spec, const FiberVolume& volume, const BtfView& view, const RenderOptions& options,
                                std::vector<Rgb>* variance = nullptr, RenderStats* stats = nullptr);
 
 /// A query of a BTF surface: the texel hit (row-major from the tile's top row) and the unit
@@ -80,7 +74,7 @@ struct BtfQuery {
   Eigen::Vector3f light, view;
 };
 
-/// A knit patch drawn as a surface instead of a volume (render/btf_surface.h): the rectangle
+/// A knit patch drawn as a surface instead of a volume (scene/btf_surface.h): the rectangle
 /// [lo, hi] of the reference plane z = 0, facing +z, covered by the tiles of a BTF whose texel
 /// (0, 0) lies at the top left of the tile with lower left corner `tileOrigin`. `evaluate`
 /// gives the BTF value L_o / E (cosine included, docs/btf-format.md) of each query, many at
@@ -98,25 +92,25 @@ struct BtfSurface {
   int texelAt(double x, double y) const;
 };
 
-/// Renders the scene with BTF surfaces (and the scene's ground and lights) and no medium: its
-/// knit patch drawn as its surface, or the scene's btf_surface objects. The surfaces' queries
-/// are decoded in batches of a pixel tile's samples.
-Film renderSurfaces(const Scene& scene, const std::vector<const BtfSurface*>& surfaces, const RenderOptions& options,
+/// Renders BTF surfaces (with the spec's ground and lights) and no medium: a knit patch drawn
+/// as its surface, or a scene's btf_surface objects. The surfaces' queries are decoded in
+/// batches of a pixel tile's samples.
+Film renderSurfaces(const RenderSpec& spec, const std::vector<const BtfSurface*>& surfaces, const RenderOptions& options,
                     RenderStats* stats = nullptr);
 
-/// Renders the scene's medium, with the BTF surfaces beside it. The image depends only on the
-/// scene, the seed and spp, never on the thread count. A sample with a non-finite value is left
+/// Renders the fiber medium of the voxel grids, with the BTF surfaces beside it. The image
+/// depends only on the spec, the grids, the seed and spp, never on the thread count. A sample with a non-finite value is left
 /// out of its pixel's mean, which is taken over the finite samples alone, and counted in
 /// stats->nonFinite (as in renderSurfaces and renderCurves). Throws knit::Cancelled if the
 /// progress callback returns false.
-Film renderScene(const Scene& scene, const FiberVolume& volume, const RenderOptions& options,
+Film renderScene(const RenderSpec& spec, const FiberVolume& volume, const RenderOptions& options,
                  RenderStats* stats = nullptr, const std::vector<const BtfSurface*>& surfaces = {});
 
-/// Renders the scene with its fibers as explicit curves (fiber_curves.h) instead of the voxel
-/// medium: the reference representation. Fiber hits scatter by the rough specular reflector
-/// of fiber_bsdf.h with the object's roughness as the flakes' gamma and its albedo; shadow
+/// Renders the fibers as explicit curves (fiber_curves.h) instead of the voxel medium: the
+/// reference representation. Fiber hits scatter by the rough specular reflector of
+/// fiber_bsdf.h with the material's roughness as the flakes' gamma and its albedo; shadow
 /// rays are blocked by any fiber. Lights, ground, camera and sampling are the medium's.
-Film renderCurves(const Scene& scene, const FiberCurves& curves, const RenderOptions& options,
+Film renderCurves(const RenderSpec& spec, const FiberCurves& curves, const RenderOptions& options,
                   RenderStats* stats = nullptr);
 
 }  // namespace knit

@@ -11,7 +11,7 @@
 #include "core/random.h"
 #include "render/phase/phase.h"
 #include "render/ray.h"
-#include "render/scene.h"
+#include "render/render_spec.h"
 #include "volume/fiber_volume.h"
 
 namespace knit::transport {
@@ -31,8 +31,8 @@ struct Medium {
   float majScale;  // k * sigma_max: majorant per unit of the grid's max density
   Vec3 lo, hi;
 
-  Medium(const MajorantGrid& g, float kScale, const FiberObject& obj)
-      : grid(g), k(kScale), phase(obj.phaseFunction, obj.roughness), albedo(obj.albedo), isotropic(obj.isotropicExtinction) {
+  Medium(const MajorantGrid& g, const FiberMaterial& m)
+      : grid(g), k(m.extinctionScale), phase(m.phase, m.roughness), albedo(m.albedo), isotropic(m.isotropicExtinction) {
     majScale = k * (isotropic ? phase.mean() : phase.sigmaMax());
     lo = g.origin;
     hi = g.origin + g.cellSize * g.dims.cast<float>();

@@ -7,7 +7,7 @@
 
 #include "render/frame.h"
 #include "render/ray.h"
-#include "render/scene.h"
+#include "render/render_spec.h"
 
 namespace knit::transport {
 

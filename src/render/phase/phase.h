@@ -19,7 +19,7 @@
 #include "render/phase/sggx.h"
 #include "render/phase/sggx_diffuse.h"
 #include "render/ray.h"
-#include "render/scene.h"
+#include "render/render_spec.h"
 
 namespace knit::transport {
 
@@ -39,7 +39,7 @@ inline float samplePhase(const PointPhase& p, const Vec3& wi, Rng& rng, Vec3& wo
 /// Whether the phase function has a pdf, so that MIS can weigh it against light sampling.
 inline bool hasPdf(const PointPhase& p) { return !std::holds_alternative<SggxDiffusePhase>(p); }
 
-/// The fibers' phase function, one of the scene's kinds (FiberObject::PhaseFunction), with
+/// The fibers' phase function, one of the kinds of PhaseKind (render/render_spec.h), with
 /// roughness g. For the SGGX kinds, S = g^2 f f^T + I - f f^T at a voxel of one fiber
 /// direction f (Heitz et al. 2015, Sec. 4.2), and S = I - (1 - g^2) T from the voxel's
 /// direction tensor T where fibers of several directions meet; their projected area
@@ -47,7 +47,7 @@ inline bool hasPdf(const PointPhase& p) { return !std::holds_alternative<SggxDif
 /// thin fiber the cross-section of a cylinder).
 class PhaseFunction {
  public:
-  using Kind = FiberObject::PhaseFunction;
+  using Kind = PhaseKind;
 
   PhaseFunction(Kind kind, double roughness) : kind_(kind), g_(float(roughness)), flakes_(roughness) {
     // Mean over the sphere of sigma(|w . f|) = integral over u = |cos| in [0, 1].

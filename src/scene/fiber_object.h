@@ -8,7 +8,7 @@
 
 #include "core/progress.h"
 #include "render/fiber_curves.h"
-#include "render/scene.h"
+#include "scene/scene.h"
 #include "stitch/relax.h"
 #include "volume/fiber_volume.h"
 

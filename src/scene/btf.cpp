@@ -1,4 +1,4 @@
-#include "render/btf.h"
+#include "scene/btf.h"
 
 #include <algorithm>
 #include <chrono>
@@ -284,7 +284,7 @@ Btf captureBtf(const BtfSpec& spec, const BtfLayout& L, const Scene& scene, cons
       };
     RenderStats rs;
     std::vector<Rgb> variance;
-    const std::vector<Rgb> values = renderBtfView(scene, volume, btfView(spec, L, v), ro, &variance, &rs);
+    const std::vector<Rgb> values = renderBtfView(scene.renderSpec(), volume, btfView(spec, L, v), ro, &variance, &rs);
     const size_t plane = size_t(btf.nx) * btf.ny;
     for (int l = 0; l < btf.lights; ++l)
       for (size_t t = 0; t < plane; ++t)

@@ -21,7 +21,7 @@
 
 #include "core/progress.h"
 #include "render/integrator.h"
-#include "render/scene.h"
+#include "scene/scene.h"
 #include "volume/fiber_volume.h"
 
 namespace knit {

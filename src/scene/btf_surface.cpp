@@ -1,4 +1,4 @@
-#include "render/btf_surface.h"
+#include "scene/btf_surface.h"
 
 #include <algorithm>
 #include <cmath>

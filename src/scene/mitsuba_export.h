@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "render/scene.h"
+#include "scene/scene.h"
 #include "volume/fiber_volume.h"
 
 namespace knit {

@@ -1,4 +1,4 @@
-#include "render/mitsuba_export.h"
+#include "scene/mitsuba_export.h"
 
 #include <cmath>
 #include <fstream>
@@ -40,11 +40,11 @@ std::string mitsubaExportRefusal(const Scene& sc) {
   const FiberObject& obj = sc.object;
   if (obj.kind == FiberObject::Kind::KnitPatch && !obj.stripes.empty())
     return "the export writes one albedo for the whole medium; this scene's stripes give it an albedo grid";
-  if (obj.phaseFunction == FiberObject::PhaseFunction::SggxDiffuse)
+  if (obj.phaseFunction == PhaseKind::SggxDiffuse)
     return "Mitsuba 3's sggx phase function has no diffuse flakes: export with phase_function sggx or isotropic";
-  if (obj.phaseFunction == FiberObject::PhaseFunction::FiberMicroflake)
+  if (obj.phaseFunction == PhaseKind::FiberMicroflake)
     return "Mitsuba 3 has no fiber microflake phase function: export with phase_function sggx or isotropic";
-  if (obj.phaseFunction == FiberObject::PhaseFunction::Sggx && obj.isotropicExtinction)
+  if (obj.phaseFunction == PhaseKind::Sggx && obj.isotropicExtinction)
     return "Mitsuba 3 scales an SGGX medium's extinction by the projected area: export sggx with extinction fiber";
   return "";
 }
@@ -60,12 +60,12 @@ void exportMitsuba(const Scene& sc, const FiberVolume& volume, const std::filesy
   const int nx = int(std::lround((hi.x() - lo.x()) / h)), ny = int(std::lround((hi.y() - lo.y()) / h)),
             nz = int(std::lround((hi.z() - lo.z()) / h));
   const FiberObject& obj = sc.object;
-  const bool sggx = obj.phaseFunction == FiberObject::PhaseFunction::Sggx;
+  const bool sggx = obj.phaseFunction == PhaseKind::Sggx;
   const float k = fiberExtinctionScale(obj.yarn, obj.densityScale);
   // Mitsuba multiplies sigma_t by the SGGX projected area sqrt(w^T S w) itself, so for SGGX
   // the grid holds k rho / pi (knitrender's k rho sqrt(w^T S w) / pi); for isotropic
   // scattering, k rho / 4.
-  const float perDensity = sggx ? float(1 / M_PI) : meanProjectedArea(obj);
+  const float perDensity = sggx ? float(1 / M_PI) : meanProjectedArea(obj.material());
   const float g = float(sc.object.roughness);
   std::vector<float> sigma(size_t(nx) * ny * nz, 0.f), S(size_t(nx) * ny * nz * 6, 0.f);
   FiberVolume::Sampler s(volume);
@@ -103,7 +103,7 @@ void exportMitsuba(const Scene& sc, const FiberVolume& volume, const std::filesy
   j["ground"] = {{"enabled", sc.ground.enabled}, {"height_mm", sc.ground.heightMm}, {"albedo", rgb(sc.ground.albedo)}};
   j["medium"] = {{"bbox_min", vec(lo.cast<double>())}, {"bbox_max", vec(hi.cast<double>())}, {"albedo", rgb(sc.object.albedo)},
                  {"resolution", {nx, ny, nz}}, {"voxel_size_mm", h}};
-  j["phase"] = sc.object.phaseFunction == FiberObject::PhaseFunction::Isotropic ? "isotropic" : "sggx";
+  j["phase"] = sc.object.phaseFunction == PhaseKind::Isotropic ? "isotropic" : "sggx";
   j["integrator"] = {{"spp", sc.integrator.spp}, {"max_depth", sc.integrator.maxDepth}, {"rr_depth", sc.integrator.rrDepth}};
   writeFileAtomically(dir / "scene.json", j.dump(2) + "\n");
 }

@@ -15,7 +15,7 @@
 #include <string>
 
 #include "render/integrator.h"
-#include "render/scene.h"
+#include "scene/scene.h"
 
 namespace knit {
 

@@ -1,4 +1,4 @@
-#include "render/fiber_object.h"
+#include "scene/fiber_object.h"
 
 #include <algorithm>
 #include <chrono>
@@ -213,8 +213,8 @@ void layFibers(const Scene& sc, const ProgressFn& progress, BuildStats& st, Targ
 FiberVolume buildFiberVolume(const Scene& sc, const ProgressFn& progress, BuildStats* stats) {
   BuildStats st;
   st.voxelSizeMm = objectVoxelSize(sc);
-  FiberVolume volume(st.voxelSizeMm, sc.object.phaseFunction == FiberObject::PhaseFunction::Sggx ||
-                                         sc.object.phaseFunction == FiberObject::PhaseFunction::SggxDiffuse);
+  FiberVolume volume(st.voxelSizeMm, sc.object.phaseFunction == PhaseKind::Sggx ||
+                                         sc.object.phaseFunction == PhaseKind::SggxDiffuse);
   layFibers(sc, progress, st, volume, [](FiberVolume& v) { v.finalize(); });
   if (stats) *stats = st;
   return volume;
@@ -285,7 +285,7 @@ BuildEstimate estimateBuild(const Scene& sc, double voxelSizeMm) {
   e.batchBytes = 2 * 12.0 * vertices * perMm * e.longestBatchMm + 64.0 * double(fibers.size());
   e.curvesBytes = e.fiberVertices * kCurveBytesPerVertex;
   if (voxelSizeMm > 0) {
-    const bool tensors = obj.phaseFunction == FiberObject::PhaseFunction::Sggx || obj.phaseFunction == FiberObject::PhaseFunction::SggxDiffuse;
+    const bool tensors = obj.phaseFunction == PhaseKind::Sggx || obj.phaseFunction == PhaseKind::SggxDiffuse;
     const double blocksPerMm = double(FiberVolume::touchedBlocks(fibers, voxelSizeMm)) * perMm;
     e.blocks = blocksPerMm * e.yarnLengthMm;
     // The accumulators open at once (layFibers): a row's own, and those of the earlier rows

@@ -1,4 +1,4 @@
-#include "render/scene.h"
+#include "scene/scene.h"
 
 #include <cmath>
 #include <fstream>
@@ -77,10 +77,10 @@ void readFiberCommon(Obj& o, Scene& sc) {
   p.albedo = o.rgb("albedo", p.albedo, 1.0);
   p.roughness = o.num("roughness", p.roughness, 0.02, 1.0);
   const std::string phase = o.str("phase_function", "fiber_microflake", {"fiber_microflake", "sggx", "sggx_diffuse", "isotropic"});
-  p.phaseFunction = phase == "sggx"           ? FiberObject::PhaseFunction::Sggx
-                    : phase == "sggx_diffuse" ? FiberObject::PhaseFunction::SggxDiffuse
-                    : phase == "isotropic"    ? FiberObject::PhaseFunction::Isotropic
-                                              : FiberObject::PhaseFunction::FiberMicroflake;
+  p.phaseFunction = phase == "sggx"           ? PhaseKind::Sggx
+                    : phase == "sggx_diffuse" ? PhaseKind::SggxDiffuse
+                    : phase == "isotropic"    ? PhaseKind::Isotropic
+                                              : PhaseKind::FiberMicroflake;
   p.densityScale = o.num("density_scale", p.densityScale, 0, 1000, true);
   p.isotropicExtinction = o.str("extinction", "fiber", {"fiber", "isotropic"}) == "isotropic";
   if (o.has("voxel_size_mm")) {
@@ -236,6 +236,31 @@ Rgb FiberObject::rowAlbedo(int row) const {
 Eigen::Vector3d FiberObject::centre() const {
   if (kind == Kind::StraightYarn) return Eigen::Vector3d::Zero();
   return Eigen::Vector3d(0.5 * cols * stitchWidthMm, 0.5 * rows * stitchHeightMm, 0);
+}
+
+float fiberExtinctionScale(const YarnParams& yarn, double densityScale) {
+  return float(densityScale * 2.0 / std::sqrt(yarn.fiberRadiusX * yarn.fiberRadiusY));
+}
+
+FiberMaterial FiberObject::material() const {
+  FiberMaterial m;
+  m.albedo = albedo;
+  m.roughness = roughness;
+  m.phase = phaseFunction;
+  m.isotropicExtinction = isotropicExtinction;
+  m.extinctionScale = fiberExtinctionScale(yarn, densityScale);
+  return m;
+}
+
+RenderSpec Scene::renderSpec() const {
+  RenderSpec r;
+  r.camera = camera;
+  r.lights = lights;
+  r.film = film;
+  r.integrator = integrator;
+  r.ground = ground;
+  r.fibers = object.material();
+  return r;
 }
 
 Scene parseScene(const std::string& text, const std::filesystem::path& file) {

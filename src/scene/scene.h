@@ -9,39 +9,13 @@
 #include <string>
 #include <vector>
 
+#include "render/render_spec.h"
 #include "stitch/irregularity.h"
 #include "stitch/loops.h"
 #include "stitch/pattern.h"
 #include "yarn/yarn_params.h"
 
 namespace knit {
-
-using Rgb = Eigen::Array3f;
-
-struct CameraSpec {
-  Eigen::Vector3d position{0, 0, 100}, target{0, 0, 0}, up{0, 1, 0};
-  double fovDeg = 40;  ///< vertical field of view
-  int width = 512, height = 512;
-};
-
-struct LightSpec {
-  enum class Type { Sun, Environment, Sphere } type = Type::Sun;
-  Eigen::Vector3d direction{0, 0, 1};  ///< sun: unit vector toward the sun
-  Eigen::Vector3d position{0, 0, 0};   ///< sphere: centre (mm)
-  double radius = 1;                   ///< sphere: radius (mm)
-  Rgb color{1, 1, 1};                  ///< sun: irradiance; environment, sphere: radiance
-};
-
-struct IntegratorSpec {
-  int spp = 32;
-  int maxDepth = 64;       ///< scattering events per path
-  int rrDepth = 4;         ///< Russian roulette starts after this many events
-  uint64_t seed = 1;
-};
-
-struct FilmSpec {
-  double exposureEv = 0;   ///< exposure of the tone-mapped PNG, in stops
-};
 
 /// The scene's fiber object: a knit patch, or a straight yarn across the frame (the yarn
 /// photographs of Fig. 5.10). Both are voxelized into one medium.
@@ -71,14 +45,14 @@ struct FiberObject {
   YarnParams yarn;
   Rgb albedo{0.8f, 0.8f, 0.8f};   ///< single-scattering albedo of the fibers
   double roughness = 0.25;        ///< width of the fiber flakes' lobe (Jakob et al. 2010; SGGX's g)
-  enum class PhaseFunction { FiberMicroflake, Sggx, SggxDiffuse, Isotropic } phaseFunction = PhaseFunction::FiberMicroflake;
+  PhaseKind phaseFunction = PhaseKind::FiberMicroflake;
   /// Extinction independent of direction (k rho times the mean projected area), as media
   /// without microflake extinction model it.
   bool isotropicExtinction = false;
   double voxelSizeMm = 0;         ///< 0 = auto (from the camera's pixel footprint)
   double densityScale = 1;        ///< multiplies the physical extinction
 
-  /// knit_patch: the material's neural BTF as its far level of detail (render/btf_surface.h).
+  /// knit_patch: the material's neural BTF as its far level of detail (scene/btf_surface.h).
   struct BtfLod {
     std::filesystem::path model;  ///< the model folder (empty: none, the patch is always a volume)
     enum class Mode { Auto, Volume, Surface } mode = Mode::Auto;
@@ -91,21 +65,17 @@ struct FiberObject {
   LoopShape loopShape() const { return loopShapeFor(stitchWidthMm, stitchHeightMm, yarn.yarnRadius()); }
   /// Centre of the object (mm): the patch's middle, or the origin for a straight yarn.
   Eigen::Vector3d centre() const;
+  /// The fibers as the renderer's material, with the extinction scale of its yarn's fibers.
+  FiberMaterial material() const;
 };
 
 /// A btf_surface object: a patch of a knit material drawn as the textured surface of its neural
-/// BTF (render/btf_surface.h), on the plane z = 0 beside the scene's fiber object.
+/// BTF (scene/btf_surface.h), on the plane z = 0 beside the scene's fiber object.
 struct BtfSurfaceSpec {
   std::string pointer;          ///< its JSON pointer in the scene file, for errors
   std::filesystem::path model;  ///< the model folder (training/latent: model_k*/)
   Eigen::Vector2d originMm{0, 0};  ///< its lower left corner, where a tile starts
   int cols = 12, rows = 12;     ///< size in stitches (of the BTF's tile)
-};
-
-struct GroundSpec {
-  bool enabled = false;
-  double heightMm = -3;   ///< the plane z = heightMm (the patch's right side faces +z)
-  Rgb albedo{0.5f, 0.5f, 0.5f};
 };
 
 struct Scene {
@@ -120,7 +90,17 @@ struct Scene {
   GroundSpec ground;
   uint64_t hash = 0;   ///< FNV-1a hash of the scene file's canonical JSON
   std::vector<std::string> warnings;  ///< e.g. yarn parameters outside Table 5.B.1
+
+  /// What the renderer is given besides geometry: camera, lights, film, integrator, ground
+  /// and the fiber object's material.
+  RenderSpec renderSpec() const;
 };
+
+/// Extinction per unit volume fraction and unit projected area (1/mm) of fibers of the
+/// given cross-section: a fiber of radius r at volume fraction rho blocks 2 rho / (pi r) per
+/// mm across its axis, which the microflake's projected area sigma = 1/pi reproduces with
+/// this factor 2 / r (r = sqrt(t_x t_y)).
+float fiberExtinctionScale(const YarnParams& yarn, double densityScale);
 
 /// Reads and validates a scene file. Throws knit::InputError naming the file, the JSON
 /// pointer of the offending value and what was expected.
