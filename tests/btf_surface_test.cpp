@@ -7,6 +7,7 @@
 #include <atomic>
 #include <cmath>
 #include <memory>
+#include <thread>
 
 #include "camera_fixtures.h"
 #include "core/error.h"
@@ -113,6 +114,41 @@ TEST(BtfSurface, RendersTheSameForAnyThreadCount) {
   two.threads = 2;
   const Film a = renderSurfaces(s.renderSpec(), {&surf}, one), b = renderSurfaces(s.renderSpec(), {&surf}, two);
   for (size_t i = 0; i < a.pixels.size(); ++i) ASSERT_TRUE((a.pixels[i] == b.pixels[i]).all()) << "pixel " << i;
+}
+
+TEST(BtfSurface, ADecodersErrorAndACancelReachTheCaller) {
+  // The render's threads are TBB's: an exception thrown by a BTF decoder on one of them must
+  // come out of renderSurfaces as itself, and a progress callback that asks to stop must end
+  // the render with Cancelled, the callback being called from the calling thread only.
+  Scene s = topDown(20, 16, 150, 20, 48, 8);
+  LightSpec sun;
+  s.lights = {sun};
+  BtfSurface failing = lambertian({0, 0}, {40, 32});
+  std::atomic<int> calls{0};
+  failing.evaluate = [&](const std::vector<BtfQuery>& q, std::vector<Rgb>& out) {
+    if (++calls == 3) throw std::runtime_error("decoder: out of memory");
+    out.assign(q.size(), Rgb::Zero());
+  };
+  RenderOptions ro;
+  ro.threads = 2;
+  try {
+    renderSurfaces(s.renderSpec(), {&failing}, ro);
+    ADD_FAILURE() << "no exception";
+  } catch (const std::runtime_error& e) {
+    EXPECT_STREQ(e.what(), "decoder: out of memory");
+  }
+  const BtfSurface surf = lambertian({0, 0}, {40, 32});
+  const std::thread::id caller = std::this_thread::get_id();
+  int progressCalls = 0;
+  bool otherThread = false;
+  ro.progress = [&](const std::string& stage, double) {
+    otherThread = otherThread || std::this_thread::get_id() != caller;
+    EXPECT_EQ(stage, "render");
+    return ++progressCalls < 1;
+  };
+  EXPECT_THROW(renderSurfaces(s.renderSpec(), {&surf}, ro), Cancelled);
+  EXPECT_GE(progressCalls, 1);
+  EXPECT_FALSE(otherThread);
 }
 
 TEST(BtfSurface, NonFiniteSamplesAreLeftOutOfTheMeanAndCounted) {

@@ -44,7 +44,7 @@ int main(int argc, char** argv) {
   app.add_option("-o,--output", outPath, "output EXR (default: the scene's name with .exr, in the current directory)");
   app.add_option("--png", pngPath, "tone-mapped PNG (default: the output path with .png)");
   app.add_option("--spp", spp, "samples per pixel (overrides integrator.spp)")->transform(integerIn(1, 1 << 20));
-  app.add_option("--threads", threads, "render threads (default: all cores)")->transform(integerIn(1, 1024));
+  app.add_option("--threads", threads, "render threads (default and at most: the hardware threads)")->transform(integerIn(1, 1024));
   CLI::Option* seedOption = app.add_option("--seed", seed, "random seed (overrides integrator.seed)")
                                 ->transform(integerIn<uint64_t>(0, UINT64_MAX));
   app.add_option("--save-vdb", vdbPath, "also write the voxel grids (density, orientation) as OpenVDB");

@@ -5,4 +5,4 @@ add_library(knit_render STATIC phase/fiber_microflake.cpp phase/sggx.cpp integra
             fiber_bsdf.cpp)
 target_link_libraries(knit_render
   PUBLIC knit_volume knit_core Eigen3::Eigen Threads::Threads
-  PRIVATE OpenImageIO::OpenImageIO embree)
+  PRIVATE OpenImageIO::OpenImageIO embree TBB::tbb)

@@ -1,16 +1,23 @@
 #include "render/integrator.h"
 
-#include "core/threads.h"
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/global_control.h>
+#include <tbb/info.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <functional>
 #include <cmath>
+#include <condition_variable>
+#include <exception>
+#include <functional>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <stdexcept>
-#include <thread>
 
 #include "core/random.h"
 #include "render/camera.h"
@@ -41,7 +48,7 @@ struct Context {
   int maxDepth, rrDepth;
   const FiberCurves* curves = nullptr;  // set: fibers are explicit curves, not the medium
   RoughSpecular fiberBrdf{0.25f};
-  std::vector<const BtfSurface*> surfaces;  // patches drawn as BTF surfaces
+  std::vector<const BtfSurface*> surfaces = {};  // patches drawn as BTF surfaces
 };
 
 /// The BTF queries of a batch of samples, per surface: each with the weight its value is
@@ -283,24 +290,49 @@ float meanProjectedArea(const FiberMaterial& m) { return PhaseFunction(m.phase, 
 
 namespace {
 
-// Runs `worker` on the options' threads (the calling thread alone where the system starts
-// none) while the calling thread reports done / total as the stage "render" every pollMs; a
-// progress callback that asks to stop sets `stop`, and Cancelled is thrown once the workers end.
-void runWorkers(const RenderOptions& opt, const std::function<void()>& worker, const std::atomic<int>& done, int total,
-                std::atomic<bool>& stop, int pollMs) {
-  const int nThreads = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
-  std::vector<std::thread> pool = startThreads(nThreads, [&](int) { worker(); });
-  if (pool.empty()) worker();
-  // Progress every pollMs; the end is noticed within a millisecond, so a short render is
-  // not held to the poll's period.
-  for (auto last = std::chrono::steady_clock::now() - std::chrono::milliseconds(pollMs); done < total && !stop;) {
-    if (std::chrono::steady_clock::now() - last >= std::chrono::milliseconds(pollMs)) {
-      if (opt.progress && !opt.progress("render", double(done) / total)) stop = true;
-      last = std::chrono::steady_clock::now();
+// Runs body(item) for every item in [0, count) through TBB on the options' threads (at most
+// the machine's, tbb::info::default_concurrency), none of them the calling thread: it reports
+// the share of items done as the stage "render" every pollMs meanwhile, and is woken as soon as
+// the last item ends, so a short render is not held to the poll's period. Items are handed out
+// one at a time (simple_partitioner, grain 1), so a slow tile does not hold back a whole chunk.
+// A progress callback that asks to stop sets `stop`: items not begun are skipped, bodies that
+// watch it return early, and Cancelled is thrown once they end. A body's exception is rethrown.
+void parallelItems(const RenderOptions& opt, int count, const std::function<void(int)>& body, std::atomic<bool>& stop,
+                   int pollMs) {
+  const int cap = std::max(1, tbb::info::default_concurrency());
+  const int n = std::clamp(opt.threads > 0 ? opt.threads : cap, 1, cap);
+  std::atomic<int> done{0};
+  std::mutex m;
+  std::condition_variable cv;
+  bool finished = false;
+  std::exception_ptr error;
+  // The calling thread only watches: n workers must be allowed besides it.
+  tbb::global_control workers(tbb::global_control::max_allowed_parallelism, size_t(n) + 1);
+  tbb::task_arena arena(n, 0);
+  arena.enqueue([&] {
+    try {
+      tbb::parallel_for(
+          tbb::blocked_range<int>(0, count, 1),
+          [&](const tbb::blocked_range<int>& r) {
+            for (int i = r.begin(); i < r.end(); ++i) {
+              if (!stop) body(i);
+              ++done;
+            }
+          },
+          tbb::simple_partitioner());
+    } catch (...) {
+      error = std::current_exception();
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    std::lock_guard<std::mutex> lock(m);
+    finished = true;
+    cv.notify_all();
+  });
+  for (;;) {
+    if (!stop && opt.progress && !opt.progress("render", double(done) / count)) stop = true;
+    std::unique_lock<std::mutex> lock(m);
+    if (cv.wait_for(lock, std::chrono::milliseconds(pollMs), [&] { return finished; })) break;
   }
-  for (auto& t : pool) t.join();
+  if (error) std::rethrow_exception(error);
   if (stop) throw Cancelled{};
 }
 
@@ -335,86 +367,89 @@ Film renderWith(const RenderSpec& spec, const Context& C, const FiberVolume* vol
     variance->pixels.assign(size_t(W) * H, Rgb::Zero());
   }
 
-  // Tiles handed out dynamically; each pixel has its own random stream, so the result does
-  // not depend on which thread renders it.
+  // Tiles handed out one at a time; each pixel has its own random stream, so the result does
+  // not depend on which thread renders it, nor on how many there are.
   constexpr int kTile = 16;
   const int tilesX = (W + kTile - 1) / kTile, tilesY = (H + kTile - 1) / kTile, tiles = tilesX * tilesY;
-  std::atomic<int> nextTile{0}, doneTiles{0};
   std::atomic<bool> stop{false};
-  std::atomic<uint64_t> events{0}, nonFinite{0}, lookups{0};
-  std::mutex shareMutex;
-  double realShare = 0;
-  auto worker = [&] {
-    tLookups = 0;
-    tRealShare = 0;
+  // What each thread keeps between tiles: its grid accessors, its sample buffers and its counts.
+  struct ThreadState {
     std::optional<FiberVolume::Sampler> vol;
-    if (volume) vol.emplace(*volume);
-    uint64_t localEvents = 0;
     SurfaceBatch batch;
     std::vector<Rgb> samples, values;
-    uint64_t localNonFinite = 0;
-    // A pixel's mean over its n finite samples, and the variance of that mean: the unbiased
-    // sample variance over n, divided by n. A non-finite sample is left out of both sum and
-    // count (dividing by spp instead would darken the pixel by the fraction left out), and
-    // counted; a pixel with no finite sample stays black.
-    struct PixelSum {
-      Eigen::Array3d sum = Eigen::Array3d::Zero(), sum2 = Eigen::Array3d::Zero();
-      int n = 0;
-      void add(const Rgb& L) {
-        if (!L.allFinite()) return;
-        ++n;
-        sum += L.cast<double>();
-        sum2 += L.cast<double>().square();
-      }
-    };
+    uint64_t events = 0, nonFinite = 0, lookups = 0;
+    double realShare = 0;
+  };
+  tbb::enumerable_thread_specific<std::unique_ptr<ThreadState>> threadStates;
+  // A pixel's mean over its n finite samples, and the variance of that mean: the unbiased
+  // sample variance over n, divided by n. A non-finite sample is left out of both sum and
+  // count (dividing by spp instead would darken the pixel by the fraction left out), and
+  // counted; a pixel with no finite sample stays black.
+  struct PixelSum {
+    Eigen::Array3d sum = Eigen::Array3d::Zero(), sum2 = Eigen::Array3d::Zero();
+    int n = 0;
+    void add(const Rgb& L) {
+      if (!L.allFinite()) return;
+      ++n;
+      sum += L.cast<double>();
+      sum2 += L.cast<double>().square();
+    }
+  };
+  auto renderTile = [&](int tile) {
+    std::unique_ptr<ThreadState>& st = threadStates.local();
+    if (!st) {
+      st = std::make_unique<ThreadState>();
+      if (volume) st->vol.emplace(*volume);
+    }
+    FiberVolume::Sampler* vol = st->vol ? &*st->vol : nullptr;
+    const uint64_t lookups0 = tLookups;
+    const double share0 = tRealShare;
     auto store = [&](int x, int y, const PixelSum& p) {
       const int n = p.n;
-      localNonFinite += uint64_t(spp - n);
+      st->nonFinite += uint64_t(spp - n);
       if (n == 0) return;
       const Eigen::Array3d mean = p.sum / n;
       film.at(x, y) = mean.cast<float>();
       if (variance && n > 1)
         variance->at(x, y) = ((p.sum2 / n - mean.square()).max(0.0) * (double(n) / (n - 1)) / n).cast<float>();
     };
-    for (int tile; !stop && (tile = nextTile++) < tiles;) {
-      int x0 = (tile % tilesX) * kTile, y0 = (tile / tilesX) * kTile;
-      if (!C.surfaces.empty()) {
-        // The tile's samples are traced first and the BTF queries they reach decoded in
-        // batches of whole pixels (about kBatch queries), then each pixel's mean is formed as
-        // below. A tile's batches are the same for any thread count.
-        constexpr int kBatch = 16384;
-        const int group = std::max(1, kBatch / spp);
-        std::vector<std::pair<int, int>> pixels;
-        for (int y = y0; y < std::min(y0 + kTile, H); ++y)
-          for (int x = x0; x < std::min(x0 + kTile, W); ++x) pixels.push_back({x, y});
-        for (size_t g0 = 0; g0 < pixels.size() && !stop; g0 += group) {
-          const size_t n = std::min(pixels.size() - g0, size_t(group));
-          samples.assign(n * spp, Rgb::Zero());
-          batch.clear(C.surfaces.size());
-          for (size_t i = 0; i < n; ++i) {
-            const auto [x, y] = pixels[g0 + i];
-            Rng rng(spec.integrator.seed, uint64_t(y) * W + x);
-            for (int s = 0; s < spp; ++s) {
-              Ray r = C.camera.generate(x + rng.uniformF(), y + rng.uniformF());
-              samples[i * spp + s] = tracePath(C, vol ? &*vol : nullptr, r, rng, localEvents, nullptr, &batch, uint32_t(i * spp + s));
-            }
-          }
-          for (size_t k = 0; k < C.surfaces.size(); ++k) {
-            const SurfaceBatch::Queue& q = batch.queues[k];
-            if (q.queries.empty()) continue;
-            C.surfaces[k]->evaluate(q.queries, values);
-            for (size_t i = 0; i < q.queries.size(); ++i) samples[q.samples[i]] += q.weights[i] * values[i];
-          }
-          for (size_t i = 0; i < n; ++i) {
-            const auto [x, y] = pixels[g0 + i];
-            PixelSum p;
-            for (int s = 0; s < spp; ++s) p.add(samples[i * spp + s]);
-            store(x, y, p);
+    const int x0 = (tile % tilesX) * kTile, y0 = (tile / tilesX) * kTile;
+    if (!C.surfaces.empty()) {
+      // The tile's samples are traced first and the BTF queries they reach decoded in
+      // batches of whole pixels (about kBatch queries), then each pixel's mean is formed as
+      // below. A tile's batches are the same for any thread count.
+      constexpr int kBatch = 16384;
+      const int group = std::max(1, kBatch / spp);
+      std::vector<std::pair<int, int>> pixels;
+      for (int y = y0; y < std::min(y0 + kTile, H); ++y)
+        for (int x = x0; x < std::min(x0 + kTile, W); ++x) pixels.push_back({x, y});
+      std::vector<Rgb>& samples = st->samples;
+      for (size_t g0 = 0; g0 < pixels.size() && !stop; g0 += group) {
+        const size_t n = std::min(pixels.size() - g0, size_t(group));
+        samples.assign(n * spp, Rgb::Zero());
+        st->batch.clear(C.surfaces.size());
+        for (size_t i = 0; i < n; ++i) {
+          const auto [x, y] = pixels[g0 + i];
+          Rng rng(spec.integrator.seed, uint64_t(y) * W + x);
+          for (int s = 0; s < spp; ++s) {
+            Ray r = C.camera.generate(x + rng.uniformF(), y + rng.uniformF());
+            samples[i * spp + s] = tracePath(C, vol, r, rng, st->events, nullptr, &st->batch, uint32_t(i * spp + s));
           }
         }
-        ++doneTiles;
-        continue;
+        for (size_t k = 0; k < C.surfaces.size(); ++k) {
+          const SurfaceBatch::Queue& q = st->batch.queues[k];
+          if (q.queries.empty()) continue;
+          C.surfaces[k]->evaluate(q.queries, st->values);
+          for (size_t i = 0; i < q.queries.size(); ++i) samples[q.samples[i]] += q.weights[i] * st->values[i];
+        }
+        for (size_t i = 0; i < n; ++i) {
+          const auto [x, y] = pixels[g0 + i];
+          PixelSum p;
+          for (int s = 0; s < spp; ++s) p.add(samples[i * spp + s]);
+          store(x, y, p);
+        }
       }
+    } else {
       for (int y = y0; y < std::min(y0 + kTile, H); ++y)
         for (int x = x0; x < std::min(x0 + kTile, W); ++x) {
           Rng rng(spec.integrator.seed, uint64_t(y) * W + x);
@@ -422,20 +457,24 @@ Film renderWith(const RenderSpec& spec, const Context& C, const FiberVolume* vol
           for (int s = 0; s < spp; ++s) {
             if ((s & 63) == 63 && stop) break;  // cancelled: the image is discarded
             Ray r = C.camera.generate(x + rng.uniformF(), y + rng.uniformF());
-            p.add(tracePath(C, vol ? &*vol : nullptr, r, rng, localEvents));
+            p.add(tracePath(C, vol, r, rng, st->events));
           }
           store(x, y, p);
         }
-      ++doneTiles;
     }
-    events += localEvents;
-    nonFinite += localNonFinite;
-    lookups += tLookups;
-    std::lock_guard<std::mutex> lock(shareMutex);
-    realShare += tRealShare;
+    st->lookups += tLookups - lookups0;
+    st->realShare += tRealShare - share0;
   };
-  // Workers take tiles from one counter, so any number of them gives the same image.
-  runWorkers(opt, worker, doneTiles, tiles, stop, 100);
+  parallelItems(opt, tiles, renderTile, stop, 100);
+  uint64_t events = 0, nonFinite = 0, lookups = 0;
+  double realShare = 0;
+  for (const std::unique_ptr<ThreadState>& st : threadStates)
+    if (st) {
+      events += st->events;
+      nonFinite += st->nonFinite;
+      lookups += st->lookups;
+      realShare += st->realShare;
+    }
   if (opt.progress) opt.progress("render", 1.0);
   if (stats) {
     stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -508,55 +547,62 @@ std::vector<Rgb> renderBtfView(const RenderSpec& spec, const FiberVolume& volume
   const double mediumTop = grid.maxDensity.empty() ? view.zStart : grid.origin.z() + grid.cellSize * grid.dims.z();
   const float tBack = float((std::max(view.zStart, mediumTop) + 1e-3) / view.direction.normalized().z());
 
-  std::atomic<int> nextRow{0}, doneRows{0};
   std::atomic<bool> stop{false};
-  std::atomic<uint64_t> events{0}, nonFinite{0};
-  auto worker = [&] {
-    FiberVolume::Sampler vol(volume);
-    uint64_t localEvents = 0, localNonFinite = 0;
-    std::vector<Rgb> perSun(nl);
-    std::vector<Eigen::Array3d> sum(nl), sum2(nl);
-    for (int y; !stop && (y = nextRow++) < ny;) {
-      for (int x = 0; x < nx; ++x) {
-        const size_t texel = size_t(y) * nx + x;
-        Rng rng(spec.integrator.seed, view.stream + texel);
-        std::fill(sum.begin(), sum.end(), Eigen::Array3d::Zero());
-        std::fill(sum2.begin(), sum2.end(), Eigen::Array3d::Zero());
-        int valid = 0;
-        for (int s = 0; s < spp && !stop; ++s) {
-          // A point of the texel on the plane z = 0, and the ray through it from above.
-          const float u = float(view.origin.x() + (x + rng.uniformF()) * view.texelX);
-          const float v = float(view.origin.y() + (ny - y - rng.uniformF()) * view.texelY);
-          const Vec3 p(u, v, 0.f);
-          std::fill(perSun.begin(), perSun.end(), Rgb::Zero());
-          tracePath(C, &vol, Ray{p - tBack * d, d}, rng, localEvents, perSun.data());
-          bool finite = true;
-          for (const Rgb& c : perSun) finite = finite && c.allFinite();
-          if (!finite) {
-            ++localNonFinite;
-            continue;
-          }
-          ++valid;
-          for (int l = 0; l < nl; ++l) {
-            const Eigen::Array3d c = perSun[l].cast<double>();
-            sum[l] += c;
-            sum2[l] += c.square();
-          }
+  struct ThreadState {
+    FiberVolume::Sampler vol;
+    uint64_t events = 0, nonFinite = 0;
+    std::vector<Rgb> perSun;
+    std::vector<Eigen::Array3d> sum, sum2;
+    ThreadState(const FiberVolume& v, int lights) : vol(v), perSun(lights), sum(lights), sum2(lights) {}
+  };
+  tbb::enumerable_thread_specific<std::unique_ptr<ThreadState>> threadStates;
+  auto renderRow = [&](int y) {
+    std::unique_ptr<ThreadState>& st = threadStates.local();
+    if (!st) st = std::make_unique<ThreadState>(volume, nl);
+    std::vector<Rgb>& perSun = st->perSun;
+    std::vector<Eigen::Array3d>&sum = st->sum, &sum2 = st->sum2;
+    for (int x = 0; x < nx; ++x) {
+      const size_t texel = size_t(y) * nx + x;
+      Rng rng(spec.integrator.seed, view.stream + texel);
+      std::fill(sum.begin(), sum.end(), Eigen::Array3d::Zero());
+      std::fill(sum2.begin(), sum2.end(), Eigen::Array3d::Zero());
+      int valid = 0;
+      for (int s = 0; s < spp && !stop; ++s) {
+        // A point of the texel on the plane z = 0, and the ray through it from above.
+        const float u = float(view.origin.x() + (x + rng.uniformF()) * view.texelX);
+        const float v = float(view.origin.y() + (ny - y - rng.uniformF()) * view.texelY);
+        const Vec3 p(u, v, 0.f);
+        std::fill(perSun.begin(), perSun.end(), Rgb::Zero());
+        tracePath(C, &st->vol, Ray{p - tBack * d, d}, rng, st->events, perSun.data());
+        bool finite = true;
+        for (const Rgb& c : perSun) finite = finite && c.allFinite();
+        if (!finite) {
+          ++st->nonFinite;
+          continue;
         }
-        for (int l = 0; l < nl && valid > 0; ++l) {
-          const Eigen::Array3d mean = sum[l] / valid;
-          out[l * plane + texel] = mean.cast<float>();
-          if (variance && valid > 1)
-            (*variance)[l * plane + texel] =
-                ((sum2[l] / valid - mean.square()).max(0.0) * (double(valid) / (valid - 1)) / valid).cast<float>();
+        ++valid;
+        for (int l = 0; l < nl; ++l) {
+          const Eigen::Array3d c = perSun[l].cast<double>();
+          sum[l] += c;
+          sum2[l] += c.square();
         }
       }
-      ++doneRows;
+      for (int l = 0; l < nl && valid > 0; ++l) {
+        const Eigen::Array3d mean = sum[l] / valid;
+        out[l * plane + texel] = mean.cast<float>();
+        if (variance && valid > 1)
+          (*variance)[l * plane + texel] =
+              ((sum2[l] / valid - mean.square()).max(0.0) * (double(valid) / (valid - 1)) / valid).cast<float>();
+      }
     }
-    events += localEvents;
-    nonFinite += localNonFinite;
   };
-  runWorkers(opt, worker, doneRows, ny, stop, 20);
+  parallelItems(opt, ny, renderRow, stop, 20);
+  uint64_t events = 0, nonFinite = 0;
+  for (const std::unique_ptr<ThreadState>& st : threadStates)
+    if (st) {
+      events += st->events;
+      nonFinite += st->nonFinite;
+    }
   if (stats) {
     stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     stats->paths = uint64_t(plane) * spp;
