@@ -132,3 +132,6 @@ target_compile_definitions(yarn_inference_test PRIVATE YARN_PIPELINE_DIR="${YARN
 gtest_discover_tests(yarn_inference_test WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR} DISCOVERY_TIMEOUT 60
                      PROPERTIES FIXTURES_REQUIRED yarn_models)
 add_test(NAME yarn_models_committed COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/yarn/models_test.sh $<TARGET_FILE:knityarn>)
+
+# docs/scene-format.md and docs/yarn-format.md hold the tables the parsers read by.
+add_test(NAME docs_key_tables COMMAND $<TARGET_FILE:knitdocs> --check ${CMAKE_SOURCE_DIR}/docs)

@@ -28,3 +28,7 @@ add_dependencies(knitfarm knitfarm-task)
 
 add_executable(knitlatent knitlatent.cpp)
 target_link_libraries(knitlatent PRIVATE knit_neural knit_chart knit_cli CLI11::CLI11)
+
+# The key tables of docs/scene-format.md and docs/yarn-format.md, from the parsers' tables.
+add_executable(knitdocs knitdocs.cpp)
+target_link_libraries(knitdocs PRIVATE knit_scene knit_yarn knit_cli CLI11::CLI11)

@@ -8,7 +8,9 @@
 #include "core/error.h"
 #include "core/hash.h"
 #include "core/json_object.h"
+#include "core/param_table.h"
 #include "core/text_file.h"
+#include "scene/scene_keys.h"
 #include "stitch/pattern_io.h"
 #include "yarn/yarn_io.h"
 
@@ -17,10 +19,7 @@ namespace {
 
 using json = nlohmann::json;
 using Obj = JsonObject;
-
-// The largest length (mm: a kilometre) and radiance a scene may give, so that the camera's,
-// the lights' and the ground's arithmetic stays finite (1e300 was accepted, and overflowed).
-constexpr double kLarge = 1e6;
+namespace keys = scene_keys;
 
 Pattern readPattern(const json& v, const std::string& where, const std::filesystem::path& sceneFile,
                     std::string& name, std::vector<std::filesystem::path>& filesRead) {
@@ -74,15 +73,7 @@ void readFiberCommon(Obj& o, Scene& sc) {
       p.yarn = readYarnParams(yo, &sc.warnings);
     }
   }
-  p.albedo = o.rgb("albedo", p.albedo, 1.0);
-  p.roughness = o.num("roughness", p.roughness, 0.02, 1.0);
-  const std::string phase = o.str("phase_function", "fiber_microflake", {"fiber_microflake", "sggx", "sggx_diffuse", "isotropic"});
-  p.phaseFunction = phase == "sggx"           ? PhaseKind::Sggx
-                    : phase == "sggx_diffuse" ? PhaseKind::SggxDiffuse
-                    : phase == "isotropic"    ? PhaseKind::Isotropic
-                                              : PhaseKind::FiberMicroflake;
-  p.densityScale = o.num("density_scale", p.densityScale, 0, 1000, true);
-  p.isotropicExtinction = o.str("extinction", "fiber", {"fiber", "isotropic"}) == "isotropic";
+  readParams(o, p, keys::fiberCommon());
   if (o.has("voxel_size_mm")) {
     const json& v = o.raw("voxel_size_mm");
     if (v.is_string() && v.get<std::string>() == "auto") p.voxelSizeMm = 0;
@@ -96,7 +87,7 @@ void readStraightYarn(Obj o, Scene& sc) {
   sc.object.pointer = o.path("").substr(0, o.path("").size() - 1);
   sc.object.kind = FiberObject::Kind::StraightYarn;
   sc.object.patternName = "straight yarn";
-  sc.object.lengthMm = o.num("length_mm", sc.object.lengthMm, 0, 10000, true);
+  readParams(o, sc.object, keys::straightYarn());
   readFiberCommon(o, sc);
 }
 
@@ -149,18 +140,15 @@ void readPatch(Obj o, Scene& sc) {
     p.cols = int(jsonInteger(s[0], sc.file.string(), o.path("stitches") + "/0", 1, 400, "columns"));
     p.rows = int(jsonInteger(s[1], sc.file.string(), o.path("stitches") + "/1", 1, 400, "rows"));
   }
-  p.stitchWidthMm = o.num("stitch_width_mm", p.stitchWidthMm, 0, 100, true);
-  p.stitchHeightMm = o.num("stitch_height_mm", p.stitchHeightMm, 0, 100, true);
+  readParams(o, p, keys::knitPatch());
   if (o.has("irregularity")) {
     Obj io(o.raw("irregularity"), o.path("irregularity"), sc.file.string());
-    p.irregularity.stitchJitter = io.num("stitch_jitter", 0, 0, 0.25);
-    p.irregularity.rowJitter = io.num("row_jitter", 0, 0, 0.3);
-    p.irregularity.seed = io.u64("seed", 1);
+    readParams(io, p.irregularity, keys::irregularity());
   }
   if (o.has("relax") && o.raw("relax").is_object()) {
     Obj ro(o.raw("relax"), o.path("relax"), sc.file.string());
     p.relax = true;
-    p.relaxContactRadiusMm = ro.num("contact_radius_mm", 0, 0, 100, true);
+    readParams(ro, p, keys::relax());
   } else if (o.has("relax") && !o.raw("relax").is_boolean()) {
     o.fail(o.path("relax"), "expected true, false or {\"contact_radius_mm\": r}");
   } else {
@@ -172,20 +160,14 @@ void readPatch(Obj o, Scene& sc) {
     for (size_t i = 0; i < st.size(); ++i) {
       Obj so(st[i], o.path("stripes") + "/" + std::to_string(i), sc.file.string());
       FiberObject::Stripe stripe;
-      stripe.rows = so.integer("rows", 1, 1, 400);
-      if (!so.has("albedo")) so.fail(so.path("albedo"), "expected the stripe's albedo [r, g, b]");
-      stripe.albedo = so.rgb("albedo", stripe.albedo, 1.0);
+      readParams(so, stripe, keys::stripe());
       p.stripes.push_back(stripe);
     }
   }
   if (o.has("btf")) {
     Obj bo(o.raw("btf"), o.path("btf"), sc.file.string());
     p.btf.model = readBtfModel(bo, sc);
-    const std::string lod = bo.str("lod", "auto", {"auto", "volume", "surface"});
-    p.btf.mode = lod == "volume" ? FiberObject::BtfLod::Mode::Volume
-                 : lod == "surface" ? FiberObject::BtfLod::Mode::Surface
-                                    : FiberObject::BtfLod::Mode::Auto;
-    p.btf.switchTexels = bo.num("switch_texels", p.btf.switchTexels, 0, 1e6, true);
+    readParams(bo, p.btf, keys::btfLod());
   }
   readFiberCommon(o, sc);
 }
@@ -193,8 +175,7 @@ void readPatch(Obj o, Scene& sc) {
 void readGround(Obj o, Scene& sc) {
   o.str("type", "ground");
   sc.ground.enabled = true;
-  sc.ground.heightMm = o.num("height_mm", sc.ground.heightMm, -kLarge, kLarge);
-  sc.ground.albedo = o.rgb("albedo", sc.ground.albedo, 1.0);
+  readParams(o, sc.ground, keys::ground());
 }
 
 LightSpec readLight(Obj o) {
@@ -203,18 +184,15 @@ LightSpec readLight(Obj o) {
   if (type.empty()) o.fail(o.path("type"), "expected a light type: sun, environment or sphere");
   if (type == "sun") {
     l.type = LightSpec::Type::Sun;
-    l.direction = o.vec3("direction", l.direction);
+    readParams(o, l, keys::sun());
     if (l.direction.norm() < 1e-9) o.fail(o.path("direction"), "expected a non-zero direction toward the sun");
     l.direction.normalize();
-    l.color = o.rgb("irradiance", l.color, kLarge);
   } else if (type == "environment") {
     l.type = LightSpec::Type::Environment;
-    l.color = o.rgb("radiance", l.color, kLarge);
+    readParams(o, l, keys::environment());
   } else {
     l.type = LightSpec::Type::Sphere;
-    l.position = o.vec3("position", l.position);
-    l.radius = o.num("radius_mm", l.radius, 0, kLarge, true);
-    l.color = o.rgb("radiance", l.color, kLarge);
+    readParams(o, l, keys::sphere());
   }
   return l;
 }
@@ -273,10 +251,7 @@ Scene parseScene(const std::string& text, const std::filesystem::path& file) {
 
   if (top.has("camera")) {
     Obj c(top.raw("camera"), "/camera", fname);
-    sc.camera.position = c.vec3("position", sc.camera.position);
-    sc.camera.target = c.vec3("target", sc.camera.target);
-    sc.camera.up = c.vec3("up", sc.camera.up);
-    sc.camera.fovDeg = c.num("fov_deg", sc.camera.fovDeg, 0, 180, true, true);
+    readParams(c, sc.camera, keys::camera());
     if (c.has("resolution")) {
       const json& r = c.raw("resolution");
       if (!r.is_array() || r.size() != 2 || !r[0].is_number_integer() || !r[1].is_number_integer())
@@ -292,15 +267,12 @@ Scene parseScene(const std::string& text, const std::filesystem::path& file) {
 
   if (top.has("film")) {
     Obj f(top.raw("film"), "/film", fname);
-    sc.film.exposureEv = f.num("exposure_ev", sc.film.exposureEv, -20, 20);
+    readParams(f, sc.film, keys::film());
   }
 
   if (top.has("integrator")) {
     Obj in(top.raw("integrator"), "/integrator", fname);
-    sc.integrator.spp = in.integer("spp", sc.integrator.spp, 1, 1 << 20);
-    sc.integrator.maxDepth = in.integer("max_depth", sc.integrator.maxDepth, 1, 100000);
-    sc.integrator.rrDepth = in.integer("rr_depth", sc.integrator.rrDepth, 0, 100000);
-    sc.integrator.seed = in.u64("seed", sc.integrator.seed);
+    readParams(in, sc.integrator, keys::integrator());
   }
 
   if (top.has("lights")) {

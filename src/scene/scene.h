@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "render/render_spec.h"
@@ -105,6 +106,11 @@ float fiberExtinctionScale(const YarnParams& yarn, double densityScale);
 /// Reads and validates a scene file. Throws knit::InputError naming the file, the JSON
 /// pointer of the offending value and what was expected.
 Scene loadScene(const std::filesystem::path& file);
+
+/// The key tables of docs/scene-format.md, generated from the tables parseScene reads by
+/// (scene/scene_keys.h): (name, Markdown table) for the camera, film, integrator, each light
+/// type, each object type and the objects inside a knit_patch.
+std::vector<std::pair<std::string, std::string>> sceneFormatTables();
 
 /// Reads a scene from JSON text; `file` is used for messages and relative paths.
 Scene parseScene(const std::string& text, const std::filesystem::path& file);

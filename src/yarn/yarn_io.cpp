@@ -7,45 +7,123 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/json_object.h"
+#include "core/param_table.h"
 #include "core/text_file.h"
 
 namespace knit {
 
 using json = nlohmann::json;
 
+namespace {
+
+constexpr double kBig = 1e6;  // the bound on lengths with no natural one, so arithmetic stays finite
+
+/// The raw yarn of Alg. 1 (Table 5.1's fiber and ply parameters) and the generator's own.
+const ParamTable<YarnParams>& rawYarnTable() {
+  using Y = YarnParams;
+  static const ParamTable<Y> t = {
+      Param<Y>{"ply_count", &Y::plyCount}.in(1, 64).sym("n")
+          .means("plies in the yarn: N of the ply level").from("Eq. 5.2"),
+      Param<Y>{"fibers_per_ply", &Y::fibersPerPly}.in(1, 5000).sym("m")
+          .means("fibers in each ply: N of the fiber level").from("Eq. 5.3"),
+      Param<Y>{"fiber_radius_x_mm", &Y::fiberRadiusX}.in(0, 1, true).inUnit("mm").sym("t_x")
+          .means("fiber ellipse radius (the larger)").from("Table 5.1"),
+      Param<Y>{"fiber_radius_y_mm", &Y::fiberRadiusY}.in(0, 1, true).inUnit("mm").sym("t_y")
+          .means("fiber ellipse radius").from("Table 5.1"),
+      Param<Y>{"fiber_pitch_mm", &Y::fiberPitch}.in(-kBig, kBig).inUnit("mm").sym("α")
+          .means("pitch of the fiber helix in a ply: α_h of the fiber level").from("Eq. 5.7"),
+      Param<Y>{"ply_radius_x_mm", &Y::plyRadiusX}.in(0, 50, true).inUnit("mm").sym("r_x")
+          .means("long radius of the ply ellipse: the fibers' disc r, its x scaled by e = r_x / r_y").from("Eq. 5.3, Alg. 1 line 12"),
+      Param<Y>{"ply_radius_y_mm", &Y::plyRadiusY}.in(0, 50, true).inUnit("mm").sym("r_y")
+          .means("short radius, toward the yarn centre").from("Alg. 1 line 12"),
+      Param<Y>{"ply_pitch_mm", &Y::plyPitch}.in(-kBig, kBig).inUnit("mm").sym("α_ply")
+          .means("pitch of the ply helix in the yarn: α_h of the ply level").from("Eq. 5.7"),
+      Param<Y>{"ply_twist_radius_mm", &Y::plyTwistRadius}.in(0, 50).inUnit("mm").sym("R_ply")
+          .means("radius of the ply helix: r of the plies' circle").from("Eq. 5.2"),
+      Param<Y>{"migration", &Y::migration}.in(0, 10).sym("j")
+          .means("fiber migration amplitude: s_i = 1 + j max(0, R_h) cos(2R_h + 2π R_h i/H)").from("Eq. 5.6"),
+      Param<Y>{"jitter_z_mm", &Y::jitterZ}.in(0, 10).inUnit("mm").sym("j_z")
+          .means("axial jitter of fiber vertices").from("Eq. 5.7"),
+      Param<Y>{"jitter_xy_mm", &Y::jitterXY}.in(0, 10).inUnit("mm").sym("j_xy")
+          .means("jitter of fiber start positions").from("Eq. 5.2–5.3"),
+      Param<Y>{"helix_resolution", &Y::helixResolution}.in(4, 512).sym("H")
+          .means("vertices per turn of the shortest helix (sets α_f of Eq. 5.1)").from("Eq. 5.4–5.7"),
+      Param<Y>{"helix_mapping", choiceOf<Y, HelixMapping>(&Y::mapping, {{"local", HelixMapping::LocalFrame}, {"global", HelixMapping::GlobalAxis}})}
+          .means("`local`: the seed's local-frame mapping; `global`: Zhao et al. 2016's shift orthogonal to the global axis").from("Fig. 5.4"),
+      Param<Y>{"seed", &Y::seed}
+          .means("seed of every random choice"),
+  };
+  return t;
+}
+
+/// A fourth level: yarns twisted into a cord (Fig. 5.17 d–e), Alg. 1 once more.
+const ParamTable<CordParams>& cordTable() {
+  using C = CordParams;
+  static const ParamTable<C> t = {
+      Param<C>{"cord_count", &C::count}.in(1, 16)
+          .means("yarns twisted into a cord (1: no fourth level)").from("Alg. 1"),
+      Param<C>{"cord_pitch_mm", &C::pitch}.in(-kBig, kBig).inUnit("mm")
+          .means("pitch of the yarn helix in the cord").from("Eq. 5.7"),
+      Param<C>{"cord_twist_radius_mm", &C::twistRadius}.in(0, 50).inUnit("mm")
+          .means("radius of the yarn helix in the cord").from("Eq. 5.2"),
+  };
+  return t;
+}
+
+/// The flyaways of Alg. 2.
+const ParamTable<FlyawayParams>& flyawayTable() {
+  using F = FlyawayParams;
+  static const ParamTable<F> t = {
+      Param<F>{"flyaway_count", &F::count}.in(0, 100000).sym("g")
+          .means("flyaways per reference length of yarn").from("Alg. 2 line 2"),
+      Param<F>{"flyaway_reference_length_mm", &F::referenceLengthMm}.in(0, kBig, true).inUnit("mm")
+          .means("the length g refers to: what a 2000x600 yarn photo shows at 12 µm per pixel; a longer yarn gets proportionally more"),
+      Param<F>{"loop_probability", &F::loopProbability}.in(0, 1).sym("p_l")
+          .means("probability that a flyaway is a loop").from("Alg. 2 line 3"),
+      Param<F>{"hair_angle_rad", &F::hairAngle}.in(-M_PI, M_PI).inUnit("rad").sym("β")
+          .means("rotation of a hair about its lowest point").from("Alg. 2 line 14"),
+      Param<F>{"hair_length_mm", &F::hairLength}.in(0, kBig, true).inUnit("mm").sym("l_hair")
+          .means("hair length, drawn as l_hair + 0.05 R").from("Alg. 2 line 8"),
+      Param<F>{"hair_squeeze", &F::squeeze}.in(0, 10).sym("s")
+          .means("scale of a hair along the yarn axis before its rotation").from("Alg. 2 line 14"),
+      Param<F>{"loop_length_mm", &F::loopLength}.in(0, kBig, true).inUnit("mm").sym("l_loop")
+          .means("loop length, drawn as l_loop + 0.01 R").from("Alg. 2 line 6"),
+      Param<F>{"loop_distance_mean", &F::loopDistanceMean}.in(-kBig, kBig).sym("d_mean")
+          .means("mean of d in o_i = d sin(iπ/(j−1)) (v_x, v_y, 0)").from("Eq. 5.8"),
+      Param<F>{"loop_distance_std", &F::loopDistanceStd}.in(0, kBig).sym("d_std")
+          .means("standard deviation of d").from("Eq. 5.8"),
+  };
+  return t;
+}
+
+/// A yarn table as docs/yarn-format.md shows it: with the seed's symbol and the Table 5.B.1
+/// interval of each learnable parameter.
+template <class S>
+std::string yarnDocTable(const ParamTable<S>& table) {
+  const S defaults{};
+  std::string t = "| key | Table 5.1 | type | unit | default | Table 5.B.1 | meaning | seed |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n";
+  for (const Param<S>& p : table) {
+    double lo, hi;
+    const std::string interval = tableInterval(p.key, lo, hi) ? docInterval(lo, hi, false, false) : "—";
+    t += "| `" + p.key + "` | " + (p.symbol.empty() ? "—" : p.symbol) + " | " + docType(p) + " | " + (p.unit.empty() ? "—" : p.unit) +
+         " | " + docDefault(p, defaults) + " | " + interval + " | " + p.meaning + " | " + (p.source.empty() ? "—" : p.source) + " |\n";
+  }
+  return t;
+}
+
+}  // namespace
+
+std::vector<std::pair<std::string, std::string>> yarnFormatTables() {
+  return {{"yarn:yarn", yarnDocTable(rawYarnTable())},
+          {"yarn:cord", yarnDocTable(cordTable())},
+          {"yarn:flyaways", yarnDocTable(flyawayTable())}};
+}
+
 YarnParams readYarnParams(JsonObject& o, std::vector<std::string>* warnings) {
-  constexpr double kBig = 1e6;
   YarnParams y;
-  y.plyCount = o.integer("ply_count", y.plyCount, 1, 64);
-  y.fibersPerPly = o.integer("fibers_per_ply", y.fibersPerPly, 1, 5000);
-  y.fiberRadiusX = o.num("fiber_radius_x_mm", y.fiberRadiusX, 0, 1, true);
-  y.fiberRadiusY = o.num("fiber_radius_y_mm", y.fiberRadiusY, 0, 1, true);
-  y.fiberPitch = o.num("fiber_pitch_mm", y.fiberPitch, -kBig, kBig);
-  y.plyRadiusX = o.num("ply_radius_x_mm", y.plyRadiusX, 0, 50, true);
-  y.plyRadiusY = o.num("ply_radius_y_mm", y.plyRadiusY, 0, 50, true);
-  y.plyPitch = o.num("ply_pitch_mm", y.plyPitch, -kBig, kBig);
-  y.plyTwistRadius = o.num("ply_twist_radius_mm", y.plyTwistRadius, 0, 50);
-  y.migration = o.num("migration", y.migration, 0, 10);
-  y.jitterZ = o.num("jitter_z_mm", y.jitterZ, 0, 10);
-  y.jitterXY = o.num("jitter_xy_mm", y.jitterXY, 0, 10);
-  y.helixResolution = o.integer("helix_resolution", y.helixResolution, 4, 512);
-  y.mapping = o.str("helix_mapping", "local", {"local", "global"}) == "global" ? HelixMapping::GlobalAxis
-                                                                             : HelixMapping::LocalFrame;
-  FlyawayParams& f = y.flyaways;
-  f.count = o.integer("flyaway_count", f.count, 0, 100000);
-  f.referenceLengthMm = o.num("flyaway_reference_length_mm", f.referenceLengthMm, 0, kBig, true);
-  f.loopProbability = o.num("loop_probability", f.loopProbability, 0, 1);
-  f.hairAngle = o.num("hair_angle_rad", f.hairAngle, -M_PI, M_PI);
-  f.hairLength = o.num("hair_length_mm", f.hairLength, 0, kBig, true);
-  f.squeeze = o.num("hair_squeeze", f.squeeze, 0, 10);
-  f.loopLength = o.num("loop_length_mm", f.loopLength, 0, kBig, true);
-  f.loopDistanceMean = o.num("loop_distance_mean", f.loopDistanceMean, -kBig, kBig);
-  f.loopDistanceStd = o.num("loop_distance_std", f.loopDistanceStd, 0, kBig);
-  CordParams& c = y.cord;
-  c.count = o.integer("cord_count", c.count, 1, 16);
-  c.pitch = o.num("cord_pitch_mm", c.pitch, -kBig, kBig);
-  c.twistRadius = o.num("cord_twist_radius_mm", c.twistRadius, 0, 50);
-  y.seed = o.u64("seed", y.seed);
+  readParams(o, y, rawYarnTable());
+  readParams(o, y.flyaways, flyawayTable());
+  readParams(o, y.cord, cordTable());
 
   for (const ParamIssue& issue : checkYarnParams(y)) {
     if (issue.fatal) o.fail(o.path(issue.key), issue.message);
@@ -63,34 +141,10 @@ YarnParams loadYarnFile(const std::filesystem::path& file, std::vector<std::stri
 }
 
 std::string yarnParamsJson(const YarnParams& y) {
-  json j;
-  j["ply_count"] = y.plyCount;
-  j["fibers_per_ply"] = y.fibersPerPly;
-  j["fiber_radius_x_mm"] = y.fiberRadiusX;
-  j["fiber_radius_y_mm"] = y.fiberRadiusY;
-  j["fiber_pitch_mm"] = y.fiberPitch;
-  j["ply_radius_x_mm"] = y.plyRadiusX;
-  j["ply_radius_y_mm"] = y.plyRadiusY;
-  j["ply_pitch_mm"] = y.plyPitch;
-  j["ply_twist_radius_mm"] = y.plyTwistRadius;
-  j["migration"] = y.migration;
-  j["jitter_z_mm"] = y.jitterZ;
-  j["jitter_xy_mm"] = y.jitterXY;
-  j["helix_resolution"] = y.helixResolution;
-  j["helix_mapping"] = y.mapping == HelixMapping::GlobalAxis ? "global" : "local";
-  j["flyaway_count"] = y.flyaways.count;
-  j["flyaway_reference_length_mm"] = y.flyaways.referenceLengthMm;
-  j["loop_probability"] = y.flyaways.loopProbability;
-  j["hair_angle_rad"] = y.flyaways.hairAngle;
-  j["hair_length_mm"] = y.flyaways.hairLength;
-  j["hair_squeeze"] = y.flyaways.squeeze;
-  j["loop_length_mm"] = y.flyaways.loopLength;
-  j["loop_distance_mean"] = y.flyaways.loopDistanceMean;
-  j["loop_distance_std"] = y.flyaways.loopDistanceStd;
-  j["cord_count"] = y.cord.count;
-  j["cord_pitch_mm"] = y.cord.pitch;
-  j["cord_twist_radius_mm"] = y.cord.twistRadius;
-  j["seed"] = y.seed;
+  json j = json::object();
+  writeParams(y, rawYarnTable(), j);
+  writeParams(y.flyaways, flyawayTable(), j);
+  writeParams(y.cord, cordTable(), j);
   return j.dump(2) + "\n";
 }
 

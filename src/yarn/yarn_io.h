@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "yarn/fiber.h"
@@ -20,6 +21,11 @@ YarnParams readYarnParams(JsonObject& obj, std::vector<std::string>* warnings);
 
 /// Reads a yarn parameter file.
 YarnParams loadYarnFile(const std::filesystem::path& file, std::vector<std::string>* warnings);
+
+/// The key tables of docs/yarn-format.md, generated from the tables readYarnParams reads by
+/// (src/core/param_table.h): ("yarn", the raw yarn's), ("cord", the fourth level's),
+/// ("flyaways", Alg. 2's), each as Markdown.
+std::vector<std::pair<std::string, std::string>> yarnFormatTables();
 
 /// The parameters as a JSON document with every key (round-trips through readYarnParams).
 std::string yarnParamsJson(const YarnParams& p);
