@@ -3,7 +3,7 @@
 
 `knitbench generate --export-mitsuba` writes CASE/mitsuba/ (the medium as dense VOL grids with
 the SGGX phase function, and scene.json) for every case; this script renders each with
-Mitsuba 3's volpath integrator (bench/mitsuba_compare.py builds the scene) at the case's spp
+Mitsuba 3's volpath integrator (bench/mitsuba_scene.py builds the scene) at the case's spp
 and writes CASE/linear.exr (written to a temporary name and renamed, so an interrupted run
 leaves no half-written image), tagged knit:renderer; then it deletes the case's VOL grids,
 which are large. A case that has its linear.exr is skipped, so a rerun resumes. A later
@@ -15,7 +15,7 @@ Run: bench/scan-mitsuba.sh (sets up Mitsuba in a venv).
 import argparse, glob, json, os, sys, time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from mitsuba_compare import mitsuba_scene  # noqa: E402
+from mitsuba_scene import mitsuba_scene  # noqa: E402
 
 
 def main():

@@ -4,7 +4,7 @@ For a fiber-like SGGX matrix S = g^2 f f^T + I - f f^T and an incident direction
 directions from PhaseFunction.sample() are binned on the sphere (40 cos(theta) x 80 phi bins)
 and compared, by Pearson's chi-square over the bins expecting more than 5 samples, with the
 integral of eval_pdf() over each bin (3x3 midpoint subsamples). knitrender's own SGGX passes
-the same kind of test (tests/render_test.cpp). Run with the venv that bench/mitsuba-compare.sh
+the same kind of test (tests/render_test.cpp). Run with the venv that bench/mitsuba-venv.sh
 sets up: build/mitsuba-venv/bin/python bench/mitsuba_sggx_check.py
 """
 import numpy as np

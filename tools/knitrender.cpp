@@ -49,7 +49,7 @@ int main(int argc, char** argv) {
                                 ->transform(integerIn<uint64_t>(0, UINT64_MAX));
   app.add_option("--save-vdb", vdbPath, "also write the voxel grids (density, orientation) as OpenVDB");
   std::string varPath, mitsubaDir;
-  app.add_option("--export-mitsuba", mitsubaDir, "also write the medium as Mitsuba 3 volumes and scene.json into DIR (bench/mitsuba_compare.py)");
+  app.add_option("--export-mitsuba", mitsubaDir, "also write the medium as Mitsuba 3 volumes and scene.json into DIR (bench/peer_compare.py)");
   app.add_option("--variance", varPath, "also write each pixel's variance of the mean as EXR (for regression references)");
   bool curvesFlag = false;
   app.add_flag("--curves", curvesFlag, "render the fibers as explicit Embree curves (the reference representation) instead of voxels");

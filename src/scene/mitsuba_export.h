@@ -1,4 +1,4 @@
-// Export of a scene's medium to Mitsuba 3, for side-by-side comparisons (bench/mitsuba_compare.py).
+// Export of a scene's medium to Mitsuba 3, for side-by-side comparisons (bench/peer_compare.py).
 #pragma once
 
 #include <filesystem>
