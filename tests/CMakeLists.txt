@@ -7,6 +7,9 @@ function(knit_test name)
   gtest_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR} DISCOVERY_TIMEOUT 60)
 endfunction()
 
+knit_test(param_table_test param_table_test.cpp)
+target_link_libraries(param_table_test PRIVATE knit_core)
+
 knit_test(yarn_test yarn_test.cpp)
 target_link_libraries(yarn_test PRIVATE knit_yarn)
 

@@ -106,7 +106,7 @@ template <class S>
 void readParams(JsonObject& o, S& s, const ParamTable<S>& table) {
   for (const Param<S>& p : table) {
     const std::string& k = p.key;
-    if (p.required && !o.has(k)) o.fail(o.path(k), "required: expected " + docType(p));
+    if (p.required && !o.has(k)) o.fail(o.path(k), "required, expected " + docType(p));
     std::visit(
         [&](auto&& m) {
           using M = std::decay_t<decltype(m)>;
@@ -153,8 +153,10 @@ inline std::string docNumber(double x, bool single = false) {
   if (x >= 1e5) {
     const double e = std::round(std::log10(x));
     if (std::pow(10.0, e) == x) return "10^" + std::to_string(int(e));
+  }
+  if (x >= 65536) {
     const double b = std::round(std::log2(x));
-    if (b >= 16 && std::ldexp(1.0, int(b)) == x) return "2^" + std::to_string(int(b));
+    if (std::ldexp(1.0, int(b)) == x) return "2^" + std::to_string(int(b));
   }
   char buf[40];
   for (int prec = 6; prec <= 17; ++prec) {
@@ -213,14 +215,24 @@ std::string docDefault(const Param<S>& p, const S& defaults) {
       p.member);
 }
 
+/// Text as a Markdown table cell: its pipes escaped, so a meaning such as |w . f| stays one cell.
+inline std::string docCell(const std::string& text) {
+  std::string out;
+  for (char c : text) {
+    if (c == '|') out += '\\';
+    out += c;
+  }
+  return out;
+}
+
 /// A Markdown table of the keys, one row each: key | type | unit | default | meaning, the
 /// seed's source appended to the meaning.
 template <class S>
 std::string docTable(const ParamTable<S>& table, const S& defaults = S{}) {
   std::string t = "| key | type | unit | default | meaning |\n| --- | --- | --- | --- | --- |\n";
   for (const Param<S>& p : table) {
-    std::string meaning = p.meaning;
-    if (!p.source.empty()) meaning += " (" + p.source + ")";
+    std::string meaning = docCell(p.meaning);
+    if (!p.source.empty()) meaning += " (" + docCell(p.source) + ")";
     t += "| `" + p.key + "` | " + docType(p) + " | " + (p.unit.empty() ? "—" : p.unit) + " | " + docDefault(p, defaults) + " | " +
          meaning + " |\n";
   }

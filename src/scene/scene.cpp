@@ -91,6 +91,16 @@ void readStraightYarn(Obj o, Scene& sc) {
   readFiberCommon(o, sc);
 }
 
+/// The "stitches" key, [columns, rows], each an integer in [1, most] (kept where absent).
+void readStitches(Obj& o, int most, int& cols, int& rows) {
+  if (!o.has("stitches")) return;
+  const json& st = o.raw("stitches");
+  if (!st.is_array() || st.size() != 2 || !st[0].is_number_integer() || !st[1].is_number_integer())
+    o.fail(o.path("stitches"), "expected [columns, rows] as two integers");
+  cols = int(jsonInteger(st[0], o.file(), o.path("stitches") + "/0", 1, most, "columns"));
+  rows = int(jsonInteger(st[1], o.file(), o.path("stitches") + "/1", 1, most, "rows"));
+}
+
 /// The "model" key of a BTF: a folder with the files training/latent/neuralbtf.py exports.
 std::filesystem::path readBtfModel(Obj& o, Scene& sc) {
   if (!o.has("model")) o.fail(o.path("model"), "expected the neural BTF's model folder (training/latent: model_k*/)");
@@ -116,13 +126,7 @@ void readBtfSurface(Obj o, Scene& sc) {
       o.fail(o.path("position_mm"), "expected [x, y], the lower left corner in mm");
     b.originMm = Eigen::Vector2d(v[0].get<double>(), v[1].get<double>());
   }
-  if (o.has("stitches")) {
-    const json& st = o.raw("stitches");
-    if (!st.is_array() || st.size() != 2 || !st[0].is_number_integer() || !st[1].is_number_integer())
-      o.fail(o.path("stitches"), "expected [columns, rows] as two integers");
-    b.cols = int(jsonInteger(st[0], sc.file.string(), o.path("stitches") + "/0", 1, 100000, "columns"));
-    b.rows = int(jsonInteger(st[1], sc.file.string(), o.path("stitches") + "/1", 1, 100000, "rows"));
-  }
+  readStitches(o, 100000, b.cols, b.rows);
   sc.surfaces.push_back(b);
 }
 
@@ -133,13 +137,7 @@ void readPatch(Obj o, Scene& sc) {
   p.kind = FiberObject::Kind::KnitPatch;
   if (o.has("pattern")) p.repeat = readPattern(o.raw("pattern"), o.path("pattern"), sc.file, p.patternName, sc.files);
   else { p.repeat = namedPattern("stockinette"); p.patternName = "stockinette"; }
-  if (o.has("stitches")) {
-    const json& s = o.raw("stitches");
-    if (!s.is_array() || s.size() != 2 || !s[0].is_number_integer() || !s[1].is_number_integer())
-      o.fail(o.path("stitches"), "expected [columns, rows] as two integers");
-    p.cols = int(jsonInteger(s[0], sc.file.string(), o.path("stitches") + "/0", 1, 400, "columns"));
-    p.rows = int(jsonInteger(s[1], sc.file.string(), o.path("stitches") + "/1", 1, 400, "rows"));
-  }
+  readStitches(o, 400, p.cols, p.rows);
   readParams(o, p, keys::knitPatch());
   if (o.has("irregularity")) {
     Obj io(o.raw("irregularity"), o.path("irregularity"), sc.file.string());

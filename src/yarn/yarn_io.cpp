@@ -106,7 +106,7 @@ std::string yarnDocTable(const ParamTable<S>& table) {
     double lo, hi;
     const std::string interval = tableInterval(p.key, lo, hi) ? docInterval(lo, hi, false, false) : "—";
     t += "| `" + p.key + "` | " + (p.symbol.empty() ? "—" : p.symbol) + " | " + docType(p) + " | " + (p.unit.empty() ? "—" : p.unit) +
-         " | " + docDefault(p, defaults) + " | " + interval + " | " + p.meaning + " | " + (p.source.empty() ? "—" : p.source) + " |\n";
+         " | " + docDefault(p, defaults) + " | " + interval + " | " + docCell(p.meaning) + " | " + (p.source.empty() ? "—" : p.source) + " |\n";
   }
   return t;
 }
