@@ -830,6 +830,19 @@ int waitExit(pid_t pid, double seconds, double* took = nullptr) {
   if (took) *took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
+/// Waits up to `seconds` until process `pid` catches signal `sig` (its handler is installed:
+/// the signal's bit in SigCgt of /proc/PID/status). A signal sent before that, as under a
+/// sanitizer's slow start, kills the process by its default action instead.
+bool catches(pid_t pid, int sig, double seconds) {
+  const auto t0 = std::chrono::steady_clock::now();
+  for (;;) {
+    std::ifstream status("/proc/" + std::to_string(pid) + "/status");
+    for (std::string line; std::getline(status, line);)
+      if (line.rfind("SigCgt:", 0) == 0 && (std::stoull(line.substr(7), nullptr, 16) >> (sig - 1) & 1)) return true;
+    if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > seconds) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+}
 /// Waits up to `seconds` for `f` to exist.
 bool appears(const fs::path& f, double seconds) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -1015,7 +1028,8 @@ TEST_F(Cli, KnitscanStopsWithinASecondOnSigintOrSigtermAndLeavesNothing) {
     const fs::path out = dir / "scan";
     const pid_t pid = spawn(std::string(KNITSCAN_EXE) + " " + TEST_DATA_DIR + "/knitscan/photo.png --templates knit:240,225,40,32 " +
                             "purl:120,225,40,32 --scale 2 -q -o " + out.string());
-    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    ASSERT_TRUE(catches(pid, sig, 30)) << strsignal(sig);
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // into the matching
     kill(pid, sig);
     double took = 0;
     EXPECT_EQ(waitExit(pid, 10, &took), 130) << strsignal(sig);
