@@ -17,7 +17,7 @@ knit_test(stitch_test stitch_test.cpp)
 target_link_libraries(stitch_test PRIVATE knit_stitch)
 
 knit_test(volume_test volume_test.cpp)
-target_link_libraries(volume_test PRIVATE knit_volume)
+target_link_libraries(volume_test PRIVATE knit_volume OpenVDB::openvdb)
 
 knit_test(render_test render_test.cpp)
 target_link_libraries(render_test PRIVATE knit_scene)

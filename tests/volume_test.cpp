@@ -4,6 +4,8 @@
 #include <Eigen/Eigenvalues>
 #include <filesystem>
 
+#include <openvdb/openvdb.h>
+
 #include "volume/fiber_volume.h"
 #include "yarn/generator.h"
 
@@ -264,4 +266,56 @@ TEST(Volume, DirectionsKeepTheirAngleInMemoryAndInVdbFiles) {
     }
   }
   std::filesystem::remove(path);
+}
+
+// The renderer's lookups (a table of the grids' leaves) read exactly what OpenVDB's accessors
+// read, in a file holding what a voxelizer never writes: tiles of both grids at two levels,
+// a leaf inside an orientation tile, negative coordinates, and a far-away leaf that makes the
+// leaves' bounding box too sparse for the table (the accessors then serve the lookups).
+TEST(Volume, LookupsReadWhatOpenVdbReads) {
+  for (bool sparse : {false, true}) {
+    openvdb::initialize();
+    auto density = openvdb::FloatGrid::create(0.f);
+    auto orientation = openvdb::Vec3SGrid::create(openvdb::Vec3s(0, 0, 0));
+    const auto xform = openvdb::math::Transform::createLinearTransform(0.1);
+    density->setTransform(xform);
+    orientation->setTransform(xform->copy());
+    density->setName("density");
+    orientation->setName("orientation");
+    auto& dt = density->tree();
+    auto& ot = orientation->tree();
+    dt.addTile(1, openvdb::Coord(-16, 0, 8), 0.25f, true);      // one leaf's region (8^3)
+    dt.addTile(2, openvdb::Coord(128, 0, 0), 0.5f, true);       // an internal node's (128^3)
+    ot.addTile(2, openvdb::Coord(128, 0, 0), openvdb::Vec3s(0, 0, 1), true);
+    ot.addTile(1, openvdb::Coord(-16, 0, 8), openvdb::Vec3s(1, 0, 0), true);
+    for (int i = -20; i < 140; i += 3)  // leaves, some inside the tiles' regions
+      for (int j = -5; j < 12; j += 2) {
+        dt.setValue(openvdb::Coord(i, j, 2), 0.01f * float((i + 40) % 37));
+        ot.setValue(openvdb::Coord(i, j, 2), openvdb::Vec3s(0.6f, -0.8f, 0.f));
+      }
+    if (sparse) dt.setValue(openvdb::Coord(20000, -9000, 7000), 0.3f);
+    const auto path = std::filesystem::temp_directory_path() / "knit_volume_lookup_test.vdb";
+    openvdb::io::File(path.string()).write({density, orientation});
+    FiberVolume v = FiberVolume::load(path);
+    std::filesystem::remove(path);
+    FiberVolume::Sampler s(v);
+    const auto dAcc = density->getConstAccessor();
+    const auto oAcc = orientation->getConstAccessor();
+    size_t nonzero = 0;
+    for (int i = -40; i < 300; ++i)
+      for (int j = -10; j < 20; ++j)
+        for (int k = -4; k < 20; k += 3) {
+          const openvdb::Coord ijk(i, j, k);
+          Eigen::Vector3f dir(9, 9, 9);
+          const float d = s.lookup(Eigen::Vector3f(0.1f * float(i), 0.1f * float(j), 0.1f * float(k)), dir);
+          ASSERT_EQ(d, dAcc.getValue(ijk)) << ijk << (sparse ? " (sparse)" : "");
+          if (d > 0) {
+            ++nonzero;
+            const openvdb::Vec3s o = oAcc.getValue(ijk);
+            const Eigen::Vector3f e = o.lengthSqr() > 0 ? Eigen::Vector3f(o.x(), o.y(), o.z()).normalized() : Eigen::Vector3f::UnitZ();
+            ASSERT_GT(dir.dot(e), 0.9999f) << ijk;
+          }
+        }
+    EXPECT_GT(nonzero, 10000u);
+  }
 }

@@ -65,6 +65,103 @@ uint64_t blockKey(int64_t bx, int64_t by, int64_t bz) {
   return (u(bx) << 42) | (u(by) << 21) | u(bz);
 }
 
+/// The density and orientation leaves of the grids by leaf position: a dense array over the
+/// leaves' bounding box, each entry pointing into the two grids' 8^3 value buffers (no copy).
+/// A point lookup is then one array index instead of two walks down OpenVDB's tree (root,
+/// two internal levels, leaf), the part of a lookup the accessors' leaf cache misses whenever
+/// a ray enters another leaf; it returns exactly the value the accessors return. Tiles (constant
+/// 8^3 regions and larger, only in grids read from files) point at a buffer of their value.
+struct LeafTable {
+  struct Slot {
+    const float* density = nullptr;
+    const int32_t* orientation = nullptr;
+  };
+  static constexpr int kLog = 3;  // OpenVDB's leaf: 8^3 voxels, x slowest
+  openvdb::Coord lo;              // leaf position (index >> 3) of the table's first entry
+  int nx = 0, ny = 0, nz = 0;
+  std::vector<Slot> slots;        // x fastest
+  std::vector<std::unique_ptr<float[]>> tileDensity;
+  std::vector<std::unique_ptr<int32_t[]>> tileOrientation;
+  std::unique_ptr<int32_t[]> zeroOrientation;
+
+  Slot* at(const openvdb::Coord& leaf) {
+    const int x = leaf.x() - lo.x(), y = leaf.y() - lo.y(), z = leaf.z() - lo.z();
+    if (x < 0 || y < 0 || z < 0 || x >= nx || y >= ny || z >= nz) return nullptr;
+    return &slots[(size_t(z) * ny + y) * nx + x];
+  }
+};
+
+/// The table for these grids, or none where it would cost more than a quarter of the leaves'
+/// own memory (an entry is 16 bytes, a leaf of both grids about 4.4 KiB: at most 64 entries a
+/// leaf of data, a bounding box at least 1/64 full); the accessors serve such sparse grids.
+template <class DensityGrid, class OrientationGrid>
+std::unique_ptr<LeafTable> buildLeafTable(const DensityGrid& density, const OrientationGrid& orientation) {
+  using Coord = openvdb::Coord;
+  // The table reads what lies outside the leaves and tiles as 0: the grids' background.
+  if (density.background() != 0 || orientation.background() != 0) return nullptr;
+  auto t = std::make_unique<LeafTable>();
+  const auto& dt = density.tree();
+  const auto& ot = orientation.tree();
+  openvdb::CoordBBox box;  // in voxels: the leaves' and the tiles' bounds, of both grids
+  for (auto it = dt.cbeginLeaf(); it; ++it) box.expand(it->getNodeBoundingBox());
+  for (auto it = ot.cbeginLeaf(); it; ++it) box.expand(it->getNodeBoundingBox());
+  std::vector<std::pair<openvdb::CoordBBox, float>> dTiles;
+  std::vector<std::pair<openvdb::CoordBBox, int32_t>> oTiles;
+  {
+    auto it = dt.cbeginValueAll();
+    it.setMaxDepth(decltype(it)::LEAF_DEPTH - 1);  // tiles only, not the leaves' voxels
+    for (; it; ++it)
+      if (*it != 0.f) dTiles.emplace_back(it.getBoundingBox(), *it);
+  }
+  {
+    auto it = ot.cbeginValueAll();
+    it.setMaxDepth(decltype(it)::LEAF_DEPTH - 1);
+    for (; it; ++it)
+      if (*it != 0) oTiles.emplace_back(it.getBoundingBox(), *it);
+  }
+  for (const auto& [b, v] : dTiles) box.expand(b);
+  for (const auto& [b, v] : oTiles) box.expand(b);
+  if (box.empty()) return t;  // an empty medium: every lookup is 0
+  t->lo = Coord(box.min().x() >> LeafTable::kLog, box.min().y() >> LeafTable::kLog, box.min().z() >> LeafTable::kLog);
+  const Coord hi(box.max().x() >> LeafTable::kLog, box.max().y() >> LeafTable::kLog, box.max().z() >> LeafTable::kLog);
+  const double entries = double(hi.x() - t->lo.x() + 1) * (hi.y() - t->lo.y() + 1) * (hi.z() - t->lo.z() + 1);
+  // Leaves of data: the grids' leaves and the tiles' regions in leaves.
+  double leaves = double(dt.leafCount() + ot.leafCount()) / 2 + 1;
+  for (const auto& [b, v] : dTiles) leaves += double(b.volume()) / 512;
+  if (entries > 64 * leaves + 4096) return nullptr;
+  t->nx = hi.x() - t->lo.x() + 1;
+  t->ny = hi.y() - t->lo.y() + 1;
+  t->nz = hi.z() - t->lo.z() + 1;
+  t->slots.resize(size_t(entries));
+  constexpr int n = 1 << (3 * LeafTable::kLog);
+  // Tiles first (a leaf inside a tile's region replaces it: the tree has one or the other).
+  auto eachLeafOf = [&](const openvdb::CoordBBox& b, auto&& fn) {
+    for (int z = b.min().z() >> 3; z <= b.max().z() >> 3; ++z)
+      for (int y = b.min().y() >> 3; y <= b.max().y() >> 3; ++y)
+        for (int x = b.min().x() >> 3; x <= b.max().x() >> 3; ++x)
+          if (LeafTable::Slot* s = t->at(Coord(x, y, z))) fn(*s);
+  };
+  for (const auto& [b, v] : dTiles) {
+    t->tileDensity.emplace_back(new float[n]);
+    std::fill_n(t->tileDensity.back().get(), n, v);
+    const float* buf = t->tileDensity.back().get();
+    eachLeafOf(b, [&](LeafTable::Slot& s) { s.density = buf; });
+  }
+  for (const auto& [b, v] : oTiles) {
+    t->tileOrientation.emplace_back(new int32_t[n]);
+    std::fill_n(t->tileOrientation.back().get(), n, v);
+    const int32_t* buf = t->tileOrientation.back().get();
+    eachLeafOf(b, [&](LeafTable::Slot& s) { s.orientation = buf; });
+  }
+  for (auto it = dt.cbeginLeaf(); it; ++it) t->at(it->origin() >> LeafTable::kLog)->density = it->buffer().data();
+  for (auto it = ot.cbeginLeaf(); it; ++it) t->at(it->origin() >> LeafTable::kLog)->orientation = it->buffer().data();
+  // Where density has a value and orientation none, the orientation grid's background (0).
+  t->zeroOrientation.reset(new int32_t[n]());
+  for (auto& s : t->slots)
+    if (s.density && !s.orientation) s.orientation = t->zeroOrientation.get();
+  return t;
+}
+
 }  // namespace
 
 struct FiberVolume::Impl {
@@ -84,6 +181,9 @@ struct FiberVolume::Impl {
   bool finished = false;                   // finalize() was called
   bool added = false;                      // fibers were added
   size_t peakOpen = 0;
+  // The renderer's point lookups: built on the first Sampler, once the grids are final.
+  std::once_flag leafTableOnce;
+  std::unique_ptr<LeafTable> leafTable;
 
   void makeGrids(double voxelSize);
   // Builds the grids' voxels of every open block for which keep(origin) is false, frees its
@@ -485,9 +585,13 @@ struct FiberVolume::Sampler::Impl {
   openvdb::FloatGrid::ConstAccessor density;
   openvdb::Int32Grid::ConstAccessor orientation;
   std::unique_ptr<openvdb::Vec3SGrid::ConstAccessor> tensorDiag, tensorOff, albedo;
+  const LeafTable* table;
   float inv;
   Impl(const FiberVolume::Impl& v, double h)
-      : density(v.density->getConstAccessor()), orientation(v.orientation->getConstAccessor()), inv(float(1.0 / h)) {
+      : density(v.density->getConstAccessor()),
+        orientation(v.orientation->getConstAccessor()),
+        table(v.leafTable.get()),
+        inv(float(1.0 / h)) {
     if (v.albedo) albedo = std::make_unique<openvdb::Vec3SGrid::ConstAccessor>(v.albedo->getConstAccessor());
     if (v.tensorDiag && v.tensorDiag->activeVoxelCount() > 0) {
       tensorDiag = std::make_unique<openvdb::Vec3SGrid::ConstAccessor>(v.tensorDiag->getConstAccessor());
@@ -501,6 +605,7 @@ struct FiberVolume::Sampler::Impl {
 
 FiberVolume::Sampler::Sampler(const FiberVolume& v) {
   if (!v.impl_->density) throw std::logic_error("FiberVolume::Sampler before finalize");
+  std::call_once(v.impl_->leafTableOnce, [&] { v.impl_->leafTable = buildLeafTable(*v.impl_->density, *v.impl_->orientation); });
   impl_ = std::make_unique<Impl>(*v.impl_, v.voxelSize_);
 }
 FiberVolume::Sampler::~Sampler() = default;
@@ -523,8 +628,28 @@ bool FiberVolume::Sampler::albedo(const Eigen::Vector3f& p, Eigen::Vector3f& out
   return true;
 }
 
+// The leaf table's entry for voxel ijk: its density (0 outside the leaves and tiles) and a
+// pointer to its orientation value (null where the density is 0 there).
+inline float tableDensity(const LeafTable& t, const openvdb::Coord& ijk, const int32_t*& orientation) {
+  const unsigned x = unsigned((ijk.x() >> LeafTable::kLog) - t.lo.x()), y = unsigned((ijk.y() >> LeafTable::kLog) - t.lo.y()),
+                 z = unsigned((ijk.z() >> LeafTable::kLog) - t.lo.z());
+  orientation = nullptr;
+  if (x >= unsigned(t.nx) || y >= unsigned(t.ny) || z >= unsigned(t.nz)) return 0.f;
+  const LeafTable::Slot& s = t.slots[(size_t(z) * t.ny + y) * t.nx + x];
+  if (!s.density) return 0.f;
+  const int off = ((ijk.x() & 7) << 6) | ((ijk.y() & 7) << 3) | (ijk.z() & 7);  // LeafNode::coordToOffset
+  orientation = s.orientation + off;
+  return s.density[off];
+}
+
 float FiberVolume::Sampler::lookup(const Eigen::Vector3f& p, Eigen::Vector3f& direction) {
   const openvdb::Coord ijk = impl_->coord(p);
+  if (const LeafTable* t = impl_->table) {
+    const int32_t* o;
+    const float d = tableDensity(*t, ijk, o);
+    if (d > 0) direction = unpackDirection(*o);
+    return d;
+  }
   float d = impl_->density.getValue(ijk);
   if (d > 0) {
     direction = unpackDirection(impl_->orientation.getValue(ijk));
