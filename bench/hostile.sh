@@ -83,10 +83,23 @@ check() {
 
 # signal TOOL CLASS SIG AFTER 'COMMAND': starts COMMAND, sends SIG after AFTER seconds and
 # expects exit 130 within a second, nothing left behind.
+# Whether process $1 catches signal $2 (its bit in /proc/PID/status SigCgt): before a tool has
+# installed its handler (while its libraries load, seconds on a loaded machine) a signal's
+# default action ends it without its message, which is not what these inputs test.
+catches() {
+  local mask num
+  mask=$(awk '/^SigCgt:/ {print $2}' "/proc/$1/status" 2>/dev/null) || return 1
+  [ -n "$mask" ] || return 1
+  num=$(kill -l "$2")
+  (( (0x$mask >> (num - 1)) & 1 ))
+}
+export -f catches
+
 signal() {
   local tool=$1 class=$2 sig=$3 after=$4 cmd=$5 setup=""
   case "$cmd" in *" ;; "*) setup="${cmd%% ;; *} ;; "; cmd=${cmd#* ;; } ;; esac
-  check "$tool" "$class" 130 "" "$setup( $cmd ) & pid=\$!; sleep $after; kill -$sig \$pid; t0=\$(date +%s.%N); wait \$pid; rc=\$?; \
+  check "$tool" "$class" 130 "" "$setup( $cmd ) & pid=\$!; for i in \$(seq 200); do catches \$pid $sig && break; sleep 0.05; done; \
+    sleep $after; kill -$sig \$pid; t0=\$(date +%s.%N); wait \$pid; rc=\$?; \
     [ \$(echo \"\$(date +%s.%N) - \$t0 < 1.0\" | bc) = 1 ] || { echo 'took more than 1 s to stop' >&2; exit 9; }; exit \$rc"
 }
 

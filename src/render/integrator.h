@@ -24,7 +24,7 @@ struct Film {
 struct RenderOptions {
   int threads = 0;          ///< 0 = all hardware threads
   int spp = 0;              ///< 0 = the scene's integrator.spp
-  int blockVoxels = 8;      ///< side of a majorant-grid cell, in voxels
+  int blockVoxels = 4;      ///< side of a majorant-grid cell, in voxels (docs/PERFORMANCE.md, "Tracking cost")
   ProgressFn progress;      ///< called from the calling thread only
   Film* variance = nullptr; ///< if set: per pixel and channel, the variance of the pixel's mean
 };

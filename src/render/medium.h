@@ -101,18 +101,27 @@ struct Medium {
   }
 
   /// Null-collision tracking: tentative collisions at rate `maj` within each majorant cell;
-  /// fn(t, sigma_t, majorant, fiber direction) returns false to stop.
+  /// fn(t, sigma_t, majorant, fiber direction) returns false to stop. The free path is drawn
+  /// as an optical depth tau ~ Exp(1) of the majorant and spent across cells (tau -= maj * dt):
+  /// the memoryless exponential makes this the same process as drawing anew in each cell, at
+  /// one draw per tentative collision instead of one per collision and cell crossed.
   template <class F>
   void track(FiberVolume::Sampler& vol, const Ray& ray, float tMax, Rng& rng, F&& fn) const {
     Vec3 fdir;
+    float tau = -std::log(1 - rng.uniformF());
     march(ray, 0.f, tMax, [&](float a, float b, float maj) {
       for (float t = a;;) {
-        t -= std::log(1 - rng.uniformF()) / maj;
-        if (t >= b) return true;
+        const float dt = tau / maj;
+        if (dt >= b - t) {
+          tau -= (b - t) * maj;
+          return true;
+        }
+        t += dt;
         const float st = sigmaT(vol, ray.at(t), ray.d, fdir);
         ++tLookups;
         tRealShare += st / maj;
         if (!fn(t, st, maj, fdir)) return false;
+        tau = -std::log(1 - rng.uniformF());
       }
     });
   }
