@@ -256,7 +256,7 @@ class BtfTask:
         oblique_v = int(np.argmin(np.abs(np.degrees(np.arccos(dirs[:, 2])) - 45) + 10 * (np.arange(len(dirs)) == oblique_l)))
         pairs = torch.tensor([0, oblique_v * d.lights + oblique_l])
         z = self.val_codes(net)
-        zoom = max(1, 48 // d.nx)
+        zoom = max(1, 96 // d.nx)  # tiles about 96 px wide: the caption fits above 8 of them
         tw, th, pad, band = d.nx * zoom, d.ny * zoom, 2, 14
         cols = len(hs) + 1
         img = np.full((band + 2 * (th + pad) + pad, cols * (tw + pad) + pad, 3), 255, np.uint8)
