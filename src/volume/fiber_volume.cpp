@@ -105,20 +105,17 @@ std::unique_ptr<LeafTable> buildLeafTable(const DensityGrid& density, const Orie
   openvdb::CoordBBox box;  // in voxels: the leaves' and the tiles' bounds, of both grids
   for (auto it = dt.cbeginLeaf(); it; ++it) box.expand(it->getNodeBoundingBox());
   for (auto it = ot.cbeginLeaf(); it; ++it) box.expand(it->getNodeBoundingBox());
-  std::vector<std::pair<openvdb::CoordBBox, float>> dTiles;
-  std::vector<std::pair<openvdb::CoordBBox, int32_t>> oTiles;
-  {
-    auto it = dt.cbeginValueAll();
-    it.setMaxDepth(decltype(it)::LEAF_DEPTH - 1);  // tiles only, not the leaves' voxels
-    for (; it; ++it)
-      if (*it != 0.f) dTiles.emplace_back(it.getBoundingBox(), *it);
-  }
-  {
-    auto it = ot.cbeginValueAll();
+  // The tiles (not the leaves' voxels) whose value is not the background 0.
+  auto tilesOf = [](const auto& tree) {
+    std::vector<std::pair<openvdb::CoordBBox, typename std::decay_t<decltype(tree)>::ValueType>> tiles;
+    auto it = tree.cbeginValueAll();
     it.setMaxDepth(decltype(it)::LEAF_DEPTH - 1);
     for (; it; ++it)
-      if (*it != 0) oTiles.emplace_back(it.getBoundingBox(), *it);
-  }
+      if (*it != 0) tiles.emplace_back(it.getBoundingBox(), *it);
+    return tiles;
+  };
+  const auto dTiles = tilesOf(dt);
+  const auto oTiles = tilesOf(ot);
   for (const auto& [b, v] : dTiles) box.expand(b);
   for (const auto& [b, v] : oTiles) box.expand(b);
   if (box.empty()) return t;  // an empty medium: every lookup is 0

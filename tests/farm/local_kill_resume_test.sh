@@ -64,9 +64,7 @@ grep -q "^failed  0000 .*cancelled (SIGTERM)" <<<"$status" || fail "job 0000 is 
 grep -q "nothing to run" "$WORK/err" || fail "a second resume ran something: $(cat "$WORK/err")"
 
 # knitfarm cancel stops a running pool: its jobs record the cancel, run exits with 130.
-# Renders of a few minutes each (125x the samples), so that job 0000 is still rendering when
-# the cancel comes however slowly a loaded machine runs the commands between.
-sed 's/"spp": 160/"spp": 20000/' "$BASE" >"$WORK/slow.json"
+slow_base "$BASE" "$WORK/slow.json"
 "$KNITFARM" sweep "$WORK/slow.json" --vary /integrator/seed=7,8 -o "$WORK/cancel" -q
 "$KNITFARM" run "$WORK/cancel" -j 2 -q &
 pool=$!

@@ -92,9 +92,7 @@ for id in 0001 0002; do
   grep -q '"attempts":2' "$WORK/slurm/state/$id.json" || fail "job $id should have run twice: $(cat "$WORK/slurm/state/$id.json")"
 done
 # knitfarm cancel: every queued task of the farm is cancelled, the running one records it.
-# Renders of a few minutes each (125x the samples), so that job 0000 is still rendering when
-# the cancel comes however slowly a loaded machine runs the commands between.
-sed 's/"spp": 160/"spp": 20000/' "$BASE" >"$WORK/slow.json"
+slow_base "$BASE" "$WORK/slow.json"
 "$KNITFARM" sweep "$WORK/slow.json" --vary /integrator/seed=7,8,9 -o "$WORK/cancel" -q
 "$KNITFARM" run "$WORK/cancel" --backend slurm --throttle 1 --no-wait -q
 sed 's/.*"array":"\([0-9]*\)".*/\1/' "$WORK/cancel/slurm/submissions.jsonl" >>"$WORK/arrays"
