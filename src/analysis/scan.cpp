@@ -107,6 +107,8 @@ const char* gridStrategyName(GridStrategy s) {
     case GridStrategy::Strips: return "strips";
     case GridStrategy::ThroughTemplates: return "through templates";
     case GridStrategy::ElasticRows: return "elastic rows";
+    case GridStrategy::RunnerUpCount: return "runner-up count";
+    case GridStrategy::RunnerUpThroughTemplates: return "runner-up count through templates";
     case GridStrategy::Greedy: return "greedy";
   }
   return "none";
@@ -217,6 +219,10 @@ struct CountHypotheses {
   double avgW = 0, avgH = 0;  ///< the grid templates' mean size (aligned-image pixels)
   std::vector<StripCount> hStrips, vStrips;
   std::vector<std::pair<int, int>> attempts;
+  /// The (columns, rows) beside the chosen counts along an axis whose lattice step is known:
+  /// the two best counts on the lattice of each axis, less the attempts (gridStage's
+  /// strategy 3).
+  std::vector<std::pair<int, int>> runnerUps;
 };
 
 /// A grid one strategy found (aligned-image pixels).
@@ -380,14 +386,36 @@ bool countStage(ScanResult& res, const Likelihoods& lik, const ScanOptions& o, c
     const size_t k = o.refineCounts && choice.latticePitch > 0 ? 1 : 2;
     return std::vector<std::pair<int, double>>(ranked.begin(), ranked.begin() + long(std::min(k, ranked.size())));
   };
-  std::vector<std::pair<std::pair<int, int>, double>> tries;  // ((cols, rows), loss)
-  for (const auto& [c, cs] : candidates(colCounts, res.countChoice[0]))
-    for (const auto& [r, rs] : candidates(rowCounts, res.countChoice[1]))
-      tries.push_back({{c, r}, (c == bestCols ? 0.0 : std::max(0.0, 1 - cs / colCounts[0].second)) +
-                                   (r == bestRows ? 0.0 : std::max(0.0, 1 - rs / rowCounts[0].second))});
-  std::stable_sort(tries.begin(), tries.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
-  for (const auto& t : tries) out.attempts.push_back(t.first);
+  auto ordered = [&](const std::vector<std::pair<int, double>>& cols, const std::vector<std::pair<int, double>>& rows) {
+    std::vector<std::pair<std::pair<int, int>, double>> tries;  // ((cols, rows), loss)
+    for (const auto& [c, cs] : cols)
+      for (const auto& [r, rs] : rows)
+        tries.push_back({{c, r}, (c == bestCols ? 0.0 : std::max(0.0, 1 - cs / colCounts[0].second)) +
+                                     (r == bestRows ? 0.0 : std::max(0.0, 1 - rs / rowCounts[0].second))});
+    std::stable_sort(tries.begin(), tries.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
+    std::vector<std::pair<int, int>> out;
+    for (const auto& t : tries) out.push_back(t.first);
+    return out;
+  };
+  out.attempts = ordered(candidates(colCounts, res.countChoice[0]), candidates(rowCounts, res.countChoice[1]));
   if (o.greedyGrid) out.attempts.resize(1);
+  // The runner-ups: the two best counts of each axis, less the attempts above and less the
+  // counts off the lattice, whose strips' span the lattice's step contradicts (seed
+  // 20261221's case 6, a rib k5 p8, is read at 34 columns through the templates; its
+  // runner-up of 33, off the lattice, fits the strips' cells but is a column short).
+  if (o.compareCounts && o.refineCounts && !o.greedyGrid) {
+    auto two = [](const std::vector<std::pair<int, double>>& ranked, const CountChoice& choice) {
+      std::vector<std::pair<int, double>> out;
+      for (const auto& rc : ranked) {
+        if (out.size() == 2) break;
+        if (out.empty() || std::find(choice.offLattice.begin(), choice.offLattice.end(), rc.first) == choice.offLattice.end())
+          out.push_back(rc);
+      }
+      return out;
+    };
+    for (const auto& a : ordered(two(colCounts, res.countChoice[0]), two(rowCounts, res.countChoice[1])))
+      if (std::find(out.attempts.begin(), out.attempts.end(), a) == out.attempts.end()) out.runnerUps.push_back(a);
+  }
   return true;
 }
 
@@ -434,8 +462,9 @@ const double d = counts.d, u = o.grid.stripTolerance, avgW = counts.avgW, avgH =
   int lastCols = attempts.empty() ? 0 : attempts[0].first, lastRows = attempts.empty() ? 0 : attempts[0].second;
   IlpStats lastIlp;
   // One strategy: its floors, and in each the counts in order, until a grid is found.
-  auto solveWith = [&](GridStrategy strategy) -> std::optional<FoundGrid> {
-    const bool anchor = strategy == GridStrategy::ThroughTemplates || strategy == GridStrategy::ElasticRows;
+  auto solveWith = [&](GridStrategy strategy, const std::vector<std::pair<int, int>>& attempts) -> std::optional<FoundGrid> {
+    const bool anchor = strategy == GridStrategy::ThroughTemplates || strategy == GridStrategy::ElasticRows ||
+                        strategy == GridStrategy::RunnerUpThroughTemplates;
     const bool elastic = strategy == GridStrategy::ElasticRows;
     for (size_t fi = elastic ? floors.size() - 1 : 0; fi < floors.size(); ++fi) {
       GridOptions g = floors[fi];
@@ -523,12 +552,13 @@ const double d = counts.d, u = o.grid.stripTolerance, avgW = counts.avgW, avgH =
   //    pattern) and the other's peaks are weak, the strips and the ILP can settle on a lattice
   //    half a stitch off; a grid off the templates, or none, is solved again with its cells
   //    through them, and the first grid stays if this fails;
-  // 3. elastic rows: where no grid meets every "at least one" row (an occluded stitch has no
+  // 3. the runner-up counts on the lattice (below);
+  // 4. elastic rows: where no grid meets every "at least one" row (an occluded stitch has no
   //    likelihood peak), the best count once more with those rows elastic, through the
   //    templates, at the widest floor.
   std::optional<FoundGrid> kept;
   if (o.greedyGrid) {
-    kept = solveWith(GridStrategy::Greedy);
+    kept = solveWith(GridStrategy::Greedy, attempts);
     if (kept && int(kept->centers.size()) != kept->rows * kept->cols) {
       res.grid.rows = kept->rows, res.grid.cols = kept->cols;
       res.grid.centers = kept->centers;
@@ -539,11 +569,11 @@ const double d = counts.d, u = o.grid.stripTolerance, avgW = counts.avgW, avgH =
     }
     if (kept) res.gridStrategy = GridStrategy::Greedy;
   } else {
-    const std::optional<FoundGrid> first = solveWith(GridStrategy::Strips);
+    const std::optional<FoundGrid> first = solveWith(GridStrategy::Strips, attempts);
     if (first && (!o.anchorTemplates || !offTemplates(first->centers, first->full))) {
       kept = first, res.gridStrategy = GridStrategy::Strips;
     } else if (o.anchorTemplates) {
-      kept = solveWith(GridStrategy::ThroughTemplates);
+      kept = solveWith(GridStrategy::ThroughTemplates, attempts);
       if (kept) {
         res.gridStrategy = GridStrategy::ThroughTemplates;
         res.warnings.push_back(!first ? "no grid was found where the strips put the cells; one with its cells through the templates was"
@@ -553,8 +583,33 @@ const double d = counts.d, u = o.grid.stripTolerance, avgW = counts.avgW, avgH =
         res.warnings.push_back("the grid lies half a stitch off the templates, and no grid through them was found");
       }
     }
+    // 3. the runner-up counts, where the chosen counts gave no grid with the strips' cells or
+    //    through the templates: the two best counts of each axis that are on the lattice,
+    //    with the strips' cells, then through the templates. A regular grid of a count the
+    //    lattice allows explains the photo before one with regions left empty (judgement case
+    //    16 of seed 20261223, a check of 2 x 5 blocks: 29 columns on the lattice, where the
+    //    elastic rows at the chosen 28 leave one empty and lose a column).
+    if (!kept && !counts.runnerUps.empty()) {
+      const int chosenCols = lastCols, chosenRows = lastRows;
+      const IlpStats chosenIlp = lastIlp;
+      GridStrategy alt = GridStrategy::RunnerUpCount;
+      kept = solveWith(alt, counts.runnerUps);
+      if (o.anchorTemplates && (!kept || offTemplates(kept->centers, kept->full))) {
+        alt = GridStrategy::RunnerUpThroughTemplates;
+        kept = solveWith(alt, counts.runnerUps);
+      }
+      if (kept) {
+        res.gridStrategy = alt;
+        res.warnings.push_back("no grid was found at the chosen counts; the runner-up, " + std::to_string(kept->rows) + "x" +
+                               std::to_string(kept->cols) + ", gave one" +
+                               (alt == GridStrategy::RunnerUpThroughTemplates ? " through the templates" : " with the strips' cells"));
+      } else {
+        lastCols = chosenCols, lastRows = chosenRows, lastIlp = chosenIlp;  // the failure names the chosen counts
+      }
+    }
+    // 4. the elastic rows.
     if (!kept && o.elasticGrid) {
-      kept = solveWith(GridStrategy::ElasticRows);
+      kept = solveWith(GridStrategy::ElasticRows, attempts);
       if (kept) {
         res.gridStrategy = GridStrategy::ElasticRows;
         res.warnings.push_back("no grid has a centre in every stitch-sized region (Eq. 7-8), as where stitches are occluded; this one leaves " +

@@ -47,6 +47,9 @@ struct ScanOptions {
   bool regularizeGrid = true;     ///< move centres off the lattice of the others onto it (regularizeGrid)
   bool elasticGrid = true;        ///< where no grid meets every Eq. 7-8 "at least one" row, solve once with them elastic
   bool meanStripCount = false;    ///< rank counts by their mean over the strips, not the best strip
+  /// Where the chosen counts give no grid with the strips' cells or through the templates, the
+  /// runner-up counts on the lattice are solved before the elastic rows (gridStage's strategy 3).
+  bool compareCounts = true;
   bool refineCounts = true;       ///< the strips' counts checked against the lattice's step and raised
                                   ///< for stitches at the ends (chooseStripCount); false: the paper's best count
   double readWindow = -1;         ///< stitch types from the maps' means over +-this many stitches
@@ -72,6 +75,8 @@ enum class GridStrategy {
   Strips,            ///< cells where the strips put them (Sec. 4.4)
   ThroughTemplates,  ///< cells shifted through the templates' centres
   ElasticRows,       ///< the best count with the "at least one" rows elastic
+  RunnerUpCount,     ///< the strips' cells at the runner-up counts on the lattice
+  RunnerUpThroughTemplates,  ///< the same with the cells through the templates
   Greedy,            ///< the greedy baseline of Sec. 5 (a setting, not a fallback)
 };
 const char* gridStrategyName(GridStrategy s);
