@@ -557,6 +557,35 @@ TEST(Repeat, RecoversAPlantedRepeatWithFivePercentFlippedCells) {
   EXPECT_EQ(int(r.correctedCells.size()), flips);
 }
 
+TEST(Repeat, GuessedCellsWeighLittleSoTheRepeatDoesNotAbsorbThem) {
+  // A welt of six knit and two purl rows, 21 rows x 7 columns, as read where the purl
+  // template came from one edge of the purl band: in every band's other purl row the cells
+  // alternate P K P K ... (four of the seven right), each a near-tie (margin 0.005 against
+  // the others' 0.1). Counted
+  // alike, the guesses' alternation is absorbed by a 2-column repeat of 20 rows; weighted by
+  // their margins they count for next to nothing, the 8 x 1 welt is the repeat and every
+  // guess is corrected. One confident misreading is corrected as well.
+  const std::vector<std::string> rep = {"K", "K", "K", "K", "K", "K", "P", "P"};
+  const LabelGrid truth = tiledLabels(rep, 21, 7);
+  LabelGrid read = truth;
+  read.margins.assign(read.labels.size(), 0.1f);
+  for (int i = 7; i < 21; i += 8)
+    for (int j = 0; j < 7; ++j) {
+      read.labels[size_t(i) * 7 + j] = j % 2 == 0 ? 1 : 0;
+      read.margins[size_t(i) * 7 + j] = 0.005f;
+    }
+  read.labels[size_t(2) * 7 + 3] ^= 1;  // a knit cell read purl, clearly
+  LabelGrid unweighted = read;
+  unweighted.margins.clear();
+  const RepeatResult u = detectRepeat(unweighted, 2);
+  EXPECT_FALSE(u.rows == 8 && u.cols == 1) << u.rows << "x" << u.cols;
+  const RepeatResult r = detectRepeat(read, 2);
+  EXPECT_EQ(r.rows, 8);
+  EXPECT_EQ(r.cols, 1);
+  EXPECT_EQ(r.corrected.labels, truth.labels);
+  EXPECT_EQ(r.distance, 2 * 3 + 1);  // the guesses that were wrong, and the misreading
+}
+
 TEST(Repeat, StartPrefersSymmetryThenFewestTypeChanges) {
   // Row "KKP": the cyclic start "KPK" is symmetric along x.
   RepeatResult r;

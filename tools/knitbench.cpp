@@ -62,6 +62,8 @@ const std::vector<Config>& configs() {
       {"sad", "sum of absolute differences, ILP grid", [](ScanOptions& o) { o.match.method = MatchMethod::SAD; }},
       {"bbsg-profile-align", "BBSg, aligned by the photo's projection profiles alone, not the templates' lattice", [](ScanOptions& o) { o.latticeAlignment = false; }},
       {"bbsg-no-anchor", "BBSg without the second grid solve through the templates", [](ScanOptions& o) { o.anchorTemplates = false; }},
+      {"bbsg-unweighted-repeat", "BBSg with every cell weighing the same in the repeat's vote and distance (Sec. 4.5 as written)",
+       [](ScanOptions& o) { o.weightedRepeat = false; }},
       {"bbsg-chosen-count", "BBSg with the chosen counts alone (no runner-up count beside a fallback's grid)",
        [](ScanOptions& o) { o.compareCounts = false; }},
       {"bbsg-no-regularize", "BBSg, the ILP's centres as they are (Sec. 4.4.1), not moved onto the lattice", [](ScanOptions& o) { o.regularizeGrid = false; }},
@@ -709,7 +711,7 @@ int main(int argc, char** argv) {
   double ilpTime = 10, checkEG = -1;
   ev->add_option("DIR", evDir, "directory written by knitbench generate")->required();
   ev->add_option("--configs", configList, "comma-separated configurations (bbsg, bbs, ncc, sad, bbsg-u0.2, bbsg-u0.3, "
-                                           "bbsg-u0.3-no-widen, bbsg-no-anchor, bbsg-chosen-count, bbsg-no-regularize, bbsg-greedy, bbsg-k5, "
+                                           "bbsg-u0.3-no-widen, bbsg-no-anchor, bbsg-chosen-count, bbsg-unweighted-repeat, bbsg-no-regularize, bbsg-greedy, bbsg-k5, "
                                            "bbsg-full-map, bbsg-gap5, bbsg-scale0.75, bbsg-scale0.5)")->capture_default_str();
   ev->add_option("--ilp-time-limit", ilpTime, "GLPK time limit per ILP (s)")->capture_default_str()->check(numberIn(0, 3600, true));
   ev->add_option("--check-eg", checkEG, "exit 1 if the first configuration's mean e_G (lost grid = 1) exceeds this")

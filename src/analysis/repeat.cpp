@@ -1,5 +1,6 @@
 #include "analysis/repeat.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -7,14 +8,16 @@ namespace knit {
 
 namespace {
 
-/// M_max^s for repeat size (r, c) and its distance D_s (Sec. 4.5).
-int majorityRepeat(const LabelGrid& m, int numTypes, int r, int c, std::vector<int>& repeat) {
-  std::vector<int> count(size_t(r) * c * numTypes, 0);
+/// M_max^s for repeat size (r, c) and its distance D_s (Sec. 4.5), each cell voting with its
+/// weight; `weighted` the weighted distance.
+int majorityRepeat(const LabelGrid& m, const std::vector<double>& weight, int numTypes, int r, int c, std::vector<int>& repeat,
+                   double& weighted) {
+  std::vector<double> count(size_t(r) * c * numTypes, 0.0);
   std::vector<double> like(size_t(r) * c * numTypes, 0.0);
   for (int i = 0; i < m.rows; ++i)
     for (int j = 0; j < m.cols; ++j) {
       const size_t k = (size_t(i % r) * c + j % c) * numTypes + m.at(i, j);
-      ++count[k];
+      count[k] += weight[size_t(i) * m.cols + j];
       like[k] += m.scores.empty() ? 0.0 : m.scores[size_t(i) * m.cols + j];
     }
   repeat.assign(size_t(r) * c, 0);
@@ -27,9 +30,25 @@ int majorityRepeat(const LabelGrid& m, int numTypes, int r, int c, std::vector<i
     repeat[p] = best;
   }
   int d = 0;
+  weighted = 0;
   for (int i = 0; i < m.rows; ++i)
-    for (int j = 0; j < m.cols; ++j) d += m.at(i, j) != repeat[size_t(i % r) * c + j % c];
+    for (int j = 0; j < m.cols; ++j)
+      if (m.at(i, j) != repeat[size_t(i % r) * c + j % c]) ++d, weighted += weight[size_t(i) * m.cols + j];
   return d;
+}
+
+/// Each cell's weight: min(1, margin / median margin); 1 everywhere without margins or where
+/// the median is 0.
+std::vector<double> cellWeights(const LabelGrid& m) {
+  const size_t n = size_t(m.rows) * m.cols;
+  std::vector<double> w(n, 1.0);
+  if (m.margins.size() != n) return w;
+  std::vector<float> sorted = m.margins;
+  std::nth_element(sorted.begin(), sorted.begin() + long(n / 2), sorted.end());
+  const double median = sorted[n / 2];
+  if (!(median > 0)) return w;
+  for (size_t k = 0; k < n; ++k) w[k] = std::min(1.0, std::max(0.0, double(m.margins[k])) / median);
+  return w;
 }
 
 }  // namespace
@@ -76,12 +95,14 @@ RepeatResult detectRepeat(const LabelGrid& m, int numTypes) {
   // absorbing errors into sparsely voted positions, so sizes are ranked by description length:
   // log2(R C) bits to name each corrected cell plus log2(types) bits per repeat cell.
   const double cellBits = std::log2(double(m.rows) * m.cols), typeBits = std::log2(double(std::max(2, numTypes)));
+  const std::vector<double> weight = cellWeights(m);
   double bestCost = 0;
   for (int r = 1; r <= m.rows; ++r)
     for (int c = 1; c <= m.cols; ++c) {
       if (!(2 * r <= m.rows || 2 * c <= m.cols)) continue;
-      const int d = majorityRepeat(m, numTypes, r, c, rep);
-      const double cost = d * cellBits + r * c * typeBits;
+      double weighted = 0;
+      const int d = majorityRepeat(m, weight, numTypes, r, c, rep, weighted);
+      const double cost = weighted * cellBits + r * c * typeBits;
       const bool better = !have || cost < bestCost - 1e-9 ||
                           (std::abs(cost - bestCost) <= 1e-9 && r + c < best.rows + best.cols);
       if (better) {

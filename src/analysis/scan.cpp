@@ -378,10 +378,11 @@ bool countStage(ScanResult& res, const Likelihoods& lik, const ScanOptions& o, c
   // (the sum over both axes of 1 - score / chosen). Only the count that matches the whole
   // area keeps Eq. 7 feasible. Along an axis whose lattice step is known, chooseStripCount has
   // weighed the neighbouring counts against it and against the stitches at the ends, so the
-  // runner-up is a count it ruled out or that scored lower on both: every strategy is tried
-  // at the chosen count alone (judgement case 21 of seed 20261222, a 2 x 2 rib: 22 columns,
-  // off the lattice, were feasible with the strips' cells where the true 21 were not, and
-  // that grid was kept; case 6, a rib k8 p7: 30 columns where the 31st is a stitch).
+  // runner-up is a count it ruled out or that scored lower on both: the strips' cells and
+  // the cells through the templates are tried at the chosen count alone (judgement case 21 of
+  // seed 20261222, a 2 x 2 rib: 22 columns, off the lattice, were feasible with the strips'
+  // cells where the true 21 were not, and that grid was kept; case 6, a rib k8 p7: 30 columns
+  // where the 31st is a stitch), and the runner-ups on the lattice only where both fail.
   auto candidates = [&](const std::vector<std::pair<int, double>>& ranked, const CountChoice& choice) {
     const size_t k = o.refineCounts && choice.latticePitch > 0 ? 1 : 2;
     return std::vector<std::pair<int, double>>(ranked.begin(), ranked.begin() + long(std::min(k, ranked.size())));
@@ -722,8 +723,9 @@ void scanAligned(ScanResult& res, const cv::Mat& img, const std::vector<cv::Rect
   progress("grid", 1);
   endStage("grid");
 
-  // Sec. 4.5-4.6: repeat size, error correction, repeat start.
-  LabelGrid m{rows, cols, res.grid.labels, res.grid.scores};
+  // Sec. 4.5-4.6: repeat size, error correction, repeat start; the cells weighted by how
+  // clearly their types were read (detectRepeat).
+  LabelGrid m{rows, cols, res.grid.labels, res.grid.scores, o.weightedRepeat ? typeMargins(res.grid, res.maps, window) : std::vector<float>{}};
   if (rows * cols < 2) {
     res.failure = "the grid has a single stitch; no repeat can be found";
     return;

@@ -56,6 +56,7 @@ struct ScanOptions {
                                   ///< around each centre (readStitchTypes); 0: the label-map pixel;
                                   ///< < 0: the method's own (0.2 for BBSg and BBS, 0 for NCC and SAD)
   double greedyThreshold = 0.2;   ///< t of Sec. 5
+  bool weightedRepeat = true;     ///< the repeat's votes and distance weighted by how clearly each cell was read (detectRepeat)
   /// The elastic rows' cost per "at least one" row left empty, in likelihood units: above the
   /// largest likelihood a point can add (1 for BBSg and BBS, whose maps are best-buddy shares),
   /// so a row is left empty only where no grid meets it at all.

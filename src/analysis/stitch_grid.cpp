@@ -532,6 +532,26 @@ void readStitchTypes(StitchGrid& g, const std::vector<cv::Mat>& maps, double win
   }
 }
 
+std::vector<float> typeMargins(const StitchGrid& g, const std::vector<cv::Mat>& maps, double window) {
+  CV_Assert(!maps.empty() && g.labels.size() == g.centers.size());
+  const cv::Rect image(0, 0, maps[0].cols, maps[0].rows);
+  const int rx = std::max(0, int(std::lround(window * g.extent.w))), ry = std::max(0, int(std::lround(window * g.extent.h)));
+  std::vector<float> out(g.centers.size(), 0.0f);
+  for (size_t k = 0; k < g.centers.size(); ++k) {
+    const int x = std::clamp(int(std::lround(g.centers[k].x)), 0, image.width - 1);
+    const int y = std::clamp(int(std::lround(g.centers[k].y)), 0, image.height - 1);
+    const cv::Rect win = cv::Rect(x - rx, y - ry, 2 * rx + 1, 2 * ry + 1) & image;
+    double own = 0, other = -1e30;
+    for (size_t t = 0; t < maps.size(); ++t) {
+      const double v = cv::mean(maps[t](win))[0];
+      if (int(t) == g.labels[k]) own = v;
+      else other = std::max(other, v);
+    }
+    out[k] = maps.size() < 2 ? 1.0f : float(std::max(0.0, own - other));
+  }
+  return out;
+}
+
 std::vector<cv::Point2f> greedyCenters(const cv::Mat& score, const StitchExtent& e, double threshold) {
   cv::Mat s = score.clone();
   const int wx = std::max(1, int(std::floor(e.wMin()))), wy = std::max(1, int(std::floor(e.hMin())));

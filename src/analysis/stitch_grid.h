@@ -172,6 +172,12 @@ int regularizeGrid(StitchGrid& grid, const cv::Mat& label, const cv::Mat& score,
 /// smooth maps read better at the pixel; docs/EVALUATION.md). Needs the grid's extent.
 void readStitchTypes(StitchGrid& grid, const std::vector<cv::Mat>& maps, double window = 0.2);
 
+/// How clearly each cell's type was read: its type's map mean over the same window as
+/// readStitchTypes (0: the pixel) less the largest other type's, at least 0. Near 0 where the
+/// stitch looks like neither template more than the other (a purl row at a band's edge whose
+/// template came from the band's other edge), for the repeat's weighted correction.
+std::vector<float> typeMargins(const StitchGrid& grid, const std::vector<cv::Mat>& maps, double window);
+
 /// The greedy baseline of Sec. 5: repeatedly the highest remaining likelihood becomes a stitch
 /// centre and a w_min x h_min region around it is discarded, until no likelihood above
 /// `threshold` remains. Points in full-image pixels.
