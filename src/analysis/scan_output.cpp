@@ -4,6 +4,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <cmath>
 #include <stdexcept>
 
 #include "core/atomic_file.h"
@@ -120,8 +121,13 @@ json reportJson(const std::string& photo, const ScanResult& r, const ScanOptions
     const StripSolution* b = s.best();
     json o = {{"count", b ? b->count : 0}, {"normalized_objective", b ? b->normalizedObjective : 0.0}, {"seconds", s.seconds}};
     json obj = json::array();
-    for (const auto& sol : s.solutions) obj.push_back({sol.count, sol.normalizedObjective});
+    json gaps = json::array();
+    for (const auto& sol : s.solutions) {
+      obj.push_back({sol.count, sol.normalizedObjective});
+      gaps.push_back({sol.count, std::isfinite(sol.gapLevel) ? json(sol.gapLevel) : json(nullptr)});
+    }
     o["objective_per_count"] = obj;
+    o["gap_level_per_count"] = gaps;  // the strip's mean likelihood half-way between its centres
     return o;
   };
   j["columns_strip"] = strip(r.columnsStrip);
