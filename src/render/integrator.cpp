@@ -328,7 +328,10 @@ void parallelItems(const RenderOptions& opt, int count, const std::function<void
     cv.notify_all();
   });
   for (;;) {
-    if (!stop && opt.progress && !opt.progress("render", double(done) / count)) stop = true;
+    // Once every item is done there is nothing left to cancel: a stop asked for then would throw
+    // away finished work, and whether it came would depend on when the watcher woke.
+    const int d = done;
+    if (d < count && !stop && opt.progress && !opt.progress("render", double(d) / count)) stop = true;
     std::unique_lock<std::mutex> lock(m);
     if (cv.wait_for(lock, std::chrono::milliseconds(pollMs), [&] { return finished; })) break;
   }
