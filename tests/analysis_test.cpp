@@ -120,7 +120,7 @@ TEST(Alignment, UprightPhotoStaysAndARotatedOneIsMeasured) {
 /// grey discs over `discs` scattered stitches. Also the rectangles of a knit and a purl stitch
 /// near the centre, upright in the photo, as a user draws them.
 cv::Mat drawnFabric(double deg, double w, double h, const std::function<bool(int, int)>& purl, int discs,
-                    std::vector<TemplateSpec>& templates, uint32_t seed, cv::Point2d shift = {0, 0}) {
+                    std::vector<TemplateSpec>& templates, uint32_t seed, cv::Point2d shift = {0, 0}, double legFoot = 0) {
   const cv::Size size(520, 440);
   cv::Mat img(size, CV_8UC3, cv::Scalar(40, 60, 90));
   const double t = deg * M_PI / 180, c = std::cos(t), s = std::sin(t);
@@ -143,8 +143,9 @@ cv::Mat drawnFabric(double deg, double w, double h, const std::function<bool(int
                    yarn, int(0.16 * h), cv::LINE_AA, 4);
         cv::line(img, pt(at(i - 0.3, j + 0.3)), pt(at(i + 0.3, j + 0.3)), yarn * 0.8, int(0.12 * h), cv::LINE_AA, 4);
       } else {
-        cv::line(img, pt(at(i - 0.32, j - 0.4)), pt(at(i, j + 0.4)), yarn, int(0.2 * w), cv::LINE_AA, 4);
-        cv::line(img, pt(at(i + 0.32, j - 0.4)), pt(at(i, j + 0.4)), yarn * 0.9, int(0.2 * w), cv::LINE_AA, 4);
+        // The legs run from the loop's shoulders to its foot, `legFoot` stitches either side of the axis.
+        cv::line(img, pt(at(i - 0.32, j - 0.4)), pt(at(i - legFoot, j + 0.4)), yarn, int(0.2 * w), cv::LINE_AA, 4);
+        cv::line(img, pt(at(i + 0.32, j - 0.4)), pt(at(i + legFoot, j + 0.4)), yarn * 0.9, int(0.2 * w), cv::LINE_AA, 4);
       }
       if (std::abs(i) <= 3 && std::abs(j) <= 3) (purl(j, i) ? purlNear : knitNear).push_back(ctr);
     }
@@ -243,18 +244,26 @@ TEST(AutoTemplates, ProposedTemplatesLieOnStitchesOfTheirType) {
   // each template's centre is within a quarter stitch of a stitch of its own type across the
   // row, and both templates share one phase up the column (the proposal keeps the probe's
   // there, auto_templates.h), within half a stitch.
-  const std::vector<std::pair<std::string, std::function<bool(int, int)>>> charts = {
-      {"check 3x4 blocks", [](int r, int c) { return ((r + 400) / 4 + (c + 300) / 3) % 2 == 1; }},
-      {"welt 4/4", [](int r, int) { return (r + 400) / 4 % 2 == 1; }},
-      {"rib 2x2", [](int, int c) { return (c + 400) / 2 % 2 == 1; }},
+  struct Chart {
+    std::string name;
+    std::function<bool(int, int)> purl;
+    double legFoot;
+  };
+  const std::vector<Chart> charts = {
+      {"check 3x4 blocks", [](int r, int c) { return ((r + 400) / 4 + (c + 300) / 3) % 2 == 1; }, 0},
+      {"welt 4/4", [](int r, int) { return (r + 400) / 4 % 2 == 1; }, 0},
+      {"rib 2x2", [](int, int c) { return (c + 400) / 2 % 2 == 1; }, 0},
+      // Mostly knit columns of legs nearly parallel: the legs repeat every half stitch across,
+      // a stronger autocorrelation peak than the stitch's own at some angles.
+      {"rib k4 p1, upright legs", [](int, int c) { return (c + 400) % 5 == 4; }, 0.15},
   };
   uint32_t seed = 11;
   const cv::Point2d shift(1.0 / 3, 0.2);
-  for (const auto& [name, purl] : charts)
+  for (const auto& [name, purl, legFoot] : charts)
     for (double deg : {-9.0, 6.0}) {
       std::vector<TemplateSpec> truth;
       const double w = 36, h = 0.82 * w;
-      const cv::Mat img = drawnFabric(deg, w, h, purl, 0, truth, seed++, shift);
+      const cv::Mat img = drawnFabric(deg, w, h, purl, 0, truth, seed++, shift, legFoot);
       const ProposedTemplates p = proposeTemplates(img);
       ASSERT_TRUE(p.ok()) << name << " at " << deg << ": " << p.failure;
       EXPECT_NEAR(p.stitch.width, w, 0.05 * w) << name << " at " << deg;

@@ -42,10 +42,10 @@ cv::Mat autocorrelation(const cv::Mat& gray) {
   return shifted;
 }
 
-/// The period along direction `deg` (image axes, y down): the profile r -> max of the
-/// autocorrelation within +-cone degrees at radius r, its first local maximum reaching `share`
-/// of its highest, refined by a parabola. 0 without one.
-double axisPeriod(const cv::Mat& a, double deg, double cone, double share) {
+/// The periods along direction `deg` (image axes, y down): the profile r -> max of the
+/// autocorrelation within +-cone degrees at radius r, its local maxima reaching `share` of its
+/// highest, each refined by a parabola, shortest first. Empty without one.
+std::vector<double> axisPeriods(const cv::Mat& a, double deg, double cone, double share) {
   const cv::Point2d o(a.cols / 2, a.rows / 2);
   const int rMax = a.cols / 6;  // a third of the square's side
   std::vector<double> prof(size_t(rMax) + 1, -1);
@@ -66,12 +66,13 @@ double axisPeriod(const cv::Mat& a, double deg, double cone, double share) {
       peaks.push_back(r);
       highest = std::max(highest, prof[size_t(r)]);
     }
+  std::vector<double> periods;
   for (int r : peaks)
     if (prof[size_t(r)] >= share * highest) {
       const double l = prof[size_t(r - 1)], c = prof[size_t(r)], rr = prof[size_t(r + 1)], den = l - 2 * c + rr;
-      return r + (den < 0 ? std::clamp(0.5 * (l - rr) / den, -0.5, 0.5) : 0.0);
+      periods.push_back(r + (den < 0 ? std::clamp(0.5 * (l - rr) / den, -0.5, 0.5) : 0.0));
     }
-  return 0;
+  return periods;
 }
 
 /// A window of a grey image as one row, zero mean and unit norm (a flat window stays zero), so
@@ -102,7 +103,7 @@ double gradientRatio(const cv::Mat& gray, const cv::Rect& r) {
 
 /// The grid's angle (degrees, counter-clockwise, as Alignment::angleDeg) from the 2-D
 /// autocorrelation's lattice: its local maxima within a third of the square's side that reach
-/// `share` of the highest (the rule of axisPeriod, in every direction at once: sub-stitch peaks
+/// `share` of the highest (the rule of axisPeriods, in every direction at once: sub-stitch peaks
 /// stay below it, the stitch's and the chart's repeats' reach it); of the pairs of them that
 /// meet at 90 +- 5 degrees, the one spanning the smallest cell is a basis of the grid or of its
 /// repeat, and the angle is that of its vector nearer the image's rows. 5 degrees lies above
@@ -225,9 +226,19 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
     cv::cvtColor(u.img, u.gray, cv::COLOR_BGR2GRAY);
     const cv::Mat a = autocorrelation(u.gray);
     if (a.empty()) return u;
-    u.w = axisPeriod(a, 0, o.coneDeg, o.firstPeakShare);
-    u.h = axisPeriod(a, 90, o.coneDeg, o.firstPeakShare);
-    u.knitted = u.w >= 8 && u.h >= 8 && u.h / u.w >= o.minAspect && u.h / u.w <= o.maxAspect;
+    // Of the strong periods of each axis, the pair with knitted proportions that spans the
+    // smallest cell: a knit V's two legs can give a strong peak at half a stitch across, which
+    // no stitch height matches, and a chart's repeat gives multiples, which span larger cells.
+    const std::vector<double> ws = axisPeriods(a, 0, o.coneDeg, o.firstPeakShare);
+    const std::vector<double> hs = axisPeriods(a, 90, o.coneDeg, o.firstPeakShare);
+    if (!ws.empty()) u.w = ws.front();
+    if (!hs.empty()) u.h = hs.front();
+    for (double w : ws)
+      for (double h : hs)
+        if (w >= 8 && h >= 8 && h / w >= o.minAspect && h / w <= o.maxAspect && (!u.knitted || w * h < u.w * u.h)) {
+          u.w = w, u.h = h;
+          u.knitted = true;
+        }
     return u;
   };
   std::vector<Upright> candidates;

@@ -16,11 +16,12 @@ namespace knit {
 
 /// The constants of the proposal, each with its reason.
 struct AutoTemplateOptions {
-  /// The stitch period along an axis is the first autocorrelation peak that reaches this share
-  /// of the axis' highest peak: a knit V's two legs and the purl bumps' half-stitch offsets give
+  /// The stitch periods along an axis are the autocorrelation peaks that reach this share of
+  /// the axis' highest peak: a knit V's two legs and the purl bumps' half-stitch offsets give
   /// weaker peaks at half a stitch, a chart's repeat stronger ones at several stitches (on the
   /// 10 photos of knitbench's judgement set with seed 11, the sub-stitch peaks reached at most
-  /// 0.35 of the highest, the stitch's at least 0.85).
+  /// 0.35 of the highest, the stitch's at least 0.85; on a rib k4 p1 turned 10 degrees, the
+  /// half-stitch peak across reached 0.57, which is why the proportions choose among them).
   double firstPeakShare = 0.5;
   /// Knitted stitches are wider than tall: h / w within this range (the benchmark draws
   /// 0.78-0.84; hand-knit stockinette gauges give 0.65-0.85); outside, no stitch was found.
@@ -46,9 +47,10 @@ struct ProposedTemplates {
 ///    meeting at a right angle that spans the smallest cell), else the projection profiles
 ///    (estimateAlignment without a stitch size), which a chart's diagonals can turn far off.
 /// 2. The stitch size: the photo's normalized autocorrelation (central square, high-passed,
-///    Hann-windowed) along the row and column directions (within +-coneDeg), each axis' first
-///    peak reaching firstPeakShare of its highest; h / w within [minAspect, maxAspect] (where
-///    the autocorrelation's angle gives other proportions, the profiles' angle is taken).
+///    Hann-windowed) along the row and column directions (within +-coneDeg), each axis' peaks
+///    reaching firstPeakShare of its highest; of their pairs with h / w within [minAspect,
+///    maxAspect], the one spanning the smallest cell (where the autocorrelation's angle gives
+///    no such pair, the profiles' angle is taken).
 /// 3. The stitches: a probe window of that size at the photo's centre, matched by normalized
 ///    cross-correlation; the strongest local maxima, one per stitch-sized area.
 /// 4. The two looks: the windows (each normalized to zero mean and unit norm) split by their
