@@ -514,17 +514,31 @@ int regularizeGrid(StitchGrid& g, const cv::Mat& label, const cv::Mat& score, do
   return moved;
 }
 
+namespace {
+/// The read window around each of the grid's centres: window x the stitch size either side,
+/// clipped to the maps (readStitchTypes and typeMargins read the same cells).
+std::vector<cv::Rect> readWindows(const StitchGrid& g, const cv::Size& maps, double window) {
+  const cv::Rect image(0, 0, maps.width, maps.height);
+  const int rx = std::max(0, int(std::lround(window * g.extent.w))), ry = std::max(0, int(std::lround(window * g.extent.h)));
+  std::vector<cv::Rect> out;
+  out.reserve(g.centers.size());
+  for (const cv::Point2f& c : g.centers) {
+    const int x = std::clamp(int(std::lround(c.x)), 0, image.width - 1);
+    const int y = std::clamp(int(std::lround(c.y)), 0, image.height - 1);
+    out.push_back(cv::Rect(x - rx, y - ry, 2 * rx + 1, 2 * ry + 1) & image);
+  }
+  return out;
+}
+}  // namespace
+
 void readStitchTypes(StitchGrid& g, const std::vector<cv::Mat>& maps, double window) {
   CV_Assert(!maps.empty());
-  const cv::Rect image(0, 0, maps[0].cols, maps[0].rows);
-  const int rx = std::max(0, int(std::lround(window * g.extent.w))), ry = std::max(0, int(std::lround(window * g.extent.h)));
   const size_t types = maps.size();
+  const std::vector<cv::Rect> windows = readWindows(g, maps[0].size(), window);
   g.labels.resize(g.centers.size());
   g.scores.resize(g.centers.size());
   for (size_t k = 0; k < g.centers.size(); ++k) {
-    const int x = std::clamp(int(std::lround(g.centers[k].x)), 0, image.width - 1);
-    const int y = std::clamp(int(std::lround(g.centers[k].y)), 0, image.height - 1);
-    const cv::Rect win = cv::Rect(x - rx, y - ry, 2 * rx + 1, 2 * ry + 1) & image;
+    const cv::Rect& win = windows[k];
     for (size_t t = 0; t < types; ++t) {
       const float v = float(cv::mean(maps[t](win))[0]);
       if (t == 0 || v > g.scores[k]) g.scores[k] = v, g.labels[k] = int(t);
@@ -534,13 +548,10 @@ void readStitchTypes(StitchGrid& g, const std::vector<cv::Mat>& maps, double win
 
 std::vector<float> typeMargins(const StitchGrid& g, const std::vector<cv::Mat>& maps, double window) {
   CV_Assert(!maps.empty() && g.labels.size() == g.centers.size());
-  const cv::Rect image(0, 0, maps[0].cols, maps[0].rows);
-  const int rx = std::max(0, int(std::lround(window * g.extent.w))), ry = std::max(0, int(std::lround(window * g.extent.h)));
+  const std::vector<cv::Rect> windows = readWindows(g, maps[0].size(), window);
   std::vector<float> out(g.centers.size(), 0.0f);
   for (size_t k = 0; k < g.centers.size(); ++k) {
-    const int x = std::clamp(int(std::lround(g.centers[k].x)), 0, image.width - 1);
-    const int y = std::clamp(int(std::lround(g.centers[k].y)), 0, image.height - 1);
-    const cv::Rect win = cv::Rect(x - rx, y - ry, 2 * rx + 1, 2 * ry + 1) & image;
+    const cv::Rect& win = windows[k];
     double own = 0, other = -1e30;
     for (size_t t = 0; t < maps.size(); ++t) {
       const double v = cv::mean(maps[t](win))[0];
