@@ -393,83 +393,112 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
     // photos, the true knit centres scored above the windows half a stitch up on every photo).
     // Then across again, at that phase: where they look most like a V (vScore; half a stitch
     // off they show the Λ between two Vs; the true centres scored above on 19 of 19).
-    const int dy = bestShift(false, {shift[knit], 0}, [&](const cv::Rect& r) { return gradientRatio(gray, r); });
-    const int dx = bestShift(true, {shift[knit], dy}, [&](const cv::Rect& r) { return vScore(smooth(r)); });
-    // The knit template: the knit look's most typical window near the centre, at the V's phase.
-    cv::Rect knitRect;
-    double bestScore = -1e30;
-    for (size_t i = 0; i < kept.size(); ++i) {
-      if (labels.at<int>(int(i)) != knit) continue;
-      const cv::Rect rect(kept[i].x + dx, kept[i].y + dy, tw, th);
-      if ((rect & cv::Rect(0, 0, gray.cols, gray.rows)) != rect) continue;
-      const double likeMean = samples.row(int(i)).dot(centres.row(knit)) / std::max(1e-12, cv::norm(centres.row(knit)));
-      const cv::Point2d c(rect.x + 0.5 * tw, rect.y + 0.5 * th);
-      // Typical first; among near-equals (within 0.05 of correlation) the nearest the centre.
-      const double score = likeMean - 0.05 * cv::norm(c - mid) / std::max(gray.cols, gray.rows);
-      if (score > bestScore) bestScore = score, knitRect = rect;
-    }
-    if (knitRect.area() == 0) {
-      out.failure = "no knit window lies wholly inside the photo";
-      return out;
-    }
-    // The purl template on the same lattice: the knit template's own matches give the
-    // lattice's directions (estimateLatticeAlignment), and of the lattice's windows within 4
-    // stitches of the knit template, those unlike it (below Otsu's cut of their correlation
-    // with it) are purl; the purl template is the one most like the others.
-    check();
-    const Alignment lat = estimateLatticeAlignment(img, {knitRect}, 30, {}, keepGoing);
-    const cv::Point2d k0(knitRect.x + 0.5 * tw, knitRect.y + 0.5 * th);
-    // The lattice's directions, and the autocorrelation's lengths (the matches of one type's
-    // template place the other type's stitches less exactly along the column). Where one
-    // type's matches form no lattice on their own (a check's blocks hold few of them in a
-    // row), the upright photo's axes.
-    cv::Point2d rowStep(w, 0), columnStep(0, h);
-    if (lat.method == AlignmentMethod::Lattice) {
-      rowStep = w / std::max(1e-9, cv::norm(lat.rowStep)) * lat.rowStep;
-      columnStep = h / std::max(1e-9, cv::norm(lat.columnStep)) * lat.columnStep;
-    }
-    std::vector<cv::Rect> cells;
-    std::vector<cv::Mat> vecs;
-    std::vector<double> toKnit;
-    const cv::Mat knitVec = unitWindow(smooth, knitRect);
-    for (int j = -4; j <= 4; ++j)
-      for (int i = -4; i <= 4; ++i) {
-        if (i == 0 && j == 0) continue;
-        const cv::Point2d c = k0 + double(i) * rowStep + double(j) * columnStep;
-        const cv::Rect rect(int(std::lround(c.x - 0.5 * tw)), int(std::lround(c.y - 0.5 * th)), tw, th);
+    const int dy0 = bestShift(false, {shift[knit], 0}, [&](const cv::Rect& r) { return gradientRatio(gray, r); });
+    // The knit template and the purl template on its lattice, for a phase dy up the column.
+    struct Placement {
+      cv::Rect knit, purl;
+      int windows[2] = {0, 0};
+      double separation = -1;  ///< |mean log gradient ratio, knit side less purl side|, the cells around
+      std::string failure;
+    };
+    auto place = [&](int dy) {
+      Placement pl;
+      const int dx = bestShift(true, {shift[knit], dy}, [&](const cv::Rect& r) { return vScore(smooth(r)); });
+      // The knit template: the knit look's most typical window near the centre, at the V's phase.
+      cv::Rect knitRect;
+      double bestScore = -1e30;
+      for (size_t i = 0; i < kept.size(); ++i) {
+        if (labels.at<int>(int(i)) != knit) continue;
+        const cv::Rect rect(kept[i].x + dx, kept[i].y + dy, tw, th);
         if ((rect & cv::Rect(0, 0, gray.cols, gray.rows)) != rect) continue;
-        const cv::Mat v = unitWindow(smooth, rect);
-        cells.push_back(rect);
-        toKnit.push_back(v.dot(knitVec));
-        vecs.push_back(v);
+        const double likeMean = samples.row(int(i)).dot(centres.row(knit)) / std::max(1e-12, cv::norm(centres.row(knit)));
+        const cv::Point2d c(rect.x + 0.5 * tw, rect.y + 0.5 * th);
+        // Typical first; among near-equals (within 0.05 of correlation) the nearest the centre.
+        const double score = likeMean - 0.05 * cv::norm(c - mid) / std::max(gray.cols, gray.rows);
+        if (score > bestScore) bestScore = score, knitRect = rect;
       }
-    if (cells.size() < 8) {
-      out.failure = "fewer than 8 stitches lie around the knit template";
+      if (knitRect.area() == 0) {
+        pl.failure = "no knit window lies wholly inside the photo";
+        return pl;
+      }
+      // The purl template on the same lattice: the knit template's own matches give the
+      // lattice's directions (estimateLatticeAlignment), and of the lattice's windows within 4
+      // stitches of the knit template, those unlike it (below Otsu's cut of their correlation
+      // with it) are purl; the purl template is the one most like the others.
+      check();
+      const Alignment lat = estimateLatticeAlignment(img, {knitRect}, 30, {}, keepGoing);
+      const cv::Point2d k0(knitRect.x + 0.5 * tw, knitRect.y + 0.5 * th);
+      // The lattice's directions, and the autocorrelation's lengths (the matches of one type's
+      // template place the other type's stitches less exactly along the column). Where one
+      // type's matches form no lattice on their own (a check's blocks hold few of them in a
+      // row), the upright photo's axes.
+      cv::Point2d rowStep(w, 0), columnStep(0, h);
+      if (lat.method == AlignmentMethod::Lattice) {
+        rowStep = w / std::max(1e-9, cv::norm(lat.rowStep)) * lat.rowStep;
+        columnStep = h / std::max(1e-9, cv::norm(lat.columnStep)) * lat.columnStep;
+      }
+      std::vector<cv::Rect> cells;
+      std::vector<cv::Mat> vecs;
+      std::vector<double> toKnit;
+      const cv::Mat knitVec = unitWindow(smooth, knitRect);
+      for (int j = -4; j <= 4; ++j)
+        for (int i = -4; i <= 4; ++i) {
+          if (i == 0 && j == 0) continue;
+          const cv::Point2d c = k0 + double(i) * rowStep + double(j) * columnStep;
+          const cv::Rect rect(int(std::lround(c.x - 0.5 * tw)), int(std::lround(c.y - 0.5 * th)), tw, th);
+          if ((rect & cv::Rect(0, 0, gray.cols, gray.rows)) != rect) continue;
+          const cv::Mat v = unitWindow(smooth, rect);
+          cells.push_back(rect);
+          toKnit.push_back(v.dot(knitVec));
+          vecs.push_back(v);
+        }
+      if (cells.size() < 8) {
+        pl.failure = "fewer than 8 stitches lie around the knit template";
+        return pl;
+      }
+      const double cutK = otsuCut(toKnit);
+      double bestTypical = -1e30;
+      cv::Rect purlRect;
+      for (size_t a = 0; a < cells.size(); ++a) {
+        if (toKnit[a] >= cutK) continue;
+        double sum = 0;
+        for (size_t b = 0; b < cells.size(); ++b)
+          if (b != a && toKnit[b] < cutK) sum += vecs[a].dot(vecs[b]);
+        if (sum > bestTypical) bestTypical = sum, purlRect = cells[a];
+      }
+      if (purlRect.area() == 0) {
+        pl.failure = "no stitch around the knit template looks unlike it: no purl to propose a template for";
+        return pl;
+      }
+      double like[2] = {0, 0}, logLike[2] = {0, 0};
+      for (size_t a = 0; a <= cells.size(); ++a) {
+        const cv::Rect& rect = a < cells.size() ? cells[a] : knitRect;
+        const int side = a < cells.size() && toKnit[a] < cutK ? 1 : 0;
+        const double g = gradientRatio(gray, rect);
+        like[side] += g, logLike[side] += std::log(std::max(1e-6, g)), ++pl.windows[side];
+      }
+      // Where the purl side has the more near-vertical strands, the two templates swap names.
+      if (pl.windows[0] && pl.windows[1] && like[0] / pl.windows[0] < like[1] / pl.windows[1]) std::swap(knitRect, purlRect);
+      // How far apart the two sides' strands are at this phase (named as they end up).
+      if (pl.windows[0] && pl.windows[1]) pl.separation = std::abs(logLike[0] / pl.windows[0] - logLike[1] / pl.windows[1]);
+      pl.knit = knitRect, pl.purl = purlRect;
+      return pl;
+    };
+    // The phase above, and half a stitch from it: the cue on the knit look alone is weak in
+    // ribs (their knit columns differ by 1-5 % between the phases), so of the two the one
+    // whose lattice cells set the two sides' strands farther apart is kept. At the true centres
+    // the knit windows' ratio is the higher and the purl windows' the lower (on seeds
+    // 1798061946 and 20261223: 53 and 56, and 56 and 60, of 60 photos), the difference of the
+    // two right on 56 and 60 (docs/EVALUATION.md).
+    const Placement p0 = place(dy0);
+    const Placement p1 = place(dy0 + (dy0 <= 0 ? th / 2 : -(th / 2)));
+    const Placement& pick = p1.failure.empty() && (!p0.failure.empty() || p1.separation > p0.separation) ? p1 : p0;
+    if (!pick.failure.empty()) {
+      out.failure = pick.failure;
       return out;
     }
-    const double cutK = otsuCut(toKnit);
-    double bestTypical = -1e30;
-    cv::Rect purlRect;
-    for (size_t a = 0; a < cells.size(); ++a) {
-      if (toKnit[a] >= cutK) continue;
-      double sum = 0;
-      for (size_t b = 0; b < cells.size(); ++b)
-        if (b != a && toKnit[b] < cutK) sum += vecs[a].dot(vecs[b]);
-      if (sum > bestTypical) bestTypical = sum, purlRect = cells[a];
-    }
-    if (purlRect.area() == 0) {
-      out.failure = "no stitch around the knit template looks unlike it: no purl to propose a template for";
-      return out;
-    }
-    double like[2] = {0, 0};
-    for (size_t a = 0; a <= cells.size(); ++a) {
-      const cv::Rect& rect = a < cells.size() ? cells[a] : knitRect;
-      const int side = a < cells.size() && toKnit[a] < cutK ? 1 : 0;
-      like[side] += gradientRatio(gray, rect), ++out.windows[side];
-    }
-    // Where the purl side has the more near-vertical strands, the two templates swap names.
-    if (out.windows[0] && out.windows[1] && like[0] / out.windows[0] < like[1] / out.windows[1]) std::swap(knitRect, purlRect);
-    knitRectOut = knitRect, purlRectOut = purlRect;
+    out.windows[0] = pick.windows[0], out.windows[1] = pick.windows[1];
+    knitRectOut = pick.knit, purlRectOut = pick.purl;
   }
   const cv::Rect knitRect = knitRectOut, purlRect = purlRectOut;
   // Back into the photo: each rectangle's centre through the inverse rotation.
