@@ -66,7 +66,9 @@ struct ProposedTemplates {
 ///    The purl template lies on the knit template's own lattice (estimateLatticeAlignment of its
 ///    matches; the upright axes where they form none): of the lattice's windows within 4
 ///    stitches, those below Otsu's cut of their correlation with the knit template are purl,
-///    and the one most like the others is chosen.
+///    and the one most like the others is chosen. Both are placed at that phase up the column
+///    and at half a stitch from it, and the placement kept is the one whose lattice windows set
+///    the two sides' strands farther apart (mean log gradient ratio, knit side less purl side).
 ProposedTemplates proposeTemplates(const cv::Mat& photoBgr8, const AutoTemplateOptions& options = {},
                                    const std::function<bool()>& keepGoing = {});
 
