@@ -66,6 +66,8 @@ const std::vector<Config>& configs() {
        [](ScanOptions& o) { o.weightedRepeat = false; }},
       {"bbsg-chosen-count", "BBSg with the chosen counts alone (no runner-up count beside a fallback's grid)",
        [](ScanOptions& o) { o.compareCounts = false; }},
+      {"bbsg-ncc-grid", "BBSg for the stitch types and pixel labels, the grid placed on NCC's maps",
+       [](ScanOptions& o) { o.gridMethod = MatchMethod::NCC; }},
       {"bbsg-no-regularize", "BBSg, the ILP's centres as they are (Sec. 4.4.1), not moved onto the lattice", [](ScanOptions& o) { o.regularizeGrid = false; }},
       {"bbsg-pixel-read", "BBSg, each stitch type read at its centre's pixel of the label map (Sec. 4.5), not over a window", [](ScanOptions& o) { o.readWindow = 0; }},
       {"bbsg-mean-strip", "BBSg, stitch counts ranked by their mean over the template strips, not by the best strip", [](ScanOptions& o) { o.meanStripCount = true; }},
@@ -711,7 +713,7 @@ int main(int argc, char** argv) {
   double ilpTime = 10, checkEG = -1;
   ev->add_option("DIR", evDir, "directory written by knitbench generate")->required();
   ev->add_option("--configs", configList, "comma-separated configurations (bbsg, bbs, ncc, sad, bbsg-u0.2, bbsg-u0.3, "
-                                           "bbsg-u0.3-no-widen, bbsg-no-anchor, bbsg-chosen-count, bbsg-unweighted-repeat, bbsg-no-regularize, bbsg-greedy, bbsg-k5, "
+                                           "bbsg-u0.3-no-widen, bbsg-no-anchor, bbsg-chosen-count, bbsg-ncc-grid, bbsg-unweighted-repeat, bbsg-no-regularize, bbsg-greedy, bbsg-k5, "
                                            "bbsg-full-map, bbsg-gap5, bbsg-scale0.75, bbsg-scale0.5)")->capture_default_str();
   ev->add_option("--ilp-time-limit", ilpTime, "GLPK time limit per ILP (s)")->capture_default_str()->check(numberIn(0, 3600, true));
   ev->add_option("--check-eg", checkEG, "exit 1 if the first configuration's mean e_G (lost grid = 1) exceeds this")

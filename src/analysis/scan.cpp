@@ -264,7 +264,20 @@ bool likelihoodStage(ScanResult& res, const ScanOptions& o, Stages& stages, Like
     }
   }
   res.merged = mergeLikelihoods(res.maps);
-  out.grid = gridTemplates.size() == res.templates.size() ? res.merged : mergeLikelihoods(firstMaps);
+  if (o.gridMethod && *o.gridMethod != o.match.method) {
+    // The grid's maps by another method, from each type's first template as above.
+    MatchOptions mo = o.match;
+    mo.method = *o.gridMethod;
+    std::vector<cv::Mat> gridMaps(res.types.size());
+    for (size_t i = 0; i < res.templates.size(); ++i)
+      if (gridMaps[size_t(res.templateTypes[i])].empty()) {
+        mo.progress = [&](double) { return !o.progress || o.progress("match", 1.0); };
+        gridMaps[size_t(res.templateTypes[i])] = likelihoodMap(res.aligned, res.templates[i], mo);
+      }
+    out.grid = mergeLikelihoods(gridMaps);
+  } else {
+    out.grid = gridTemplates.size() == res.templates.size() ? res.merged : mergeLikelihoods(firstMaps);
+  }
   progress("match", 1);
   endStage("match");
   // Maps that do not differ between two types, or that are flat, hold no stitch structure.

@@ -4,6 +4,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -57,6 +58,10 @@ struct ScanOptions {
                                   ///< < 0: the method's own (0.2 for BBSg and BBS, 0 for NCC and SAD)
   double greedyThreshold = 0.2;   ///< t of Sec. 5
   bool weightedRepeat = true;     ///< the repeat's votes and distance weighted by how clearly each cell was read (detectRepeat)
+  /// The maps the grid is placed on (strips, counts, centres), where they should come from
+  /// another method than the types' (match.method, which also gives the pixel labels); unset:
+  /// the same maps.
+  std::optional<MatchMethod> gridMethod;
   /// The elastic rows' cost per "at least one" row left empty, in likelihood units: above the
   /// largest likelihood a point can add (1 for BBSg and BBS, whose maps are best-buddy shares),
   /// so a row is left empty only where no grid meets it at all.
