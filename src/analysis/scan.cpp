@@ -247,6 +247,7 @@ bool likelihoodStage(ScanResult& res, const ScanOptions& o, Stages& stages, Like
   res.maps.resize(res.types.size());
   std::vector<cv::Mat> firstMaps(res.types.size());
   std::vector<cv::Rect>& gridTemplates = out.gridTemplates;
+  std::vector<size_t> firstTemplate(res.types.size());  // each type's first template
   for (size_t i = 0; i < res.templates.size(); ++i) {
     progress("match", double(i) / res.templates.size());
     MatchOptions mo = o.match;
@@ -256,6 +257,7 @@ bool likelihoodStage(ScanResult& res, const ScanOptions& o, Stages& stages, Like
     if (typeMap.empty()) {
       typeMap = m;
       firstMaps[size_t(res.templateTypes[i])] = m;
+      firstTemplate[size_t(res.templateTypes[i])] = i;
       gridTemplates.push_back(res.templates[i]);
     } else {
       cv::Mat larger;  // a new matrix: the first template's map stays as it was
@@ -268,12 +270,9 @@ bool likelihoodStage(ScanResult& res, const ScanOptions& o, Stages& stages, Like
     // The grid's maps by another method, from each type's first template as above.
     MatchOptions mo = o.match;
     mo.method = *o.gridMethod;
-    std::vector<cv::Mat> gridMaps(res.types.size());
-    for (size_t i = 0; i < res.templates.size(); ++i)
-      if (gridMaps[size_t(res.templateTypes[i])].empty()) {
-        mo.progress = [&](double) { return !o.progress || o.progress("match", 1.0); };
-        gridMaps[size_t(res.templateTypes[i])] = likelihoodMap(res.aligned, res.templates[i], mo);
-      }
+    mo.progress = [&](double) { return !o.progress || o.progress("match", 1.0); };
+    std::vector<cv::Mat> gridMaps;
+    for (size_t i : firstTemplate) gridMaps.push_back(likelihoodMap(res.aligned, res.templates[i], mo));
     out.grid = mergeLikelihoods(gridMaps);
   } else {
     out.grid = gridTemplates.size() == res.templates.size() ? res.merged : mergeLikelihoods(firstMaps);
