@@ -548,6 +548,46 @@ TEST(StitchGrid, CentresOffTheLatticeMoveOntoItAndAreRelabelled) {
   }
 }
 
+TEST(StitchGrid, RowsAndColumnsTheGridStopsShortOfAreAddedAndNoneBeyondTheFabric) {
+  // Stitches planted at 7 rows x 8 columns (20 x 16 px); the grid holds planted rows 1-5 and
+  // columns 0-6. A row is missing below and above and a column on the right; beyond them the
+  // map is the background, where nothing may be added although there is room.
+  const int rows = 7, cols = 8;
+  std::vector<cv::Point2d> planted;
+  const cv::Mat map = plantedMap(rows, cols, 20, 16, cv::Point2d(34, 30), planted, 9);
+  auto gridOf = [&](int r0, int r1, int c0, int c1) {
+    StitchGrid g;
+    g.rows = r1 - r0 + 1, g.cols = c1 - c0 + 1;
+    g.extent = StitchExtent{20, 16, 0.3, 0.3};
+    for (int r = r1; r >= r0; --r)  // row 0 of the grid is the bottom one: the largest y
+      for (int c = c0; c <= c1; ++c) g.centers.emplace_back(cv::Point2f(planted[size_t(r * cols + c)]));
+    return g;
+  };
+  const cv::Mat label(map.size(), CV_8U, cv::Scalar(0));
+  const cv::Rect valid(10, 8, map.cols - 20, map.rows - 16);  // a 20 x 16 template fits
+  StitchGrid g = gridOf(1, 5, 0, 6);
+  int added[4];
+  EXPECT_EQ(extendGridEdges(g, map, label, map, valid, 0.2, added), 2 * 7 + 7);
+  EXPECT_EQ(added[0], 1);  // below
+  EXPECT_EQ(added[1], 1);  // above
+  EXPECT_EQ(added[2], 0);  // left: column 0 is the first
+  EXPECT_EQ(added[3], 1);  // right
+  ASSERT_EQ(g.rows, rows);
+  ASSERT_EQ(g.cols, cols);
+  ASSERT_EQ(g.centers.size(), size_t(rows * cols));
+  ASSERT_EQ(g.labels.size(), g.centers.size());
+  const StitchGrid whole = gridOf(0, rows - 1, 0, cols - 1);
+  for (size_t i = 0; i < g.centers.size(); ++i)
+    EXPECT_LT(cv::norm(g.centers[i] - whole.centers[i]), 2.0) << "centre " << i;
+  // Where the template's window would not fit (the bottom row's), that side is not tried.
+  StitchGrid h = gridOf(1, 5, 0, 6);
+  // Planted row 5 lies at y = 110 and row 6 at 126: this area ends at 118.
+  extendGridEdges(h, map, label, map, cv::Rect(10, 8, map.cols - 20, 110), 0.2, added);
+  EXPECT_EQ(added[0], 0);
+  EXPECT_EQ(added[1], 1);
+  EXPECT_EQ(h.rows, 6);
+}
+
 TEST(Repeat, RecoversAPlantedRepeatWithFivePercentFlippedCells) {
   const std::vector<std::string> rep = {"KKPPKP", "KPPKKP", "PPKKPK", "KKKPPP"};
   const LabelGrid truth = tiledLabels(rep, 24, 24);

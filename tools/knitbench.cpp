@@ -56,26 +56,28 @@ struct Config {
 
 const std::vector<Config>& configs() {
   static const std::vector<Config> all = {
-      {"bbsg", "BBSg likelihoods, ILP grid (the default)", [](ScanOptions&) {}},
-      {"bbs", "BBS (Dekel et al.) likelihoods, ILP grid", [](ScanOptions& o) { o.match.method = MatchMethod::BBS; }},
-      {"ncc", "normalized cross-correlation, ILP grid", [](ScanOptions& o) { o.match.method = MatchMethod::NCC; }},
-      {"sad", "sum of absolute differences, ILP grid", [](ScanOptions& o) { o.match.method = MatchMethod::SAD; }},
+      {"bbsg", "BBSg likelihoods for the types and pixel labels, the ILP grid on NCC's maps (the default)", [](ScanOptions&) {}},
+      {"bbsg-own-grid", "BBSg likelihoods, the ILP grid on BBSg's own maps (Sec. 4.4 as written)",
+       [](ScanOptions& o) { o.gridMethod.reset(); }},
+      {"bbs", "BBS (Dekel et al.) likelihoods, ILP grid on its own maps", [](ScanOptions& o) { o.match.method = MatchMethod::BBS; o.gridMethod.reset(); }},
+      {"ncc", "normalized cross-correlation, ILP grid", [](ScanOptions& o) { o.match.method = MatchMethod::NCC; o.gridMethod.reset(); }},
+      {"sad", "sum of absolute differences, ILP grid on its own maps", [](ScanOptions& o) { o.match.method = MatchMethod::SAD; o.gridMethod.reset(); }},
       {"bbsg-profile-align", "BBSg, aligned by the photo's projection profiles alone, not the templates' lattice", [](ScanOptions& o) { o.latticeAlignment = false; }},
       {"bbsg-no-anchor", "BBSg without the second grid solve through the templates", [](ScanOptions& o) { o.anchorTemplates = false; }},
       {"bbsg-unweighted-repeat", "BBSg with every cell weighing the same in the repeat's vote and distance (Sec. 4.5 as written)",
        [](ScanOptions& o) { o.weightedRepeat = false; }},
       {"bbsg-chosen-count", "BBSg with the chosen counts alone (no runner-up count beside a fallback's grid)",
        [](ScanOptions& o) { o.compareCounts = false; }},
-      {"bbsg-ncc-grid", "BBSg for the stitch types and pixel labels, the grid placed on NCC's maps",
-       [](ScanOptions& o) { o.gridMethod = MatchMethod::NCC; }},
       {"bbsg-no-regularize", "BBSg, the ILP's centres as they are (Sec. 4.4.1), not moved onto the lattice", [](ScanOptions& o) { o.regularizeGrid = false; }},
       {"bbsg-pixel-read", "BBSg, each stitch type read at its centre's pixel of the label map (Sec. 4.5), not over a window", [](ScanOptions& o) { o.readWindow = 0; }},
       {"bbsg-mean-strip", "BBSg, stitch counts ranked by their mean over the template strips, not by the best strip", [](ScanOptions& o) { o.meanStripCount = true; }},
       {"bbsg-paper-count", "BBSg, the strips' best count as in the paper (not checked against the lattice, no edge stitches added)", [](ScanOptions& o) { o.refineCounts = false; }},
+      {"bbsg-no-edge-lines", "BBSg, no row or column added where the grid stops short of an edge (extendGridEdges)",
+       [](ScanOptions& o) { o.extendEdges = false; }},
       {"bbsg-hard-rows", "BBSg, no elastic last solve: a grid must meet every row of Eq. 7-8", [](ScanOptions& o) { o.elasticGrid = false; }},
-      {"ncc-window-read", "NCC, types read over +-0.2 stitch (as BBSg), not at the centre's pixel", [](ScanOptions& o) { o.match.method = MatchMethod::NCC; o.readWindow = 0.2; }},
-      {"sad-window-read", "SAD, types read over +-0.2 stitch (as BBSg), not at the centre's pixel", [](ScanOptions& o) { o.match.method = MatchMethod::SAD; o.readWindow = 0.2; }},
-      {"bbs-pixel-read", "BBS, types read at the centre's pixel", [](ScanOptions& o) { o.match.method = MatchMethod::BBS; o.readWindow = 0; }},
+      {"ncc-window-read", "NCC, types read over +-0.2 stitch (as BBSg), not at the centre's pixel", [](ScanOptions& o) { o.match.method = MatchMethod::NCC; o.gridMethod.reset(); o.readWindow = 0.2; }},
+      {"sad-window-read", "SAD, types read over +-0.2 stitch (as BBSg), not at the centre's pixel", [](ScanOptions& o) { o.match.method = MatchMethod::SAD; o.gridMethod.reset(); o.readWindow = 0.2; }},
+      {"bbs-pixel-read", "BBS, types read at the centre's pixel", [](ScanOptions& o) { o.match.method = MatchMethod::BBS; o.gridMethod.reset(); o.readWindow = 0; }},
       {"bbsg-context", "BBSg with a second template per type: a stitch of it among the other type", [](ScanOptions&) {}, true},
       {"bbsg-auto-templates", "BBSg with templates proposed from the photo alone (knitscan --templates auto)", [](ScanOptions&) {}, false, true},
       {"bbsg-greedy", "BBSg likelihoods, greedy grid (Sec. 5 baseline)", [](ScanOptions& o) { o.greedyGrid = true; }},
@@ -712,9 +714,9 @@ int main(int argc, char** argv) {
   std::string evDir, configList = "bbsg,bbs,ncc,sad,bbsg-greedy";
   double ilpTime = 10, checkEG = -1;
   ev->add_option("DIR", evDir, "directory written by knitbench generate")->required();
-  ev->add_option("--configs", configList, "comma-separated configurations (bbsg, bbs, ncc, sad, bbsg-u0.2, bbsg-u0.3, "
-                                           "bbsg-u0.3-no-widen, bbsg-no-anchor, bbsg-chosen-count, bbsg-ncc-grid, bbsg-unweighted-repeat, bbsg-no-regularize, bbsg-greedy, bbsg-k5, "
-                                           "bbsg-full-map, bbsg-gap5, bbsg-scale0.75, bbsg-scale0.5)")->capture_default_str();
+  std::string configNames;
+  for (const Config& c : configs()) configNames += (configNames.empty() ? "" : ", ") + c.name;
+  ev->add_option("--configs", configList, "comma-separated configurations (" + configNames + ")")->capture_default_str();
   ev->add_option("--ilp-time-limit", ilpTime, "GLPK time limit per ILP (s)")->capture_default_str()->check(numberIn(0, 3600, true));
   ev->add_option("--check-eg", checkEG, "exit 1 if the first configuration's mean e_G (lost grid = 1) exceeds this")
       ->check(numberIn(0, 1));

@@ -216,6 +216,7 @@ struct CountHypotheses {
   double d = 0.5;  ///< the map's downsizing (GridOptions::downsize)
   cv::Mat small;
   cv::Rect valid;
+  cv::Rect validFull;  ///< the same in aligned-image pixels: where every template's window fits
   double avgW = 0, avgH = 0;  ///< the grid templates' mean size (aligned-image pixels)
   std::vector<StripCount> hStrips, vStrips;
   std::vector<std::pair<int, int>> attempts;
@@ -320,7 +321,7 @@ bool countStage(ScanResult& res, const Likelihoods& lik, const ScanOptions& o, c
     avgW += double(t.width) / gridTemplates.size(), avgH += double(t.height) / gridTemplates.size();
   }
   // Where every template's window fits: the only place stitch centres can be found.
-  const cv::Rect validFull(maxW / 2, maxH / 2, res.aligned.cols - maxW, res.aligned.rows - maxH);
+  const cv::Rect validFull = out.validFull = cv::Rect(maxW / 2, maxH / 2, res.aligned.cols - maxW, res.aligned.rows - maxH);
   const cv::Rect valid = out.valid = cv::Rect(int(std::ceil(validFull.x * d)), int(std::ceil(validFull.y * d)),
                                               int(std::floor(validFull.width * d)), int(std::floor(validFull.height * d)));
   if (valid.width < 2 || valid.height < 2) {
@@ -718,13 +719,17 @@ void scanAligned(ScanResult& res, const cv::Mat& img, const std::vector<cv::Rect
 
   // The grid read: centres sorted into rows and columns, moved onto the fitted lattice where
   // they stray, and their types read.
-  const int rows = kept->rows, cols = kept->cols;
   const std::vector<cv::Point2f>& centers = kept->centers;
   const StitchExtent& full = kept->full;
   const IlpStats& ilp = kept->ilp;
-  res.grid = sortIntoGrid(centers, rows, cols, res.merged.label, res.merged.score);
+  res.grid = sortIntoGrid(centers, kept->rows, kept->cols, res.merged.label, res.merged.score);
   res.grid.extent = full;
   res.grid.ilp = ilp;
+  // A row or column the grid stops short of at the edge of the usable area, weighed whole
+  // (extendGridEdges) on the map the grid was placed on.
+  if (o.extendEdges && !o.greedyGrid)
+    extendGridEdges(res.grid, lik.grid.score, res.merged.label, res.merged.score, counts.validFull, o.edgeRadius, res.edgeLines);
+  const int rows = res.grid.rows, cols = res.grid.cols;
   if (o.regularizeGrid && !o.greedyGrid) res.gridMoved = regularizeGrid(res.grid, res.merged.label, res.merged.score);
   // BBSg's and BBS's maps count best buddies per window and change from pixel to pixel: their
   // types are read over a window. NCC's and SAD's maps are smooth and, on the benchmark, read

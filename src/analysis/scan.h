@@ -46,6 +46,11 @@ struct ScanOptions {
   double periodicityBar = 8;
   bool anchorTemplates = true;    ///< a centre must lie near each template's centre (an Eq. 8 cell there)
   bool regularizeGrid = true;     ///< move centres off the lattice of the others onto it (regularizeGrid)
+  bool extendEdges = true;        ///< add a row or column the grid stops short of at an edge (extendGridEdges)
+  /// extendGridEdges' box, in stitches either side of a centre: the ILP's centres (maxima of
+  /// the half-size map) sit within about 0.2 of a stitch's centre, and a box this size around a
+  /// gap's midpoint stays 0.3 of a stitch clear of both stitches.
+  double edgeRadius = 0.2;
   bool elasticGrid = true;        ///< where no grid meets every Eq. 7-8 "at least one" row, solve once with them elastic
   bool meanStripCount = false;    ///< rank counts by their mean over the strips, not the best strip
   /// Where the chosen counts give no grid with the strips' cells or through the templates, the
@@ -60,8 +65,11 @@ struct ScanOptions {
   bool weightedRepeat = true;     ///< the repeat's votes and distance weighted by how clearly each cell was read (detectRepeat)
   /// The maps the grid is placed on (strips, counts, centres), where they should come from
   /// another method than the types' (match.method, which also gives the pixel labels); unset:
-  /// the same maps.
-  std::optional<MatchMethod> gridMethod;
+  /// the same maps. NCC by default: BBSg's best-buddy shares change from pixel to pixel, where
+  /// NCC's maps fall off smoothly from each stitch's centre, and on three development sets of
+  /// 60 photos the grid on NCC's maps lost 1, 0 and 1 grids against BBSg's own 4, 3 and 1
+  /// with lower e_G and e_P and the same e_Px (docs/EVALUATION.md, "The grid on NCC's maps").
+  std::optional<MatchMethod> gridMethod = MatchMethod::NCC;
   /// The elastic rows' cost per "at least one" row left empty, in likelihood units: above the
   /// largest likelihood a point can add (1 for BBSg and BBS, whose maps are best-buddy shares),
   /// so a row is left empty only where no grid meets it at all.
@@ -121,6 +129,7 @@ struct ScanResult {
   GridStrategy gridStrategy = GridStrategy::None;  ///< the strategy whose grid was kept
   std::vector<GridAttempt> gridAttempts;           ///< every attempt, in order
   int gridMoved = 0;                ///< centres that regularizeGrid moved onto the lattice
+  int edgeLines[4] = {0, 0, 0, 0};  ///< rows added below and above, columns left and right (extendGridEdges)
   RepeatResult repeat;
   std::vector<std::pair<std::string, double>> stageSeconds;
   std::vector<std::string> warnings;

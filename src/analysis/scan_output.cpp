@@ -155,6 +155,8 @@ json reportJson(const std::string& photo, const ScanResult& r, const ScanOptions
                  {"unmet_rows", g.ilp.unmetRows},
                  {"seconds", g.ilp.seconds}}}};
   j["grid"]["strategy"] = gridStrategyName(r.gridStrategy);
+  j["grid"]["edge_lines_added"] = {{"rows_below", r.edgeLines[0]}, {"rows_above", r.edgeLines[1]},
+                                   {"columns_left", r.edgeLines[2]}, {"columns_right", r.edgeLines[3]}};
   {
     json at = json::array();
     for (const auto& a : r.gridAttempts)

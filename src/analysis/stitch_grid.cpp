@@ -469,6 +469,87 @@ StitchGrid sortIntoGrid(const std::vector<cv::Point2f>& points, int rows, int co
   return g;
 }
 
+int extendGridEdges(StitchGrid& g, const cv::Mat& evidence, const cv::Mat& label, const cv::Mat& score, const cv::Rect& valid,
+                    double radius, int added[4]) {
+  for (int k = 0; k < 4; ++k) added[k] = 0;
+  if (g.rows < 2 || g.cols < 2 || int(g.centers.size()) != g.rows * g.cols || g.extent.w <= 0 || g.extent.h <= 0) return 0;
+  const int rx = std::max(1, int(std::lround(radius * g.extent.w))), ry = std::max(1, int(std::lround(radius * g.extent.h)));
+  const cv::Rect image(0, 0, evidence.cols, evidence.rows);
+  // The largest evidence within the box around p, and where it is.
+  auto boxAround = [&](const cv::Point2f& p) {
+    return cv::Rect(int(std::lround(p.x)) - rx, int(std::lround(p.y)) - ry, 2 * rx + 1, 2 * ry + 1);
+  };
+  auto boxMax = [&](const cv::Point2f& p, cv::Point2f* at = nullptr, const cv::Rect& within = cv::Rect()) {
+    const cv::Rect box = boxAround(p) & (within.area() > 0 ? within & image : image);
+    if (box.area() == 0) return 0.0;
+    double hi = 0;
+    cv::Point loc;
+    cv::minMaxLoc(evidence(box), nullptr, &hi, nullptr, &loc);
+    if (at) *at = cv::Point2f(float(box.x + loc.x), float(box.y + loc.y));
+    return hi;
+  };
+  // The grid as rows of points, row 0 the bottom one.
+  std::vector<std::vector<cv::Point2f>> m(size_t(g.rows));
+  for (int r = 0; r < g.rows; ++r) m[size_t(r)].assign(g.centers.begin() + long(r) * g.cols, g.centers.begin() + long(r + 1) * g.cols);
+  int total = 0;
+  for (bool grew = true; grew;) {
+    grew = false;
+    for (int side = 0; side < 4; ++side) {
+      const int R = int(m.size()), C = int(m[0].size());
+      const bool alongRows = side < 2;  // a row below (0) or above (1); a column left (2) or right (3)
+      const int n = alongRows ? C : R;
+      auto at = [&](int line, int i) -> cv::Point2f& { return alongRows ? m[size_t(line)][size_t(i)] : m[size_t(i)][size_t(line)]; };
+      const int lines = alongRows ? R : C;
+      const bool far = side == 1 || side == 3;
+      const int last = far ? lines - 1 : 0, dir = far ? -1 : 1, k = std::min(2, lines - 1);
+      std::vector<cv::Point2f> predicted(static_cast<size_t>(n));
+      bool inside = true;
+      for (int i = 0; i < n && inside; ++i) {
+        const cv::Point2f step = (at(last, i) - at(last + dir * k, i)) * (1.0f / float(k));
+        predicted[size_t(i)] = at(last, i) + step;
+        inside = (boxAround(predicted[size_t(i)]) & valid).area() > 0;
+      }
+      if (!inside) continue;
+      double S = 0, G = 0, L = 0;
+      int nG = 0;
+      for (int line = 0; line < lines; ++line)
+        for (int i = 0; i < n; ++i) {
+          S += boxMax(at(line, i));
+          if (line + 1 < lines) G += boxMax(0.5f * (at(line, i) + at(line + 1, i))), ++nG;
+        }
+      S /= double(lines) * n;
+      G /= nG;
+      std::vector<cv::Point2f> found(static_cast<size_t>(n));
+      for (int i = 0; i < n; ++i) L += boxMax(predicted[size_t(i)], &found[size_t(i)], valid);
+      L /= n;
+      if (!(S > G) || L <= 0.5 * (S + G)) continue;
+      if (alongRows) {
+        m.insert(far ? m.end() : m.begin(), found);
+      } else {
+        for (int r = 0; r < R; ++r) m[size_t(r)].insert(far ? m[size_t(r)].end() : m[size_t(r)].begin(), found[size_t(r)]);
+      }
+      ++added[side];
+      total += n;
+      grew = true;
+    }
+  }
+  if (total == 0) return 0;
+  const StitchExtent extent = g.extent;
+  const IlpStats ilp = g.ilp;
+  std::vector<cv::Point2f> pts;
+  for (const auto& row : m) pts.insert(pts.end(), row.begin(), row.end());
+  g.rows = int(m.size()), g.cols = int(m[0].size());
+  g.centers = pts;
+  g.labels.clear(), g.scores.clear();
+  for (const auto& q : pts) {
+    const int x = std::clamp(int(std::lround(q.x)), 0, label.cols - 1), y = std::clamp(int(std::lround(q.y)), 0, label.rows - 1);
+    g.labels.push_back(label.at<uint8_t>(y, x));
+    g.scores.push_back(score.at<float>(y, x));
+  }
+  g.extent = extent, g.ilp = ilp;
+  return total;
+}
+
 int regularizeGrid(StitchGrid& g, const cv::Mat& label, const cv::Mat& score, double tolerance) {
   const int n = g.rows * g.cols;
   if (n < 6 || int(g.centers.size()) != n || g.extent.w <= 0 || g.extent.h <= 0) return 0;

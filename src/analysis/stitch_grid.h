@@ -154,6 +154,22 @@ struct StitchGrid {
 StitchGrid sortIntoGrid(const std::vector<cv::Point2f>& points, int rows, int cols, const cv::Mat& label,
                         const cv::Mat& score);
 
+/// Stitches the grid stops one row or column short of (beyond Sec. 4.4). The strips count
+/// stitches along one line each, where a stitch at the end of the usable area is a single
+/// point that scores between the stitch and the gap levels (chooseStripCount); here a whole
+/// row (column) beyond each side is weighed at once. Its centres are extrapolated from the
+/// side's last two steps. Each takes the largest `evidence` (the map the grid was placed on)
+/// within +-radius x the stitch's extent of it and inside `valid` (where a template's window
+/// fits, full-image pixels; a side whose box misses it for any centre is not tried), as do the
+/// grid's centres (the stitch level S) and the midpoints between neighbours across that side
+/// (the gap level G). The row is a stitch row when its mean lies nearer S
+/// than G (the two-class midpoint, as chooseStripCount), and it is added at those maxima;
+/// sides are tried until none adds. `added` counts rows added below and above, columns
+/// left and right. Returns the stitches added; their labels and scores come from `label` and
+/// `score` as in sortIntoGrid.
+int extendGridEdges(StitchGrid& grid, const cv::Mat& evidence, const cv::Mat& label, const cv::Mat& score, const cv::Rect& valid,
+                    double radius, int added[4]);
+
 /// Centres the ILP placed off the lattice of the others. Eq. 5-9 bound where the points lie,
 /// but a weak or blotchy likelihood map leaves local maxima between stitches, and sorting by
 /// y (Sec. 4.4.1) can put a point of a bent row into the next. A smooth map from (column, row)
