@@ -332,7 +332,8 @@ TEST(Scan, GridLiesOnTheStitchesWhereThePurlTemplateMatchesAtTwoPhases) {
   // The purl bumps' brick pattern matches the purl template half a stitch off as well as on
   // the stitches, and the knit peaks are weak, so the strips and the ILP settle on a lattice
   // between the stitches (or, within the 2 s given here, on none). The grid is then solved again
-  // with its cells through the templates.
+  // with its cells through the templates. That is a property of BBSg's maps, so the grid is
+  // placed on them here (the default places it on NCC's, below).
   const std::string dir = "data/knitscan/two_phase";
   const cv::Mat photo = cv::imread(dir + "/photo.png");
   ASSERT_FALSE(photo.empty());
@@ -340,6 +341,7 @@ TEST(Scan, GridLiesOnTheStitchesWhereThePurlTemplateMatchesAtTwoPhases) {
   const std::vector<TemplateSpec> templates = {{"knit", truth.knitTemplate}, {"purl", truth.purlTemplate}};
   ScanOptions o;
   o.grid.timeLimitS = 2;
+  o.gridMethod.reset();
   o.latticeAlignment = false;  // aligned by the profiles, the strips' grid lies off the stitches
   const ScanResult r = scanPhoto(photo, "photo.png", templates, o);
   ASSERT_TRUE(r.ok()) << r.failure;
@@ -354,7 +356,9 @@ TEST(Scan, GridLiesOnTheStitchesWhereThePurlTemplateMatchesAtTwoPhases) {
   EXPECT_LE(m.grid.eG, 0.02);
   EXPECT_EQ(m.grid.eP, 0);
   // Aligned by the templates' lattice (the default), the strips' grid lies on the stitches.
-  const ScanResult l = scanPhoto(photo, "photo.png", templates, ScanOptions{});
+  ScanOptions own;
+  own.gridMethod.reset();
+  const ScanResult l = scanPhoto(photo, "photo.png", templates, own);
   ASSERT_TRUE(l.ok()) << l.failure;
   EXPECT_EQ(l.alignment.method, AlignmentMethod::Lattice);
   EXPECT_EQ(l.gridStrategy, GridStrategy::Strips);
@@ -362,4 +366,16 @@ TEST(Scan, GridLiesOnTheStitchesWhereThePurlTemplateMatchesAtTwoPhases) {
   EXPECT_TRUE(ml.grid.sizeOk);
   EXPECT_LE(ml.grid.eG, 0.02);
   EXPECT_LT(ml.angleErrorDeg, 0.3);
+  // The default, the grid on NCC's maps, reads the same chart, whichever alignment.
+  for (bool lattice : {true, false}) {
+    ScanOptions d;
+    d.grid.timeLimitS = 2;
+    d.latticeAlignment = lattice;
+    const ScanResult n = scanPhoto(photo, "photo.png", templates, d);
+    ASSERT_TRUE(n.ok()) << n.failure;
+    const ScanMetrics mn = evaluateScan(n, truth, 1.0);
+    EXPECT_TRUE(mn.grid.sizeOk) << "lattice alignment " << lattice;
+    EXPECT_EQ(mn.grid.unmatched, 0) << "lattice alignment " << lattice;
+    EXPECT_LE(mn.grid.eG, 0.02) << "lattice alignment " << lattice;
+  }
 }

@@ -80,6 +80,7 @@ const std::vector<Config>& configs() {
       {"bbs-pixel-read", "BBS, types read at the centre's pixel", [](ScanOptions& o) { o.match.method = MatchMethod::BBS; o.gridMethod.reset(); o.readWindow = 0; }},
       {"bbsg-context", "BBSg with a second template per type: a stitch of it among the other type", [](ScanOptions&) {}, true},
       {"bbsg-auto-templates", "BBSg with templates proposed from the photo alone (knitscan --templates auto)", [](ScanOptions&) {}, false, true},
+      {"bbsg-auto-templates-own-grid", "bbsg-auto-templates with the grid on BBSg's own maps", [](ScanOptions& o) { o.gridMethod.reset(); }, false, true},
       {"bbsg-greedy", "BBSg likelihoods, greedy grid (Sec. 5 baseline)", [](ScanOptions& o) { o.greedyGrid = true; }},
       {"bbsg-k5", "BBSg with 5x5 patches", [](ScanOptions& o) { o.match.patchSize = 5; }},
       {"bbsg-full-map", "BBSg, ILP on the full-size map (no 0.5 downsizing)", [](ScanOptions& o) { o.grid.downsize = 1.0; }},
