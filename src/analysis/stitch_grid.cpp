@@ -449,6 +449,18 @@ std::vector<std::pair<int, double>> chooseStripCount(std::vector<std::pair<int, 
   return ranked;
 }
 
+namespace {
+
+// The label and score maps' values at the pixel nearest centre i of the grid (clamped to the map).
+void readCentre(StitchGrid& g, size_t i, const cv::Mat& label, const cv::Mat& score) {
+  const int x = std::clamp(int(std::lround(g.centers[i].x)), 0, label.cols - 1);
+  const int y = std::clamp(int(std::lround(g.centers[i].y)), 0, label.rows - 1);
+  g.labels[i] = label.at<uint8_t>(y, x);
+  g.scores[i] = score.at<float>(y, x);
+}
+
+}  // namespace
+
 StitchGrid sortIntoGrid(const std::vector<cv::Point2f>& points, int rows, int cols, const cv::Mat& label,
                         const cv::Mat& score) {
   StitchGrid g;
@@ -460,12 +472,9 @@ StitchGrid sortIntoGrid(const std::vector<cv::Point2f>& points, int rows, int co
     std::sort(p.begin() + size_t(r) * cols, p.begin() + size_t(r + 1) * cols,
               [](const cv::Point2f& a, const cv::Point2f& b) { return a.x < b.x; });
   g.centers = p;
-  for (const auto& q : p) {
-    const int x = std::clamp(int(std::lround(q.x)), 0, label.cols - 1);
-    const int y = std::clamp(int(std::lround(q.y)), 0, label.rows - 1);
-    g.labels.push_back(label.at<uint8_t>(y, x));
-    g.scores.push_back(score.at<float>(y, x));
-  }
+  g.labels.resize(p.size());
+  g.scores.resize(p.size());
+  for (size_t i = 0; i < p.size(); ++i) readCentre(g, i, label, score);
   return g;
 }
 
@@ -534,19 +543,13 @@ int extendGridEdges(StitchGrid& g, const cv::Mat& evidence, const cv::Mat& label
     }
   }
   if (total == 0) return 0;
-  const StitchExtent extent = g.extent;
-  const IlpStats ilp = g.ilp;
   std::vector<cv::Point2f> pts;
   for (const auto& row : m) pts.insert(pts.end(), row.begin(), row.end());
   g.rows = int(m.size()), g.cols = int(m[0].size());
   g.centers = pts;
-  g.labels.clear(), g.scores.clear();
-  for (const auto& q : pts) {
-    const int x = std::clamp(int(std::lround(q.x)), 0, label.cols - 1), y = std::clamp(int(std::lround(q.y)), 0, label.rows - 1);
-    g.labels.push_back(label.at<uint8_t>(y, x));
-    g.scores.push_back(score.at<float>(y, x));
-  }
-  g.extent = extent, g.ilp = ilp;
+  g.labels.resize(pts.size());
+  g.scores.resize(pts.size());
+  for (size_t i = 0; i < pts.size(); ++i) readCentre(g, i, label, score);
   return total;
 }
 
@@ -586,10 +589,7 @@ int regularizeGrid(StitchGrid& g, const cv::Mat& label, const cv::Mat& score, do
   for (int i = 0; i < n; ++i) {
     if (err[i] <= tolerance) continue;
     g.centers[i] = cv::Point2f(float(A.row(i).dot(cx.t())), float(A.row(i).dot(cy.t())));
-    const int x = std::clamp(int(std::lround(g.centers[i].x)), 0, label.cols - 1);
-    const int y = std::clamp(int(std::lround(g.centers[i].y)), 0, label.rows - 1);
-    g.labels[i] = label.at<uint8_t>(y, x);
-    g.scores[i] = score.at<float>(y, x);
+    readCentre(g, size_t(i), label, score);
     ++moved;
   }
   return moved;
