@@ -19,6 +19,7 @@
 #include "analysis/stitch_grid.h"
 #include "analysis/template_matching.h"
 #include "analysis/templates_io.h"
+#include "analysis/type_reading.h"
 #include "core/budget.h"
 #include "core/error.h"
 #include "stitch/pattern.h"
@@ -586,6 +587,120 @@ TEST(StitchGrid, RowsAndColumnsTheGridStopsShortOfAreAddedAndNoneBeyondTheFabric
   EXPECT_EQ(added[0], 0);
   EXPECT_EQ(added[1], 1);
   EXPECT_EQ(h.rows, 6);
+}
+
+namespace {
+
+/// A constructed aligned photo of a random knit-purl chart, 12 x 12 cells of 20 x 20 px: a
+/// knit cell shows a V (two bright legs), a purl cell a bright bar across (its bump), each
+/// cell with its own brightness and noise; and maps that read each cell right, by a margin
+/// that varies from cell to cell, except every purl whose four neighbours are knits, which
+/// they read as knit by a small margin (the error of a purl template cut from a field of
+/// purls). types[k] is cell k's true type, bottom row first.
+struct ConstructedStitches {
+  cv::Mat aligned;
+  std::vector<cv::Mat> maps;
+  StitchGrid grid;  ///< with the maps' reading
+  std::vector<int> types;
+  std::vector<cv::Rect> templates;
+  int isolated = 0;  ///< purls among four knits
+  int misread = 0;   ///< cells the maps read wrong
+};
+
+ConstructedStitches constructedStitches(uint32_t seed, bool patchesShowTheType) {
+  const int n = 12, px = 20;
+  std::mt19937 rng(seed);
+  std::bernoulli_distribution purl(0.4);
+  std::normal_distribution<double> noise(0, 0.08), shade(0, 0.05), mapNoise(0, 0.04);
+  ConstructedStitches c;
+  std::vector<int> chart(size_t(n * n));  // chart[r * n + col], row 0 the top one of the image
+  for (int& t : chart) t = purl(rng);
+  c.aligned = cv::Mat(n * px, n * px, CV_32FC3);
+  c.maps = {cv::Mat(n * px, n * px, CV_32F), cv::Mat(n * px, n * px, CV_32F)};
+  c.grid.rows = c.grid.cols = n;
+  c.grid.extent = StitchExtent{double(px), double(px), 0.3, 0.3};
+  auto at = [&](int r, int col) { return r < 0 || col < 0 || r >= n || col >= n ? 0 : chart[size_t(r * n + col)]; };
+  for (int r = 0; r < n; ++r)
+    for (int col = 0; col < n; ++col) {
+      const int t = at(r, col);
+      const bool isolated = t == 1 && !at(r - 1, col) && !at(r + 1, col) && !at(r, col - 1) && !at(r, col + 1);
+      const double base = 0.4 + shade(rng);
+      // The appearance; where the patches are to carry nothing, both types draw the same.
+      const int look = patchesShowTheType ? t : int(std::uniform_int_distribution<int>(0, 1)(rng));
+      for (int y = 0; y < px; ++y)
+        for (int x = 0; x < px; ++x) {
+          const double u = (x + 0.5) / px - 0.5, v = (y + 0.5) / px - 0.5;
+          const bool bright = look == 0 ? std::abs(std::abs(u) - (0.25 - 0.5 * v)) < 0.08 : std::abs(v) < 0.12;
+          const float g = float(base + (bright ? 0.35 : 0.0) + noise(rng));
+          c.aligned.at<cv::Vec3f>(r * px + y, col * px + x) = cv::Vec3f(g, g, g);
+        }
+      const double margin = isolated ? -0.02 - 0.25 * std::abs(mapNoise(rng)) : (t == 1 ? 0.1 : -0.1) + mapNoise(rng);  // purl - knit
+      c.maps[0](cv::Rect(col * px, r * px, px, px)).setTo(cv::Scalar(0.5 - margin / 2));
+      c.maps[1](cv::Rect(col * px, r * px, px, px)).setTo(cv::Scalar(0.5 + margin / 2));
+      c.isolated += isolated;
+    }
+  for (int r = n - 1; r >= 0; --r)  // row 0 of the grid is the bottom one
+    for (int col = 0; col < n; ++col) {
+      c.grid.centers.emplace_back(col * px + px / 2.0f, r * px + px / 2.0f);
+      c.types.push_back(at(r, col));
+    }
+  readStitchTypes(c.grid, c.maps, 0.2);
+  for (size_t k = 0; k < c.types.size(); ++k) c.misread += c.grid.labels[k] != c.types[k];
+  // The templates: the first knit and the first purl that are not isolated.
+  for (int want = 0; want < 2; ++want)
+    for (int r = 1; r < n - 1 && int(c.templates.size()) == want; ++r)
+      for (int col = 1; col < n - 1 && int(c.templates.size()) == want; ++col)
+        if (at(r, col) == want && at(r, col - 1) == want) c.templates.push_back(cv::Rect(col * px, r * px, px, px));
+  return c;
+}
+
+int wrongTypes(const StitchGrid& g, const std::vector<int>& types) {
+  int wrong = 0;
+  for (size_t k = 0; k < types.size(); ++k) wrong += g.labels[k] != types[k];
+  return wrong;
+}
+
+}  // namespace
+
+TEST(TypeReading, PurlsAmongKnitsThatTheMapsMisreadAreReadRightFromThePhotosOwnStitches) {
+  for (uint32_t seed : {1u, 2u, 3u}) {
+    ConstructedStitches c = constructedStitches(seed, true);
+    ASSERT_GT(c.isolated, 3) << "seed " << seed;
+    ASSERT_GE(c.misread, c.isolated) << "seed " << seed;
+    const TypeReading t = readTypesFromStitches(c.grid, c.aligned, c.maps, c.maps, c.templates, {0, 1}, 0.2);
+    ASSERT_TRUE(t.applied) << t.reason;
+    EXPECT_EQ(wrongTypes(c.grid, c.types), 0) << "seed " << seed;
+    EXPECT_EQ(t.changed, c.misread) << "seed " << seed;
+    ASSERT_EQ(t.margins.size(), c.types.size());
+  }
+}
+
+TEST(TypeReading, WherePatchesCarryNothingTheMapsReadingStands) {
+  // The patches draw either look at random, whatever the type: the discriminant can only
+  // follow the maps' margin, and no cell may change.
+  for (uint32_t seed : {4u, 5u}) {
+    ConstructedStitches c = constructedStitches(seed, false);
+    const std::vector<int> before = c.grid.labels;
+    const TypeReading t = readTypesFromStitches(c.grid, c.aligned, c.maps, c.maps, c.templates, {0, 1}, 0.2);
+    ASSERT_TRUE(t.applied) << t.reason;
+    EXPECT_EQ(c.grid.labels, before) << "seed " << seed;
+    EXPECT_EQ(t.changed, 0);
+  }
+}
+
+TEST(TypeReading, TooFewCellsOrALabellingAgainstTheTemplatesIsNotKept) {
+  ConstructedStitches c = constructedStitches(6, true);
+  // The templates swapped: every start that reads the photo right contradicts them.
+  const std::vector<int> before = c.grid.labels;
+  const TypeReading swapped = readTypesFromStitches(c.grid, c.aligned, c.maps, c.maps, c.templates, {1, 0}, 0.2);
+  EXPECT_FALSE(swapped.applied);
+  EXPECT_EQ(c.grid.labels, before);
+  StitchGrid small = c.grid;
+  small.rows = 1, small.cols = 12;
+  small.centers.resize(12), small.labels.resize(12), small.scores.resize(12);
+  const TypeReading few = readTypesFromStitches(small, c.aligned, c.maps, c.maps, c.templates, {0, 1}, 0.2);
+  EXPECT_FALSE(few.applied);
+  EXPECT_EQ(few.reason, "fewer than 16 cells");
 }
 
 TEST(Repeat, RecoversAPlantedRepeatWithFivePercentFlippedCells) {

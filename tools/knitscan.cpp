@@ -31,7 +31,7 @@ using namespace knit;
 
 int main(int argc, char** argv) {
   CLI::App app{"knitscan: knitting instructions (chart, written, knitout) from one photo of knit-purl fabric"};
-  std::string photo, templatesFile, method = "bbsg", gridMaps = "ncc", grid = "ilp", outDir = "knitscan-out";
+  std::string photo, templatesFile, method = "bbsg", gridMaps = "ncc", readTypes = "stitches", grid = "ilp", outDir = "knitscan-out";
   std::vector<std::string> templates;
   double scale = 1.0, gap = 1e-3, timeLimit = 30;
   int threads = 0;
@@ -44,6 +44,9 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"bbsg", "bbs", "ncc", "sad"}));
   app.add_option("--grid-maps", gridMaps, "the maps the grid is placed on (strips, counts, centres): ncc (default) or another method's, or same (--method's own); the types and pixel labels are --method's")
       ->check(CLI::IsMember({"same", "bbsg", "bbs", "ncc", "sad"}));
+  app.add_option("--read-types", readTypes,
+                 "stitches (default): each cell's type read again by a discriminant fitted to the photo's own stitches, started from the maps; maps: from the likelihood maps alone (Sec. 4.4)")
+      ->check(CLI::IsMember({"stitches", "maps"}));
   app.add_option("--grid", grid, "stitch grid: ilp (default, GLPK) or greedy")->check(CLI::IsMember({"ilp", "greedy"}));
   app.add_option("-o,--output", outDir, "output directory (default knitscan-out)");
   app.add_option("--scale", scale, "resize the photo by this factor first")->check(numberIn(0.05, 4.0));
@@ -110,6 +113,7 @@ int main(int argc, char** argv) {
 
     ScanOptions o;
     o.match.method = matchMethodFromName(method);
+    o.readFromStitches = readTypes == "stitches";
     if (gridMaps == "same")
       o.gridMethod.reset();
     else

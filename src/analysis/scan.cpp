@@ -11,6 +11,7 @@
 #include <optional>
 
 #include "analysis/periodicity.h"
+#include "analysis/type_reading.h"
 #include "core/error.h"
 
 namespace knit {
@@ -208,6 +209,7 @@ namespace {
 struct Likelihoods {
   MergedLikelihood grid;                ///< merged over each type's first template: the map the grid is placed on
   std::vector<cv::Rect> gridTemplates;  ///< each type's first template (aligned-image pixels)
+  std::vector<cv::Mat> gridMaps;        ///< per type, the maps `grid` merges (each type's first template)
 };
 
 /// The count stage's output (Sec. 4.4.2): the downsized map the ILPs run on, where centres can
@@ -275,7 +277,9 @@ bool likelihoodStage(ScanResult& res, const ScanOptions& o, Stages& stages, Like
     std::vector<cv::Mat> gridMaps;
     for (size_t i : firstTemplate) gridMaps.push_back(likelihoodMap(res.aligned, res.templates[i], mo));
     out.grid = mergeLikelihoods(gridMaps);
+    out.gridMaps = gridMaps;
   } else {
+    out.gridMaps = firstMaps;
     out.grid = gridTemplates.size() == res.templates.size() ? res.merged : mergeLikelihoods(firstMaps);
   }
   progress("match", 1);
@@ -737,12 +741,18 @@ void scanAligned(ScanResult& res, const cv::Mat& img, const std::vector<cv::Rect
   const bool buddies = o.match.method == MatchMethod::BBSg || o.match.method == MatchMethod::BBS;
   const double window = o.readWindow >= 0 ? o.readWindow : buddies ? 0.2 : 0.0;
   if (window > 0) readStitchTypes(res.grid, res.maps, window);
+  // The types read again from the photo's own stitches (readTypesFromStitches).
+  if (o.readFromStitches && !o.greedyGrid)
+    res.typeReading = readTypesFromStitches(res.grid, res.aligned, res.maps, lik.gridMaps, res.templates, res.templateTypes,
+                                            window, o.typeReading);
   progress("grid", 1);
   endStage("grid");
 
   // Sec. 4.5-4.6: repeat size, error correction, repeat start; the cells weighted by how
   // clearly their types were read (detectRepeat).
-  LabelGrid m{rows, cols, res.grid.labels, res.grid.scores, o.weightedRepeat ? typeMargins(res.grid, res.maps, window) : std::vector<float>{}};
+  std::vector<float> margins;
+  if (o.weightedRepeat) margins = res.typeReading.applied ? res.typeReading.margins : typeMargins(res.grid, res.maps, window);
+  LabelGrid m{rows, cols, res.grid.labels, res.grid.scores, margins};
   if (rows * cols < 2) {
     res.failure = "the grid has a single stitch; no repeat can be found";
     return;

@@ -13,6 +13,7 @@
 #include "analysis/repeat.h"
 #include "analysis/stitch_grid.h"
 #include "analysis/template_matching.h"
+#include "analysis/type_reading.h"
 #include "core/progress.h"
 
 namespace knit {
@@ -63,6 +64,10 @@ struct ScanOptions {
                                   ///< < 0: the method's own (0.2 for BBSg and BBS, 0 for NCC and SAD)
   double greedyThreshold = 0.2;   ///< t of Sec. 5
   bool weightedRepeat = true;     ///< the repeat's votes and distance weighted by how clearly each cell was read (detectRepeat)
+  /// The types read again from the photo's own stitches once the grid stands (a discriminant
+  /// fitted to the cells themselves, readTypesFromStitches); false: the maps' reading (Sec. 4.4).
+  bool readFromStitches = true;
+  TypeReadingOptions typeReading;
   /// The maps the grid is placed on (strips, counts, centres), where they should come from
   /// another method than the types' (match.method, which also gives the pixel labels); unset:
   /// the same maps. NCC by default: BBSg's best-buddy shares change from pixel to pixel, where
@@ -130,6 +135,7 @@ struct ScanResult {
   std::vector<GridAttempt> gridAttempts;           ///< every attempt, in order
   int gridMoved = 0;                ///< centres that regularizeGrid moved onto the lattice
   int edgeLines[4] = {0, 0, 0, 0};  ///< rows added below and above, columns left and right (extendGridEdges)
+  TypeReading typeReading;          ///< how the types were read again (readTypesFromStitches)
   RepeatResult repeat;
   std::vector<std::pair<std::string, double>> stageSeconds;
   std::vector<std::string> warnings;

@@ -155,6 +155,13 @@ json reportJson(const std::string& photo, const ScanResult& r, const ScanOptions
                  {"unmet_rows", g.ilp.unmetRows},
                  {"seconds", g.ilp.seconds}}}};
   j["grid"]["strategy"] = gridStrategyName(r.gridStrategy);
+  if (r.typeReading.applied)
+    j["grid"]["type_reading"] = {{"from", "the photo's own stitches"},
+                                 {"start", r.typeReading.start},
+                                 {"changed", r.typeReading.changed},
+                                 {"log_likelihood", r.typeReading.logLikelihood}};
+  else
+    j["grid"]["type_reading"] = {{"from", "the maps"}, {"reason", r.typeReading.reason}};
   j["grid"]["edge_lines_added"] = {{"rows_below", r.edgeLines[0]}, {"rows_above", r.edgeLines[1]},
                                    {"columns_left", r.edgeLines[2]}, {"columns_right", r.edgeLines[3]}};
   {
