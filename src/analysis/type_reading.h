@@ -21,11 +21,13 @@ namespace knit {
 
 struct TypeReadingOptions {
   /// Samples across and up a cell's patch (one stitch's extent, bilinear): 12 resolve a
-  /// stitch's two legs and its bump at the 20-30 px a stitch spans in the photos Sec. 5 asks for.
+  /// stitch's two legs and its bump at the 20-30 px a stitch spans in the photos Sec. 5 asks for
+  /// (8 read as well in the ablation below: e_G 0.0046 against 0.0045).
   int patchSamples = 12;
   /// Principal components of the patches kept, at most a quarter of the cells. An ablation
-  /// over 3, 4, 6, 8, 12 and 24 on four development sets of 30-60 photos (docs/EVALUATION.md,
-  /// "Types read from the photo's own stitches") moved e_G by under 0.0015 between 3 and 8.
+  /// over 3, 4, 6, 8, 12 and 24 on four development sets, 210 photos (docs/EVALUATION.md,
+  /// "This round"; a one-start prototype), gave e_G 0.0043-0.0048 from 3 to 8 and 0.0058 at
+  /// 12 and 24, where the components begin to fit each cell's noise.
   int components = 6;
   int maxIterations = 10;  ///< refits of the discriminant; it stops once no label changes
 };
