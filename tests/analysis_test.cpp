@@ -688,6 +688,32 @@ TEST(TypeReading, WherePatchesCarryNothingTheMapsReadingStands) {
   }
 }
 
+TEST(TypeReading, CellsThatLookLikeNeitherTypeWeighLittleInTheRepeat) {
+  // Four cells covered by grey discs (as the occlusion sweep's), their maps flat: the repeat
+  // must not take their types, however far they lie from the discriminant's boundary.
+  ConstructedStitches c = constructedStitches(7, true);
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0, 0.02);
+  const std::vector<size_t> covered = {13, 40, 77, 118};
+  for (size_t k : covered) {
+    const cv::Point2f p = c.grid.centers[k];
+    for (int dy = -10; dy < 10; ++dy)
+      for (int dx = -10; dx < 10; ++dx)
+        if (dx * dx + dy * dy <= 100) {
+          const float g = float(0.5 + noise(rng));
+          c.aligned.at<cv::Vec3f>(int(p.y) + dy, int(p.x) + dx) = cv::Vec3f(g, g, g);
+        }
+    for (auto& m : c.maps) m(cv::Rect(int(p.x) - 10, int(p.y) - 10, 20, 20)).setTo(cv::Scalar(0.5));
+  }
+  readStitchTypes(c.grid, c.maps, 0.2);
+  const TypeReading t = readTypesFromStitches(c.grid, c.aligned, c.maps, c.maps, c.templates, {0, 1}, 0.2);
+  ASSERT_TRUE(t.applied) << t.reason;
+  std::vector<float> sorted = t.margins;
+  std::nth_element(sorted.begin(), sorted.begin() + long(sorted.size() / 2), sorted.end());
+  const float median = sorted[sorted.size() / 2];
+  for (size_t k : covered) EXPECT_LT(t.margins[k], 0.01f * median) << "cell " << k;
+}
+
 TEST(TypeReading, TooFewCellsOrALabellingAgainstTheTemplatesIsNotKept) {
   ConstructedStitches c = constructedStitches(6, true);
   // The templates swapped: every start that reads the photo right contradicts them.

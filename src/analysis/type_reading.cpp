@@ -1,6 +1,7 @@
 #include "analysis/type_reading.h"
 
 #include <Eigen/Dense>
+#include <boost/math/special_functions/gamma.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -205,11 +206,25 @@ TypeReading readTypesFromStitches(StitchGrid& g, const cv::Mat& aligned, const s
 
   out.applied = true;
   out.logLikelihood = bestL;
+  // The repeat's weight of a cell: how far it lies on its side of the discriminant, times how
+  // typical it is of its class: the chance that a cell of that class lies farther out
+  // (chi-square tail of its squared Mahalanobis distance, one degree of freedom per
+  // feature). A cell that looks like neither type (an occluder, a flyaway across it) lies far
+  // from both classes, and a linear discriminant alone would call it confident.
+  MatrixXd S;
+  VectorXd mean[2];
+  int count[2];
+  withinCovariance(X, *kept, 1, 1e-3, S, mean, count);
+  const Eigen::LDLT<MatrixXd> ldlt(S);
+  const double dof = double(X.cols());
   out.margins.resize(size_t(n));
   for (int i = 0; i < n; ++i) {
-    out.changed += g.labels[size_t(i)] != (*kept)[size_t(i)];
-    g.labels[size_t(i)] = (*kept)[size_t(i)];
-    out.margins[size_t(i)] = float(std::abs(keptF[i]));
+    const int y = (*kept)[size_t(i)];
+    const VectorXd r = X.row(i).transpose() - mean[y];
+    const double d2 = r.dot(ldlt.solve(r));
+    out.changed += g.labels[size_t(i)] != y;
+    g.labels[size_t(i)] = y;
+    out.margins[size_t(i)] = float(std::abs(keptF[i]) * boost::math::gamma_q(dof / 2, d2 / 2));
   }
   return out;
 }

@@ -39,7 +39,7 @@ struct TypeReading {
   std::string start;       ///< the start whose labelling was kept: "types' maps", "grid's maps", "both maps"
   int changed = 0;         ///< cells whose type differs from the maps' reading
   double logLikelihood = 0;  ///< the kept labelling's classification log-likelihood
-  std::vector<float> margins;  ///< per cell |discriminant|, the repeat's weights (detectRepeat)
+  std::vector<float> margins;  ///< per cell |discriminant| x its typicality, the repeat's weights (detectRepeat)
 };
 
 /// Reads the types of g's cells again (two types only: labels 0 and 1, as `typeMaps`).
