@@ -11,5 +11,5 @@ count=${COUNT:-30}
 bench=./build/tools/knitbench
 $bench generate -o "$out/full" --count "$count" --seed 1
 $bench evaluate "$out/full" --ilp-time-limit 10 \
-  --configs bbsg,bbsg-own-grid,bbsg-no-edge-lines,bbs,ncc,sad,bbsg-profile-align,bbsg-auto-templates,bbsg-pixel-read,bbs-pixel-read,ncc-window-read,sad-window-read,bbsg-paper-count,bbsg-mean-strip,bbsg-hard-rows,bbsg-u0.3,bbsg-u0.3-no-widen,bbsg-no-anchor,bbsg-no-regularize,bbsg-context,bbsg-greedy,bbsg-k5,bbsg-full-map,bbsg-gap5,bbsg-scale0.75,bbsg-scale0.5
+  --configs bbsg,bbsg-map-read,bbsg-own-grid,bbsg-no-edge-lines,bbs,ncc,sad,bbsg-profile-align,bbsg-auto-templates,bbsg-pixel-read,bbs-pixel-read,ncc-window-read,sad-window-read,bbsg-paper-count,bbsg-mean-strip,bbsg-hard-rows,bbsg-u0.3,bbsg-u0.3-no-widen,bbsg-no-anchor,bbsg-no-regularize,bbsg-context,bbsg-greedy,bbsg-k5,bbsg-full-map,bbsg-gap5,bbsg-scale0.75,bbsg-scale0.5
 $bench sweep -o "$out/sweep" --bases 3 --seed 7 --ilp-time-limit 10

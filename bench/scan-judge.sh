@@ -19,4 +19,4 @@ done
 out=build/bench/knitbench/judge-$seed
 echo "scan-judge.sh: judgement seed $seed, $count photos, in $out"
 ./build/tools/knitbench generate -o "$out" --preset eval --count "$count" --seed "$seed"
-./build/tools/knitbench evaluate "$out" --ilp-time-limit 10 --configs bbsg,bbsg-own-grid,bbsg-no-edge-lines,bbsg-paper-count,bbsg-profile-align,bbsg-auto-templates,ncc
+./build/tools/knitbench evaluate "$out" --ilp-time-limit 10 --configs bbsg,bbsg-map-read,bbsg-own-grid,bbsg-no-edge-lines,bbsg-paper-count,bbsg-profile-align,bbsg-auto-templates,ncc
