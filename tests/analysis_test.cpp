@@ -607,6 +607,12 @@ struct ConstructedStitches {
   int misread = 0;   ///< cells the maps read wrong
 };
 
+int wrongTypes(const StitchGrid& g, const std::vector<int>& types) {
+  int wrong = 0;
+  for (size_t k = 0; k < types.size(); ++k) wrong += g.labels[k] != types[k];
+  return wrong;
+}
+
 ConstructedStitches constructedStitches(uint32_t seed, bool patchesShowTheType) {
   const int n = 12, px = 20;
   std::mt19937 rng(seed);
@@ -645,19 +651,13 @@ ConstructedStitches constructedStitches(uint32_t seed, bool patchesShowTheType) 
       c.types.push_back(at(r, col));
     }
   readStitchTypes(c.grid, c.maps, 0.2);
-  for (size_t k = 0; k < c.types.size(); ++k) c.misread += c.grid.labels[k] != c.types[k];
+  c.misread = wrongTypes(c.grid, c.types);
   // The templates: the first knit and the first purl that are not isolated.
   for (int want = 0; want < 2; ++want)
     for (int r = 1; r < n - 1 && int(c.templates.size()) == want; ++r)
       for (int col = 1; col < n - 1 && int(c.templates.size()) == want; ++col)
         if (at(r, col) == want && at(r, col - 1) == want) c.templates.push_back(cv::Rect(col * px, r * px, px, px));
   return c;
-}
-
-int wrongTypes(const StitchGrid& g, const std::vector<int>& types) {
-  int wrong = 0;
-  for (size_t k = 0; k < types.size(); ++k) wrong += g.labels[k] != types[k];
-  return wrong;
 }
 
 }  // namespace

@@ -277,7 +277,7 @@ bool likelihoodStage(ScanResult& res, const ScanOptions& o, Stages& stages, Like
     std::vector<cv::Mat> gridMaps;
     for (size_t i : firstTemplate) gridMaps.push_back(likelihoodMap(res.aligned, res.templates[i], mo));
     out.grid = mergeLikelihoods(gridMaps);
-    out.gridMaps = gridMaps;
+    out.gridMaps = std::move(gridMaps);
   } else {
     out.gridMaps = firstMaps;
     out.grid = gridTemplates.size() == res.templates.size() ? res.merged : mergeLikelihoods(firstMaps);
@@ -745,6 +745,8 @@ void scanAligned(ScanResult& res, const cv::Mat& img, const std::vector<cv::Rect
   if (o.readFromStitches && !o.greedyGrid)
     res.typeReading = readTypesFromStitches(res.grid, res.aligned, res.maps, lik.gridMaps, res.templates, res.templateTypes,
                                             window, o.typeReading);
+  else
+    res.typeReading.reason = o.greedyGrid ? "the greedy grid reads from the maps" : "not asked for (--read-types maps)";
   progress("grid", 1);
   endStage("grid");
 

@@ -595,9 +595,6 @@ int regularizeGrid(StitchGrid& g, const cv::Mat& label, const cv::Mat& score, do
   return moved;
 }
 
-namespace {
-/// The read window around each of the grid's centres: window x the stitch size either side,
-/// clipped to the maps (readStitchTypes and typeMargins read the same cells).
 std::vector<cv::Rect> readWindows(const StitchGrid& g, const cv::Size& maps, double window) {
   const cv::Rect image(0, 0, maps.width, maps.height);
   const int rx = std::max(0, int(std::lround(window * g.extent.w))), ry = std::max(0, int(std::lround(window * g.extent.h)));
@@ -610,7 +607,6 @@ std::vector<cv::Rect> readWindows(const StitchGrid& g, const cv::Size& maps, dou
   }
   return out;
 }
-}  // namespace
 
 void readStitchTypes(StitchGrid& g, const std::vector<cv::Mat>& maps, double window) {
   CV_Assert(!maps.empty());

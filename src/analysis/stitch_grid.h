@@ -180,6 +180,10 @@ int extendGridEdges(StitchGrid& grid, const cv::Mat& evidence, const cv::Mat& la
 /// of centres moved.
 int regularizeGrid(StitchGrid& grid, const cv::Mat& label, const cv::Mat& score, double tolerance = 0.3);
 
+/// The read window around each of the grid's centres: window x the stitch size either side,
+/// clipped to the maps (readStitchTypes, typeMargins and readTypesFromStitches read the same cells).
+std::vector<cv::Rect> readWindows(const StitchGrid& g, const cv::Size& maps, double window);
+
 /// Reads each centre's stitch type from the per-type likelihood maps, each averaged over a
 /// window of +-`window` stitch extents around the centre: the type with the largest mean wins,
 /// and `scores` holds its mean. The paper reads the label map at the centre pixel (Sec. 4.5);

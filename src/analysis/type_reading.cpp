@@ -17,27 +17,15 @@ using Eigen::MatrixXd;
 using Eigen::VectorXd;
 using Labels = std::vector<int>;
 
-/// The mean of a map over each cell's window of +-window stitches (the cells readStitchTypes reads).
-std::vector<double> windowMeans(const StitchGrid& g, const cv::Mat& map, double window) {
-  const cv::Rect image(0, 0, map.cols, map.rows);
-  const int rx = std::max(0, int(std::lround(window * g.extent.w))), ry = std::max(0, int(std::lround(window * g.extent.h)));
-  std::vector<double> out;
-  out.reserve(g.centers.size());
-  for (const cv::Point2f& c : g.centers) {
-    const int x = std::clamp(int(std::lround(c.x)), 0, image.width - 1);
-    const int y = std::clamp(int(std::lround(c.y)), 0, image.height - 1);
-    out.push_back(cv::mean(map(cv::Rect(x - rx, y - ry, 2 * rx + 1, 2 * ry + 1) & image))[0]);
-  }
-  return out;
-}
-
 /// The margin purl - knit (label 1 - label 0) per cell, divided by its standard deviation
 /// over the cells (so that the two maps' margins weigh alike); empty where it is flat.
-std::vector<double> standardMargin(const StitchGrid& g, const std::vector<cv::Mat>& maps, double window) {
-  const std::vector<double> a = windowMeans(g, maps[0], window), b = windowMeans(g, maps[1], window);
-  std::vector<double> d(a.size());
+std::vector<double> standardMargin(const std::vector<cv::Rect>& windows, const std::vector<cv::Mat>& maps) {
+  std::vector<double> d(windows.size());
   double s = 0, s2 = 0;
-  for (size_t k = 0; k < a.size(); ++k) d[k] = b[k] - a[k], s += d[k], s2 += d[k] * d[k];
+  for (size_t k = 0; k < d.size(); ++k) {
+    d[k] = cv::mean(maps[1](windows[k]))[0] - cv::mean(maps[0](windows[k]))[0];
+    s += d[k], s2 += d[k] * d[k];
+  }
   const double n = double(d.size()), var = s2 / n - (s / n) * (s / n);
   if (!(var > 1e-18)) return {};
   const double sd = std::sqrt(var);
@@ -140,9 +128,12 @@ TypeReading readTypesFromStitches(StitchGrid& g, const cv::Mat& aligned, const s
   if (n < 16) return out.reason = "fewer than 16 cells", out;
   if (g.extent.w <= 0 || g.extent.h <= 0) return out.reason = "no stitch extent", out;
 
-  const std::vector<double> za = standardMargin(g, typeMaps, window);
-  std::vector<double> zb = standardMargin(g, gridMaps, window);
+  const std::vector<cv::Rect> windows = readWindows(g, typeMaps[0].size(), window);
+  const std::vector<double> za = standardMargin(windows, typeMaps);
   if (za.empty()) return out.reason = "the types' maps do not differ over the cells", out;
+  // The grid's maps are the types' own where the grid is placed on them (one template per type).
+  const bool shared = gridMaps[0].data == typeMaps[0].data && gridMaps[1].data == typeMaps[1].data;
+  const std::vector<double> zb = shared ? za : standardMargin(windows, gridMaps);
   const bool sameMaps = zb.empty() || zb == za;
 
   // Features: the patches' leading principal components, then the maps' margins.
