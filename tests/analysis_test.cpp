@@ -607,6 +607,19 @@ struct ConstructedStitches {
   int misread = 0;   ///< cells the maps read wrong
 };
 
+/// One px x px cell of a constructed photo: a knit V (two bright legs) or a purl bar across
+/// (its bump), on `base` with noise.
+void paintStitch(cv::Mat& img, int x0, int y0, int px, int look, double base, std::normal_distribution<double>& noise,
+                 std::mt19937& rng) {
+  for (int y = 0; y < px; ++y)
+    for (int x = 0; x < px; ++x) {
+      const double u = (x + 0.5) / px - 0.5, v = (y + 0.5) / px - 0.5;
+      const bool bright = look == 0 ? std::abs(std::abs(u) - (0.25 - 0.5 * v)) < 0.08 : std::abs(v) < 0.12;
+      const float g = float(base + (bright ? 0.35 : 0.0) + noise(rng));
+      img.at<cv::Vec3f>(y0 + y, x0 + x) = cv::Vec3f(g, g, g);
+    }
+}
+
 int wrongTypes(const StitchGrid& g, const std::vector<int>& types) {
   int wrong = 0;
   for (size_t k = 0; k < types.size(); ++k) wrong += g.labels[k] != types[k];
@@ -633,13 +646,7 @@ ConstructedStitches constructedStitches(uint32_t seed, bool patchesShowTheType) 
       const double base = 0.4 + shade(rng);
       // The appearance; where the patches are to carry nothing, both types draw the same.
       const int look = patchesShowTheType ? t : int(std::uniform_int_distribution<int>(0, 1)(rng));
-      for (int y = 0; y < px; ++y)
-        for (int x = 0; x < px; ++x) {
-          const double u = (x + 0.5) / px - 0.5, v = (y + 0.5) / px - 0.5;
-          const bool bright = look == 0 ? std::abs(std::abs(u) - (0.25 - 0.5 * v)) < 0.08 : std::abs(v) < 0.12;
-          const float g = float(base + (bright ? 0.35 : 0.0) + noise(rng));
-          c.aligned.at<cv::Vec3f>(r * px + y, col * px + x) = cv::Vec3f(g, g, g);
-        }
+      paintStitch(c.aligned, col * px, r * px, px, look, base, noise, rng);
       const double margin = isolated ? -0.02 - 0.25 * std::abs(mapNoise(rng)) : (t == 1 ? 0.1 : -0.1) + mapNoise(rng);  // purl - knit
       c.maps[0](cv::Rect(col * px, r * px, px, px)).setTo(cv::Scalar(0.5 - margin / 2));
       c.maps[1](cv::Rect(col * px, r * px, px, px)).setTo(cv::Scalar(0.5 + margin / 2));
@@ -727,6 +734,97 @@ TEST(TypeReading, TooFewCellsOrALabellingAgainstTheTemplatesIsNotKept) {
   const TypeReading few = readTypesFromStitches(small, c.aligned, c.maps, c.maps, c.templates, {0, 1}, 0.2);
   EXPECT_FALSE(few.applied);
   EXPECT_EQ(few.reason, "fewer than 16 cells");
+}
+
+TEST(AutoTemplates, TwoLooksLeaveLittleResidualAndNoLooksLeaveNearlyAll) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0, 0.08), none(0, 1);
+  cv::Mat img(20, 40 * 20, CV_32FC3);
+  std::vector<cv::Point2f> centres;
+  for (int k = 0; k < 40; ++k) {
+    paintStitch(img, k * 20, 0, 20, k % 3 == 0, 0.4, noise, rng);
+    centres.emplace_back(k * 20 + 9.5f, 9.5f);
+  }
+  cv::Mat grey;
+  cv::cvtColor(img, grey, cv::COLOR_BGR2GRAY);
+  // The noise's share of a patch's variance is about a fifth here (0.08^2 against the
+  // legs' 0.35 contrast over a third of the cell): what two looks leave is that share.
+  EXPECT_LT(twoLookResidual(stitchPatches(centres, {20, 20}, grey, 12)), 0.3);
+  for (int y = 0; y < grey.rows; ++y)
+    for (int x = 0; x < grey.cols; ++x) grey.at<float>(y, x) = float(none(rng));
+  EXPECT_GT(twoLookResidual(stitchPatches(centres, {20, 20}, grey, 12)), 0.85);
+}
+
+TEST(AutoTemplates, AGridHalfAStitchOffAcrossIsMovedOntoTheStitchesAndOneOnThemIsNot) {
+  // Ribs k2 p2 and k3 p1 and a random chart, 14 x 12 cells of 20 x 20 px (knit Vs, purl bars):
+  // on the stitches the cells show two looks; half a stitch off across they show the mixtures
+  // of neighbouring columns, and the check must say to move there, and only there.
+  const int px = 20, cols = 14, rows = 12;
+  for (int chart = 0; chart < 3; ++chart) {
+    std::mt19937 rng(10 + chart);
+    std::normal_distribution<double> noise(0, 0.08), shade(0, 0.05);
+    std::bernoulli_distribution coin(0.5);
+    ScanResult r;
+    r.aligned = cv::Mat(rows * px, cols * px, CV_32FC3);
+    for (int row = 0; row < rows; ++row)
+      for (int col = 0; col < cols; ++col) {
+        const int type = chart == 0 ? (col % 4) / 2 : chart == 1 ? int(col % 4 == 3) : int(coin(rng));
+        paintStitch(r.aligned, col * px, row * px, px, type, 0.4 + shade(rng), noise, rng);
+      }
+    r.grid.extent = StitchExtent{double(px), double(px), 0.3, 0.3};
+    for (double off : {0.0, 0.5}) {
+      r.grid.centers.clear();
+      for (int row = 0; row < rows; ++row)
+        for (int col = 0; col < cols; ++col) r.grid.centers.emplace_back(float((col + 0.5 + off) * px - 0.5), float((row + 0.5) * px - 0.5));
+      const AutoTemplateOptions o;
+      const TemplatePhase t = checkTemplatePhase(r, o);
+      ASSERT_TRUE(t.checked) << t.reason;
+      if (off == 0)
+        EXPECT_LE(t.gain, o.phaseGain) << "chart " << chart << " on the stitches";
+      else
+        EXPECT_GT(t.gain, o.phaseGain) << "chart " << chart << " half a stitch off";
+    }
+  }
+  ScanResult none;
+  EXPECT_FALSE(checkTemplatePhase(none).checked);
+}
+
+TEST(AutoTemplates, TemplatesHalfAStitchOffAcrossARibAreMovedOntoStitchesOfTheirTypeAndTheRibIsRead) {
+  // A photo of a rib k2 p2, 16 x 12 cells of 28 px (knit Vs, purl bars). The knit template is
+  // put half a stitch right of a knit column's second stitch, over knit | purl; the purl
+  // template half a stitch right of a purl, over purl | purl. Moved by the same half stitch
+  // both ways, the knit template would land on a purl: it must go left, and the rib be read.
+  const int px = 28, cols = 16, rows = 12;
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0, 0.05), shade(0, 0.03);
+  cv::Mat img(rows * px, cols * px, CV_32FC3);
+  for (int row = 0; row < rows; ++row)
+    for (int col = 0; col < cols; ++col) paintStitch(img, col * px, row * px, px, (col % 4) / 2, 0.4 + shade(rng), noise, rng);
+  cv::Mat photo;
+  img.convertTo(photo, CV_8UC3, 255);
+  ProposedTemplates p;
+  p.templates = {{"knit", cv::Rect(5 * px + px / 2, 6 * px, px, px)}, {"purl", cv::Rect(6 * px + px / 2, 5 * px, px, px)}};
+  ScanOptions o;
+  o.grid.timeLimitS = 10;
+  const ScanResult r = scanWithProposedTemplates(photo, "rib.png", p, o);
+  ASSERT_TRUE(r.ok()) << r.failure;
+  ASSERT_TRUE(r.templatePhase && r.templatePhase->checked) << (r.templatePhase ? r.templatePhase->reason : "no check");
+  EXPECT_TRUE(r.templatePhase->shifted) << r.templatePhase->outcome << " gain " << r.templatePhase->gain;
+  // Each template now lies on a stitch of its type, within a tenth of a stitch.
+  for (const auto& t : p.templates) {
+    const double cx = t.rect.x + 0.5 * t.rect.width, col = cx / px - 0.5;
+    EXPECT_NEAR(col, std::round(col), 0.1) << t.type;
+    EXPECT_EQ((int(std::round(col)) % 4) / 2, t.type == "purl" ? 1 : 0) << t.type << " at column " << col;
+  }
+  // The grid's cells are read as the rib: each cell's type is its column's.
+  ASSERT_GT(r.grid.cols, 8);
+  int wrong = 0;
+  const int knit = int(std::find(r.types.begin(), r.types.end(), "knit") - r.types.begin());
+  for (size_t k = 0; k < r.grid.centers.size(); ++k) {
+    const int col = int(std::lround(r.grid.centers[k].x / px - 0.5));  // the aligned image is the photo (no rotation)
+    wrong += (r.grid.labels[k] != knit) != bool((col % 4) / 2);
+  }
+  EXPECT_EQ(wrong, 0);
 }
 
 TEST(Repeat, RecoversAPlantedRepeatWithFivePercentFlippedCells) {

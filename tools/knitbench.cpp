@@ -19,6 +19,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <map>
 #include <set>
 #include <sstream>
@@ -52,6 +53,7 @@ struct Config {
   std::function<void(ScanOptions&)> set;
   bool contextTemplates = false;  ///< a second template per type (contextTemplate)
   bool autoTemplates = false;     ///< templates proposed from the photo (proposeTemplates), not the truth's
+  bool phaseCheck = true;         ///< with autoTemplates: their phase across checked on the grid (checkTemplatePhase)
 };
 
 const std::vector<Config>& configs() {
@@ -82,6 +84,8 @@ const std::vector<Config>& configs() {
       {"bbs-pixel-read", "BBS, types read at the centre's pixel", [](ScanOptions& o) { o.match.method = MatchMethod::BBS; o.gridMethod.reset(); o.readWindow = 0; o.readFromStitches = false; }},
       {"bbsg-context", "BBSg with a second template per type: a stitch of it among the other type", [](ScanOptions&) {}, true},
       {"bbsg-auto-templates", "BBSg with templates proposed from the photo alone (knitscan --templates auto)", [](ScanOptions&) {}, false, true},
+      {"bbsg-auto-templates-no-phase", "bbsg-auto-templates without the check of their phase across on the grid (checkTemplatePhase)",
+       [](ScanOptions&) {}, false, true, false},
       {"bbsg-auto-templates-own-grid", "bbsg-auto-templates with the grid on BBSg's own maps", [](ScanOptions& o) { o.gridMethod.reset(); }, false, true},
       {"bbsg-greedy", "BBSg likelihoods, greedy grid (Sec. 5 baseline)", [](ScanOptions& o) { o.greedyGrid = true; }},
       {"bbsg-k5", "BBSg with 5x5 patches", [](ScanOptions& o) { o.match.patchSize = 5; }},
@@ -134,11 +138,14 @@ Run scanCase(const cv::Mat& photo, const std::string& name, const CaseTruth& tru
   ScanResult res;
   try {
     if (cfg.autoTemplates) {
-      const ProposedTemplates p = proposeTemplates(photo);
+      ProposedTemplates p = proposeTemplates(photo);
       if (!p.ok()) throw InputError(name, "--templates auto", p.failure);
-      templates = p.templates;
+      AutoTemplateOptions a;
+      if (!cfg.phaseCheck) a.phaseGain = std::numeric_limits<double>::infinity();
+      res = scanWithProposedTemplates(photo, name, p, o, a);
+    } else {
+      res = scanPhoto(photo, name, templates, o);
     }
-    res = scanPhoto(photo, name, templates, o);
   } catch (const InputError& e) {
     // A template that the scale makes too small: the scan is refused, which counts as lost.
     res.failure = e.what();

@@ -127,8 +127,15 @@ int main(int argc, char** argv) {
     o.grid.mipGap = gap;
     o.grid.timeLimitS = timeLimit;
     o.progress = [&](const std::string& stage, double f) { return bar.update(stage, f); };
-    const ScanResult r = scanPhoto(img, photo, specs, o);
+    const ScanResult r = autoTemplates ? scanWithProposedTemplates(img, photo, proposed, o) : scanPhoto(img, photo, specs, o);
     bar.finish();
+    if (!quiet && r.templatePhase && r.templatePhase->shifted)
+      std::fprintf(stderr, "knitscan: templates moved half a stitch across (the cells' two-look residual %.3f there against %.3f): knit:%d,%d,%d,%d purl:%d,%d,%d,%d\n",
+                   0.5 * (r.templatePhase->residual[1] + r.templatePhase->residual[3]),
+                   0.5 * (r.templatePhase->residual[0] + r.templatePhase->residual[2]), proposed.templates[0].rect.x,
+                   proposed.templates[0].rect.y, proposed.templates[0].rect.width, proposed.templates[0].rect.height,
+                   proposed.templates[1].rect.x, proposed.templates[1].rect.y, proposed.templates[1].rect.width,
+                   proposed.templates[1].rect.height);
     for (const auto& w : r.warnings) std::fprintf(stderr, "knitscan: warning: %s\n", w.c_str());
     {
       AtomicDir out(outDir);

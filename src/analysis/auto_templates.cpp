@@ -1,6 +1,7 @@
 #include "analysis/auto_templates.h"
 
 #include <opencv2/imgproc.hpp>
+#include <opencv2/core/matx.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -510,6 +511,150 @@ ProposedTemplates proposeTemplates(const cv::Mat& photo, const AutoTemplateOptio
     out.templates.push_back({type, p});
   }
   return out;
+}
+
+double twoLookResidual(const cv::Mat& patches) {
+  CV_Assert(patches.type() == CV_64F);
+  const int n = patches.rows, d = patches.cols;
+  if (n < 2) return 1.0;
+  cv::Mat mean;
+  cv::reduce(patches, mean, 0, cv::REDUCE_AVG);
+  cv::Mat X = patches - cv::repeat(mean, n, 1);
+  const double total = cv::norm(X, cv::NORM_L2SQR);
+  if (!(total > 0)) return 1.0;
+  // The split at the sign of the first principal component, then Lloyd's iterations.
+  const cv::PCA pca(X, cv::noArray(), cv::PCA::DATA_AS_ROW, 1);
+  const cv::Mat proj = X * pca.eigenvectors.row(0).t();
+  std::vector<int> label(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) label[size_t(i)] = proj.at<double>(i) > 0;
+  double within = total;
+  for (int iter = 0; iter < 100; ++iter) {
+    cv::Mat c = cv::Mat::zeros(2, d, CV_64F);
+    int count[2] = {0, 0};
+    for (int i = 0; i < n; ++i) c.row(label[size_t(i)]) += X.row(i), ++count[label[size_t(i)]];
+    if (count[0] == 0 || count[1] == 0) break;
+    c.row(0) /= count[0], c.row(1) /= count[1];
+    bool changed = false;
+    within = 0;
+    for (int i = 0; i < n; ++i) {
+      const double d0 = cv::norm(X.row(i), c.row(0), cv::NORM_L2SQR), d1 = cv::norm(X.row(i), c.row(1), cv::NORM_L2SQR);
+      const int l = d1 < d0;
+      within += std::min(d0, d1);
+      changed = changed || l != label[size_t(i)];
+      label[size_t(i)] = l;
+    }
+    if (!changed) break;
+  }
+  return within / total;
+}
+
+TemplatePhase checkTemplatePhase(const ScanResult& r, const AutoTemplateOptions& o) {
+  TemplatePhase out;
+  if (r.grid.centers.empty() || r.aligned.empty()) return out.reason = "no grid", out;
+  cv::Mat grey;
+  cv::cvtColor(r.aligned, grey, cv::COLOR_BGR2GRAY);
+  const double w = r.grid.extent.w, h = r.grid.extent.h;
+  const cv::Point2f shift[4] = {{0, 0}, {float(w / 2), 0}, {0, float(h / 2)}, {float(w / 2), float(h / 2)}};
+  // The same cells at every phase: those whose patch stays inside the photo at all four.
+  std::vector<cv::Point2f> cells;
+  for (const cv::Point2f& c : r.grid.centers)
+    if (c.x - w / 2 >= 0 && c.x + w <= grey.cols - 1 && c.y - h / 2 >= 0 && c.y + h <= grey.rows - 1) cells.push_back(c);
+  if (int(cells.size()) < o.phaseMinCells)
+    return out.reason = std::to_string(cells.size()) + " cells inside the photo at every phase, fewer than " +
+                        std::to_string(o.phaseMinCells), out;
+  for (int k = 0; k < 4; ++k) {
+    std::vector<cv::Point2f> moved(cells);
+    for (auto& c : moved) c += shift[k];
+    out.residual[k] = twoLookResidual(stitchPatches(moved, cv::Size2d(w, h), grey, o.phaseSamples));
+  }
+  out.checked = true;
+  const double here = 0.5 * (out.residual[0] + out.residual[2]), across = 0.5 * (out.residual[1] + out.residual[3]);
+  out.gain = here > 0 ? (here - across) / here : 0.0;
+  return out;
+}
+
+ScanResult scanWithProposedTemplates(const cv::Mat& photo, const std::string& name, ProposedTemplates& proposed,
+                                     const ScanOptions& scan, const AutoTemplateOptions& o) {
+  ScanResult first = scanPhoto(photo, name, proposed.templates, scan);
+  if (!first.ok()) return first;
+  TemplatePhase phase = checkTemplatePhase(first, o);
+  if (!phase.checked || !(phase.gain > o.phaseGain)) {
+    first.templatePhase = phase;
+    return first;
+  }
+  // Half a stitch along the aligned rows, in photo pixels: through the inverse of the
+  // alignment's linear part (it maps the scaled photo), then the scale.
+  cv::Matx22d L = cv::Matx22d::eye();
+  if (!first.alignment.rotation.empty()) {
+    const cv::Mat& R = first.alignment.rotation;
+    L = cv::Matx22d(R.at<double>(0, 0), R.at<double>(0, 1), R.at<double>(1, 0), R.at<double>(1, 1));
+  }
+  const double w = first.grid.extent.w, h = first.grid.extent.h;
+  const cv::Vec2d v = L.inv() * cv::Vec2d(0.5 * w, 0) * (1.0 / scan.scale);
+  // Which side: half a stitch off, a template straddles two columns, and in a rib the one on
+  // its left and the one on its right can be of different types. Each template moves to the
+  // side where its column's cells (the grid's, within 4 stitches up and down) show its type
+  // more: the higher mean gradient ratio for the knit template (a knit stitch's two legs run
+  // near-vertically), the lower for the purl template.
+  cv::Mat grey;
+  cv::cvtColor(first.aligned, grey, cv::COLOR_BGR2GRAY);
+  const cv::Rect image(0, 0, grey.cols, grey.rows), inPhoto(0, 0, photo.cols, photo.rows);
+  auto columnRatio = [&](const cv::Rect& t, double side) {
+    const cv::Point2d c(t.x + 0.5 * t.width - 0.5, t.y + 0.5 * t.height - 0.5);
+    double sum = 0;
+    int n = 0;
+    for (const cv::Point2f& p : first.grid.centers) {
+      if (std::abs(p.x - c.x) >= 0.5 * w || std::abs(p.y - c.y) > 4 * h) continue;
+      const cv::Rect r(int(std::lround(p.x + side * 0.5 * w - 0.5 * w)), int(std::lround(p.y - 0.5 * h)), int(std::lround(w)),
+                       int(std::lround(h)));
+      if ((r & image) != r) continue;
+      sum += std::log(std::max(gradientRatio(grey, r), 1e-6)), ++n;
+    }
+    return n ? sum / n : std::numeric_limits<double>::quiet_NaN();
+  };
+  std::vector<TemplateSpec> moved = proposed.templates;
+  for (size_t t = 0; t < moved.size(); ++t) {
+    const bool knit = moved[t].type == "knit";
+    double side = 1;
+    if (t < first.templates.size()) {
+      const double right = columnRatio(first.templates[t], 1), left = columnRatio(first.templates[t], -1);
+      if (std::isfinite(right) && std::isfinite(left)) side = (knit ? left > right : left < right) ? -1 : 1;
+    }
+    for (double s : {side, -side}) {
+      cv::Rect r = proposed.templates[t].rect;
+      r.x += int(std::lround(s * v[0])), r.y += int(std::lround(s * v[1]));
+      if ((r & inPhoto) == r) {
+        moved[t].rect = r;
+        break;
+      }
+    }
+    if (moved[t].rect == proposed.templates[t].rect) {
+      phase.outcome = "half a stitch across leaves the photo; the first scan kept";
+      first.templatePhase = phase;
+      return first;
+    }
+  }
+  ScanResult second = scanPhoto(photo, name, moved, scan);
+  if (!second.ok()) {
+    phase.outcome = "scanned again half a stitch across: " + second.failure + "; the first scan kept";
+    first.templatePhase = phase;
+    return first;
+  }
+  // The second grid is kept where its own cells are nearer two looks than the first grid's
+  // (a grid moved onto the stitches explains them by two looks; one that went elsewhere, to
+  // other counts or another phase up, need not).
+  const TemplatePhase again = checkTemplatePhase(second, o);
+  phase.rescanResidual = again.checked ? 0.5 * (again.residual[0] + again.residual[2]) : -1;
+  if (again.checked && !(phase.rescanResidual < 0.5 * (phase.residual[0] + phase.residual[2]))) {
+    phase.outcome = "scanned again half a stitch across: its grid's cells no nearer two looks; the first scan kept";
+    first.templatePhase = phase;
+    return first;
+  }
+  phase.shifted = true;
+  phase.outcome = "scanned again half a stitch across; kept";
+  proposed.templates = moved;
+  second.templatePhase = phase;
+  return second;
 }
 
 }  // namespace knit

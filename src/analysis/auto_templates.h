@@ -31,6 +31,18 @@ struct AutoTemplateOptions {
   double coneDeg = 8;
   /// A look held by fewer than this share of the windows is not a stitch type.
   double minClusterShare = 0.05;
+  /// The phase check (checkTemplatePhase) moves the templates half a stitch across where the
+  /// grid's two-look residual drops by more than this share there. On three development sets
+  /// (seeds 1798088608, 1798082643 and 1798077378, 138 photos with a grid on the stitches at
+  /// one of the four phases; docs/EVALUATION.md) the grids half a stitch off across whose
+  /// chart varies along the rows dropped by 0.013 to 0.136 where they dropped at all, and the
+  /// grids on the stitches by at most 0.0013: 0.005 lies between, and moved 18 grids onto the
+  /// stitches and none off.
+  double phaseGain = 0.005;
+  /// Cells the check needs (at every phase inside the photo): as the type reading's minimum,
+  /// below which two looks are not estimated.
+  int phaseMinCells = 16;
+  int phaseSamples = 12;  ///< samples a side of a cell's patch, as the type reading's (TypeReadingOptions)
 };
 
 struct ProposedTemplates {
@@ -71,5 +83,34 @@ struct ProposedTemplates {
 ///    the two sides' strands farther apart (mean log gradient ratio, knit side less purl side).
 ProposedTemplates proposeTemplates(const cv::Mat& photoBgr8, const AutoTemplateOptions& options = {},
                                    const std::function<bool()>& keepGoing = {});
+
+/// How far the rows of `patches` (one cell each, stitchPatches) are from two looks: the
+/// within-cluster sum of squares of their 2-means clustering over their total sum of squares
+/// (0: two looks exactly; 1: no split explains anything). Lloyd's iterations from the split
+/// at the sign of the first principal component, so the result does not depend on a seed.
+double twoLookResidual(const cv::Mat& patches);
+
+/// The proposed templates' phase across the rows, checked on the grid they gave (r must hold a
+/// grid). The proposal places the knit template on a V by its look alone, and in a rib the
+/// look of a cell half a stitch off (the right half of one column, the left half of the next)
+/// can pass for a stitch. A grid on the stitches holds cells of two looks, knit and purl; a
+/// grid half a stitch off across holds the mixtures of neighbouring columns (knit|purl,
+/// purl|knit, purl|purl, ...), more looks than two wherever the chart varies along the rows.
+/// So the grid's cells are sampled at the four half-stitch phases (the same cells at each,
+/// those inside the photo at all four) and the two-look residual compared across: where it is
+/// lower by more than options.phaseGain half a stitch across (averaged over both phases up),
+/// `shifted` says to move the templates there. Up the column no such cue was found (the same
+/// residual picked the phase up on 84 of 113 development photos, the proposal's own 87).
+TemplatePhase checkTemplatePhase(const ScanResult& r, const AutoTemplateOptions& options = {});
+
+/// knitscan --templates auto: scans `photo` with `proposed` templates, checks their phase
+/// across (checkTemplatePhase) and, where it says so, moves each template half a stitch
+/// across, to the side where its column's cells show its type more (the knit template to the
+/// higher mean log gradient ratio, the purl template to the lower: over knit | purl, the
+/// other side would turn the chart over), and scans again. The second scan is kept where it
+/// found a grid whose own cells are nearer two looks than the first grid's. `proposed` holds
+/// the templates of the scan returned; result.templatePhase says what was done.
+ScanResult scanWithProposedTemplates(const cv::Mat& photoBgr8, const std::string& photoName, ProposedTemplates& proposed,
+                                     const ScanOptions& scan, const AutoTemplateOptions& options = {});
 
 }  // namespace knit

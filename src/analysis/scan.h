@@ -118,6 +118,20 @@ struct AngleTried {
   bool chosen = false;
 };
 
+/// The check of proposed templates' phase across the rows (checkTemplatePhase,
+/// analysis/auto_templates.h), once a grid stands on them.
+struct TemplatePhase {
+  bool checked = false;       ///< false: too few cells (why in `reason`)
+  std::string reason;
+  /// The two-look residual of the grid's cells (twoLookResidual) with the grid moved by
+  /// (0, 0), (1/2, 0), (0, 1/2) and (1/2, 1/2) stitches (across, up).
+  double residual[4] = {0, 0, 0, 0};
+  double gain = 0;            ///< its relative drop half a stitch across, averaged over both phases up
+  bool shifted = false;       ///< the templates were moved half a stitch across and the photo scanned again
+  double rescanResidual = -1; ///< the two-look residual of the second scan's own grid (< 0: not scanned again)
+  std::string outcome;        ///< what became of that scan
+};
+
 struct ScanResult {
   std::vector<std::string> types;   ///< template type names, label i = types[i]
   Alignment alignment;
@@ -136,6 +150,7 @@ struct ScanResult {
   int gridMoved = 0;                ///< centres that regularizeGrid moved onto the lattice
   int edgeLines[4] = {0, 0, 0, 0};  ///< rows added below and above, columns left and right (extendGridEdges)
   TypeReading typeReading;          ///< how the types were read again (readTypesFromStitches)
+  std::optional<TemplatePhase> templatePhase;  ///< with proposed templates (scanWithProposedTemplates)
   RepeatResult repeat;
   std::vector<std::pair<std::string, double>> stageSeconds;
   std::vector<std::string> warnings;

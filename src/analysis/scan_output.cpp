@@ -200,6 +200,17 @@ json reportJson(const std::string& photo, const ScanResult& r, const ScanOptions
   json st = json::object();
   for (const auto& [name, s] : r.stageSeconds) st[name] = s;
   j["stage_seconds"] = st;
+  if (r.templatePhase) {
+    const TemplatePhase& t = *r.templatePhase;
+    if (t.checked)
+      j["template_phase"] = {{"residual", {{"here", t.residual[0]}, {"across", t.residual[1]}, {"up", t.residual[2]}, {"both", t.residual[3]}}},
+                             {"gain_across", t.gain},
+                             {"shifted_across", t.shifted},
+                             {"rescan_residual", t.rescanResidual < 0 ? json(nullptr) : json(t.rescanResidual)},
+                             {"outcome", t.outcome.empty() ? json(nullptr) : json(t.outcome)}};
+    else
+      j["template_phase"] = {{"checked", false}, {"reason", t.reason}};
+  }
   j["warnings"] = r.warnings;
   j["failure"] = r.failure.empty() ? json(nullptr) : json(r.failure);
   return j;

@@ -11,6 +11,35 @@
 
 namespace knit {
 
+cv::Mat stitchPatches(const std::vector<cv::Point2f>& centres, cv::Size2d extent, const cv::Mat& grey, int samples) {
+  CV_Assert(grey.type() == CV_32F && samples > 0);
+  const int dim = samples * samples;
+  cv::Mat P(int(centres.size()), dim, CV_64F);
+  auto at = [&](double x, double y) {
+    x = std::clamp(x, 0.0, grey.cols - 1.001), y = std::clamp(y, 0.0, grey.rows - 1.001);
+    const int x0 = int(x), y0 = int(y);
+    const double fx = x - x0, fy = y - y0;
+    const float* r0 = grey.ptr<float>(y0);
+    const float* r1 = grey.ptr<float>(y0 + 1);
+    return (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) + fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]);
+  };
+  for (int k = 0; k < P.rows; ++k) {
+    const cv::Point2f c = centres[size_t(k)];
+    double* row = P.ptr<double>(k);
+    double mean = 0;
+    for (int i = 0; i < samples; ++i)
+      for (int j = 0; j < samples; ++j)
+        mean += row[i * samples + j] =
+            at(c.x + ((j + 0.5) / samples - 0.5) * extent.width, c.y + ((i + 0.5) / samples - 0.5) * extent.height);
+    mean /= dim;
+    double ss = 0;
+    for (int d = 0; d < dim; ++d) row[d] -= mean, ss += row[d] * row[d];
+    const double sd = std::sqrt(ss / dim);
+    for (int d = 0; d < dim; ++d) row[d] /= sd + 1e-6;
+  }
+  return P;
+}
+
 namespace {
 
 using Eigen::MatrixXd;
@@ -33,31 +62,9 @@ std::vector<double> standardMargin(const std::vector<cv::Rect>& windows, const s
   return d;
 }
 
-/// Each cell's patch of the grey photo: patchSamples^2 bilinear samples over one stitch's
-/// extent around its centre, to zero mean and unit deviation (so that shading across the
-/// fabric does not separate the cells).
 MatrixXd cellPatches(const StitchGrid& g, const cv::Mat& grey, int samples) {
-  const int n = int(g.centers.size()), dim = samples * samples;
-  MatrixXd P(n, dim);
-  auto at = [&](double x, double y) {
-    x = std::clamp(x, 0.0, grey.cols - 1.001), y = std::clamp(y, 0.0, grey.rows - 1.001);
-    const int x0 = int(x), y0 = int(y);
-    const double fx = x - x0, fy = y - y0;
-    const float* r0 = grey.ptr<float>(y0);
-    const float* r1 = grey.ptr<float>(y0 + 1);
-    return (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) + fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]);
-  };
-  for (int k = 0; k < n; ++k) {
-    const cv::Point2f c = g.centers[size_t(k)];
-    for (int i = 0; i < samples; ++i)
-      for (int j = 0; j < samples; ++j)
-        P(k, i * samples + j) = at(c.x + ((j + 0.5) / samples - 0.5) * g.extent.w, c.y + ((i + 0.5) / samples - 0.5) * g.extent.h);
-    const double mean = P.row(k).mean();
-    P.row(k).array() -= mean;
-    const double sd = std::sqrt(P.row(k).squaredNorm() / dim);
-    P.row(k) /= sd + 1e-6;
-  }
-  return P;
+  const cv::Mat p = stitchPatches(g.centers, cv::Size2d(g.extent.w, g.extent.h), grey, samples);
+  return Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(p.ptr<double>(), p.rows, p.cols);
 }
 
 /// The within-class covariance of a labelling (ML, over all cells), with a ridge of `ridge`

@@ -42,6 +42,11 @@ struct TypeReading {
   std::vector<float> margins;  ///< per cell |discriminant| x its typicality, the repeat's weights (detectRepeat)
 };
 
+/// Each centre's patch of `grey` (CV_32F): samples x samples bilinear samples over `extent`
+/// (pixels) around it, row by row, to zero mean and unit deviation (so that shading across the
+/// fabric does not separate the cells); one CV_64F row per centre.
+cv::Mat stitchPatches(const std::vector<cv::Point2f>& centres, cv::Size2d extent, const cv::Mat& grey, int samples);
+
 /// Reads the types of g's cells again (two types only: labels 0 and 1, as `typeMaps`).
 /// `aligned` is the aligned photo (CV_32FC3); typeMaps and gridMaps are per type (the grid's
 /// may be the same); templates and templateTypes are in aligned pixels. The maps' reading
