@@ -58,6 +58,48 @@ pid_t spawn(const std::string& cmd) {
   return pid;
 }
 
+/// The exit code of `pid` once it ends within `seconds` (-1 if killed by a signal), or -2
+/// when it did not (it is then killed); `took` gets the seconds waited.
+int waitExit(pid_t pid, double seconds, double* took = nullptr) {
+  const auto t0 = std::chrono::steady_clock::now();
+  int status = 0;
+  for (;;) {
+    if (waitpid(pid, &status, WNOHANG) == pid) break;
+    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (t > seconds) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      if (took) *took = t;
+      return -2;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  if (took) *took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+/// Waits up to `seconds` until process `pid` catches signal `sig` (its handler is installed:
+/// the signal's bit in SigCgt of /proc/PID/status). A signal sent before that, as under a
+/// sanitizer's slow start, kills the process by its default action instead.
+bool catches(pid_t pid, int sig, double seconds) {
+  const auto t0 = std::chrono::steady_clock::now();
+  for (;;) {
+    std::ifstream status("/proc/" + std::to_string(pid) + "/status");
+    for (std::string line; std::getline(status, line);)
+      if (line.rfind("SigCgt:", 0) == 0 && (std::stoull(line.substr(7), nullptr, 16) >> (sig - 1) & 1)) return true;
+    if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > seconds) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+}
+/// Waits up to `seconds` for `f` to exist.
+bool appears(const fs::path& f, double seconds) {
+  const auto t0 = std::chrono::steady_clock::now();
+  while (!fs::exists(f)) {
+    if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > seconds) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return true;
+}
+
 class Cli : public ::testing::Test {
  protected:
   fs::path dir;
@@ -171,12 +213,12 @@ TEST_F(Cli, InterruptLeavesNoFile) {
   fs::path s = write("tiny.json", tiny());
   std::string cmd = std::string(KNITRENDER_EXE) + " " + s.string() + " -q --spp 100000 -o " + (dir / "t.exr").string();
   pid_t pid = spawn(cmd);
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  // A fixed wait raced the tool's start under a loaded parallel suite (killed by the signal's
+  // default action); wait for its handler, then for the render to be under way.
+  ASSERT_TRUE(catches(pid, SIGINT, 60));
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
   kill(pid, SIGINT);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  ASSERT_TRUE(WIFEXITED(status));
-  EXPECT_EQ(WEXITSTATUS(status), 130);
+  EXPECT_EQ(waitExit(pid, 30), 130);
   EXPECT_FALSE(fs::exists(dir / "t.exr"));
   EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator()), 1);  // only the scene
 }
@@ -811,47 +853,6 @@ TEST_F(Cli, NumbersAreReadExactlyOrRefusedWithTheKeyAndTheRange) {
 }
 
 namespace {
-/// The exit code of `pid` once it ends within `seconds` (-1 if killed by a signal), or -2
-/// when it did not (it is then killed); `took` gets the seconds waited.
-int waitExit(pid_t pid, double seconds, double* took = nullptr) {
-  const auto t0 = std::chrono::steady_clock::now();
-  int status = 0;
-  for (;;) {
-    if (waitpid(pid, &status, WNOHANG) == pid) break;
-    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (t > seconds) {
-      kill(pid, SIGKILL);
-      waitpid(pid, &status, 0);
-      if (took) *took = t;
-      return -2;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  if (took) *took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-/// Waits up to `seconds` until process `pid` catches signal `sig` (its handler is installed:
-/// the signal's bit in SigCgt of /proc/PID/status). A signal sent before that, as under a
-/// sanitizer's slow start, kills the process by its default action instead.
-bool catches(pid_t pid, int sig, double seconds) {
-  const auto t0 = std::chrono::steady_clock::now();
-  for (;;) {
-    std::ifstream status("/proc/" + std::to_string(pid) + "/status");
-    for (std::string line; std::getline(status, line);)
-      if (line.rfind("SigCgt:", 0) == 0 && (std::stoull(line.substr(7), nullptr, 16) >> (sig - 1) & 1)) return true;
-    if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > seconds) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-}
-/// Waits up to `seconds` for `f` to exist.
-bool appears(const fs::path& f, double seconds) {
-  const auto t0 = std::chrono::steady_clock::now();
-  while (!fs::exists(f)) {
-    if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > seconds) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return true;
-}
 /// A pid that is no process now: a child that has exited and been reaped.
 pid_t deadPid() {
   pid_t pid = fork();
@@ -913,6 +914,7 @@ TEST_F(Cli, AnInterruptedOrRefusedMitsubaExportLeavesNothing) {
   const auto t0 = std::chrono::steady_clock::now();
   while (!fs::exists(staged) && !fs::exists(direct) && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60))
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_TRUE(catches(pid, SIGINT, 60));
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   kill(pid, SIGINT);
   EXPECT_EQ(waitExit(pid, 30), 130);
