@@ -213,8 +213,8 @@ TEST_F(Cli, InterruptLeavesNoFile) {
   fs::path s = write("tiny.json", tiny());
   std::string cmd = std::string(KNITRENDER_EXE) + " " + s.string() + " -q --spp 100000 -o " + (dir / "t.exr").string();
   pid_t pid = spawn(cmd);
-  // A fixed wait raced the tool's start under a loaded parallel suite (killed by the signal's
-  // default action); wait for its handler, then for the render to be under way.
+  // Signalled once its handler is installed (a loaded suite can delay the start past any fixed
+  // wait, and the default action kills), then once the render is under way.
   ASSERT_TRUE(catches(pid, SIGINT, 60));
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   kill(pid, SIGINT);
@@ -271,7 +271,7 @@ TEST_F(Cli, BtfCaptureWritesTheArrayItsDescriptionAndASheetAndResumes) {
   const fs::path first = dir / "ci.npy.parts" / "view_000.bin";
   // Up to 5 minutes for the first view (the sanitizer build under a parallel suite is slow);
   // five more views of 400 spp are still to render when the signal comes.
-  for (int i = 0; i < 6000 && !fs::exists(first); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  appears(first, 300);
   kill(pid, SIGINT);
   int status = 0;
   waitpid(pid, &status, 0);
