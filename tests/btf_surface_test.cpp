@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <memory>
 #include <thread>
@@ -137,13 +138,22 @@ TEST(BtfSurface, ADecodersErrorAndACancelReachTheCaller) {
   } catch (const std::runtime_error& e) {
     EXPECT_STREQ(e.what(), "decoder: out of memory");
   }
-  const BtfSurface surf = lambertian({0, 0}, {40, 32});
+  // The decoder holds every tile until the watcher has asked to stop (at most 10 s), so that the
+  // stop comes while tiles are left: one asked for once all are done keeps the finished image.
+  BtfSurface surf = lambertian({0, 0}, {40, 32});
+  std::atomic<bool> asked{false};
+  const auto decode = surf.evaluate;
+  surf.evaluate = [&asked, decode](const std::vector<BtfQuery>& q, std::vector<Rgb>& out) {
+    for (int i = 0; i < 10000 && !asked; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    decode(q, out);
+  };
   const std::thread::id caller = std::this_thread::get_id();
   int progressCalls = 0;
   bool otherThread = false;
   ro.progress = [&](const std::string& stage, double) {
     otherThread = otherThread || std::this_thread::get_id() != caller;
     EXPECT_EQ(stage, "render");
+    asked = true;
     return ++progressCalls < 1;
   };
   EXPECT_THROW(renderSurfaces(s.renderSpec(), {&surf}, ro), Cancelled);

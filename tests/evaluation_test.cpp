@@ -279,6 +279,8 @@ TEST(Metrics, GridEqualToTheTruthHasNoError) {
   EXPECT_EQ(m.cells, 30);
   EXPECT_EQ(m.eG, 0);
   EXPECT_EQ(m.eP, 0);
+  EXPECT_EQ(m.offAcross, 0);
+  EXPECT_EQ(m.offUp, 0);
 }
 
 TEST(Metrics, WrongTypesCountInEGAndCorrectionsInEP) {
@@ -319,6 +321,21 @@ TEST(Metrics, MiscountedShiftedSlippedAndDisplacedGrids) {
   const GridMetrics off = compareGrid(f.grid(1, 5, 1, 6, {15, 12}), f.truth, f.px, f.domain);
   EXPECT_EQ(off.unmatched, 30);
   EXPECT_EQ(off.eG, 1.0);
+  EXPECT_EQ(off.offAcross, 1.0);
+  EXPECT_EQ(off.offUp, 1.0);
+  // Half a stitch off across only (0.4 of a stitch up is 9.6 px; 0.2 of one is within a quarter).
+  const GridMetrics across = compareGrid(f.grid(1, 5, 1, 6, {15, 4.8}), f.truth, f.px, f.domain);
+  EXPECT_EQ(across.offAcross, 1.0);
+  EXPECT_EQ(across.offUp, 0.0);
+  const GridMetrics up = compareGrid(f.grid(1, 5, 1, 6, {-3, 12}), f.truth, f.px, f.domain);
+  EXPECT_EQ(up.offAcross, 0.0);
+  EXPECT_EQ(up.offUp, 1.0);
+  // One point of 30 on the midpoint between two columns.
+  RecoveredGrid one = f.grid(1, 5, 1, 6, {0, 0});
+  one.centres[7].x += 15;
+  const GridMetrics m1 = compareGrid(one, f.truth, f.px, f.domain);
+  EXPECT_DOUBLE_EQ(m1.offAcross, 1.0 / 30);
+  EXPECT_EQ(m1.offUp, 0.0);
   // No grid at all.
   const GridMetrics none = compareGrid(RecoveredGrid{}, f.truth, f.px, f.domain);
   EXPECT_FALSE(none.found);

@@ -305,6 +305,7 @@ struct Summary {
   int images = 0, sizeOk = 0, repeatOk = 0, withPattern = 0, rowsMis = 0, colsMis = 0;
   double ePx = 0, eG = 0, eP = 0, eGAll = 0, seconds = 0, worstAngle = 0;
   int ePxCount = 0, alignedWithin1 = 0;
+  int offAcross = 0, offUp = 0;  ///< grids found with most points half a stitch off across / up
   std::map<std::string, double> stages;
   void add(const Run& r) {
     ++images;
@@ -317,6 +318,7 @@ struct Summary {
     rowsMis += r.m.grid.rowsMiscounted;
     colsMis += r.m.grid.colsMiscounted;
     repeatOk += r.m.repeatOk;
+    if (r.m.grid.found) offAcross += r.m.grid.offAcross > 0.5, offUp += r.m.grid.offUp > 0.5;
     if (r.m.grid.sizeOk) {
       ++sizeOk;
       eG += r.m.grid.eG;
@@ -348,7 +350,7 @@ int evaluate(const std::string& dirName, const std::string& configList, double i
 
   ProgressBar bar(quiet);
   std::ostringstream csv;
-  csv << "case,renderer,config,grid_found,grid_ok,rows_miscounted,cols_miscounted,grid,true_cols,true_rows,cells,unmatched,missing,e_px,e_g,e_p,repeat_ok,repeat,angle_error_deg,align_method,align_sigma_deg,angles_tried,grid_strategy,seconds,align_s,match_s,strips_s,grid_s,repeat_s,failure\n";
+  csv << "case,renderer,config,grid_found,grid_ok,rows_miscounted,cols_miscounted,grid,true_cols,true_rows,cells,unmatched,missing,off_across,off_up,e_px,e_g,e_p,repeat_ok,repeat,angle_error_deg,align_method,align_sigma_deg,angles_tried,grid_strategy,seconds,align_s,match_s,strips_s,grid_s,repeat_s,failure\n";
   std::vector<Summary> sums(cfgs.size());
   const size_t total = cases.size() * cfgs.size();
   size_t done = 0;
@@ -365,7 +367,8 @@ int evaluate(const std::string& dirName, const std::string& configList, double i
           << r.m.grid.rowsMiscounted << ',' << r.m.grid.colsMiscounted << ',' << r.m.gridCols << 'x' << r.m.gridRows << ','
           << r.m.grid.colsTruthMin << '-' << r.m.grid.colsTruthMax << ',' << r.m.grid.rowsTruthMin << '-' << r.m.grid.rowsTruthMax << ','
           << r.m.grid.cells << ',' << r.m.grid.unmatched << ','
-          << r.m.grid.missing << ',' << num(r.m.ePx, 4) << ','
+          << r.m.grid.missing << ',' << num(r.m.grid.found ? r.m.grid.offAcross : NAN, 3) << ','
+          << num(r.m.grid.found ? r.m.grid.offUp : NAN, 3) << ',' << num(r.m.ePx, 4) << ','
           << num(r.m.grid.found ? r.m.grid.eG : NAN, 4) << ',' << num(r.m.grid.wrongCorrected >= 0 ? r.m.grid.eP : NAN, 4) << ','
           << r.m.repeatOk << ',' << r.m.repeatCols << 'x' << r.m.repeatRows << ',' << num(r.m.angleErrorDeg, 2) << ','
           << r.alignMethod << ',' << num(r.alignSigmaDeg >= 0 ? r.alignSigmaDeg : NAN, 3) << ',' << r.anglesTried << ',' << r.gridStrategy
@@ -379,8 +382,8 @@ int evaluate(const std::string& dirName, const std::string& configList, double i
   writeFileAtomically(dir / "results.csv", csv.str());
 
   std::ostringstream md, sa;
-  md << "| configuration | e_Px | e_G | e_P | grid lost | rows miscounted | columns miscounted | repeat right | e_G, lost = 1 | aligned within 1° | largest angle error | s per image |\n"
-     << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+  md << "| configuration | e_Px | e_G | e_P | grid lost | rows miscounted | columns miscounted | repeat right | e_G, lost = 1 | half a stitch off across / up | aligned within 1° | largest angle error | s per image |\n"
+     << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
   sa << "config,seconds_per_image,e_g_lost_as_1,e_g_found,grid_lost_share,images\n";
   for (size_t k = 0; k < cfgs.size(); ++k) {
     const Summary& s = sums[k];
@@ -388,12 +391,13 @@ int evaluate(const std::string& dirName, const std::string& configList, double i
     md << "| " << cfgs[k]->name << " | " << num(s.ePxCount ? s.ePx / s.ePxCount : NAN) << " | " << num(s.meanEG()) << " | "
        << num(s.meanEP()) << " | " << num(100.0 * (n - s.sizeOk) / n, 0) << " % | " << num(100.0 * s.rowsMis / n, 0) << " % | "
        << num(100.0 * s.colsMis / n, 0) << " % | " << num(100.0 * s.repeatOk / n, 0) << " % | " << num(s.eGAll / n) << " | "
-       << num(100.0 * s.alignedWithin1 / n, 0) << " % | " << num(s.worstAngle, 2) << "° | " << num(s.seconds / n, 2) << " |\n";
+       << num(100.0 * s.offAcross / n, 0) << " % / " << num(100.0 * s.offUp / n, 0) << " % | " << num(100.0 * s.alignedWithin1 / n, 0) << " % | " << num(s.worstAngle, 2) << "° | " << num(s.seconds / n, 2) << " |\n";
     sa << cfgs[k]->name << ',' << num(s.seconds / n, 3) << ',' << num(s.eGAll / n, 4) << ',' << num(s.meanEG(), 4) << ','
        << num((n - s.sizeOk) / n, 3) << ',' << s.images << '\n';
   }
   md << "\n" << cases.size() << " images; e_G and e_P over the images whose grid is right (as Table 2 of the paper), "
-     << "e_P where a repeat was found; ILP time limit " << num(ilpTimeLimit, 0) << " s.\n";
+     << "e_P where a repeat was found; half a stitch off: grids most of whose points lie over a quarter of a stitch from the "
+     << "nearest true centre that way; ILP time limit " << num(ilpTimeLimit, 0) << " s.\n";
   writeFileAtomically(dir / "summary.md", md.str());
   writeFileAtomically(dir / "speed_accuracy.csv", sa.str());
   drawSpeedAccuracy(dir);

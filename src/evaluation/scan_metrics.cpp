@@ -65,6 +65,19 @@ GridMetrics compareGrid(const RecoveredGrid& g, const std::vector<TruthStitch>& 
     }
     if (match[k] >= 0) ++offsets[{truth[match[k]].row - k / g.cols, truth[match[k]].col - k % g.cols}];
   }
+  // How far each point lies from its nearest true centre, along each axis (any distance).
+  if (!truth.empty()) {
+    int across = 0, up = 0;
+    for (int k = 0; k < n; ++k) {
+      double best = std::numeric_limits<double>::infinity(), bx = 0, by = 0;
+      for (const TruthStitch& t : truth) {
+        const double dx = (g.centres[k].x - t.centre.x) / px.width, dy = (g.centres[k].y - t.centre.y) / px.height;
+        if (dx * dx + dy * dy < best) best = dx * dx + dy * dy, bx = dx, by = dy;
+      }
+      across += std::abs(bx) > 0.25, up += std::abs(by) > 0.25;
+    }
+    m.offAcross = double(across) / n, m.offUp = double(up) / n;
+  }
   std::pair<int, int> offset{0, 0};
   int votes = -1;
   for (const auto& [o, v] : offsets)

@@ -61,6 +61,10 @@ struct GridMetrics {
   int cells = 0, wrong = 0, wrongCorrected = -1;
   int unmatched = 0;  ///< points on no stitch, on a stitch already taken, or off the common index offset
   int missing = 0;    ///< stitches that must be in the grid but are not
+  /// Shares of the points whose nearest true centre lies more than a quarter of a stitch away
+  /// across (along the rows) and up (along the columns): near 1 where the grid lies half a
+  /// stitch off the stitches that way, the proposed templates' phase failure.
+  double offAcross = 0, offUp = 0;
   double eG = 1, eP = 1;       ///< wrong / cells, against the true chart under the index translation
                                ///< most points agree on
 };
