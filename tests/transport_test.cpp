@@ -9,6 +9,7 @@
 
 #include "camera_fixtures.h"
 #include "render/integrator.h"
+#include "render/medium.h"
 #include "render/phase/fiber_microflake.h"
 
 using namespace knit;
@@ -75,6 +76,46 @@ TEST_P(Transport, TransmittanceThroughASlabIsBeerLambert) {
     Stats st = imageStats(renderScene(sc.renderSpec(), v, o));
     const double binomial = std::sqrt(expected * (1 - expected) / (32.0 * 32 * 32));
     EXPECT_NEAR(st.mean, expected, 4 * binomial) << "fiber direction " << f.transpose() << ", sigma_t " << sigmaT;
+  }
+}
+
+TEST(ShadowRays, TransmittanceIsBeerLambertAndNoNoisierThanDeltaTracking) {
+  // The shadow rays' estimator (Medium::transmittance: ratio tracking with roulette in a weight
+  // window) along rays through a uniform slab of fibers along them, whose projected area is
+  // about a third of the majorant's (sigma across the fibers): its mean is the slab's
+  // exp(-k rho sigma L) within 4 standard errors at optical depths from 0.3 to 6, every value
+  // is 0 or at least the window, and its variance is below delta tracking's T (1 - T), the
+  // estimator whose every real collision ends the ray (the two are one where the majorant is
+  // the extinction itself).
+  const double h = 0.05;
+  const Eigen::Vector3f f(0, 0, 1);
+  FiberMaterial m;
+  m.roughness = 0.25;
+  const double sigma = FiberMicroflake(float(m.roughness)).sigma(1.f);
+  ASSERT_LT(sigma, 0.5 * FiberMicroflake(float(m.roughness)).sigmaMax());
+  for (const double depth : {0.3, 1.0, 3.0, 6.0}) {
+    const double L = 21 * h;  // voxel centres at z = -0.5 .. 0.5
+    const float rho = 0.02f;
+    m.extinctionScale = float(depth / (rho * sigma * L));
+    const FiberVolume v = FiberVolume::uniformBox(h, Eigen::Vector3f(-1, -1, -0.5f), Eigen::Vector3f(1, 1, 0.5f), rho, f);
+    const MajorantGrid grid = v.majorants(4);
+    const transport::Medium medium(grid, m);
+    FiberVolume::Sampler sampler(v);
+    Rng rng(5, uint64_t(depth * 100));
+    const int n = 200000;
+    double sum = 0, sum2 = 0;
+    bool inWindow = true;
+    for (int i = 0; i < n; ++i) {
+      // Straight up through the slab from below it, at a random point of its middle.
+      const transport::Ray r{Eigen::Vector3f(0.5f * (rng.uniformF() - 0.5f), 0.5f * (rng.uniformF() - 0.5f), -2), Eigen::Vector3f(0, 0, 1)};
+      const double t = medium.transmittance(sampler, r, 10.f, rng);
+      inWindow = inWindow && (t == 0 || (t >= transport::Medium::kShadowWindow - 1e-6 && t <= 1));
+      sum += t, sum2 += t * t;
+    }
+    const double mean = sum / n, var = sum2 / n - mean * mean, expected = std::exp(-depth);
+    EXPECT_NEAR(mean, expected, 4 * std::sqrt(var / n) + 1e-4) << "optical depth " << depth;
+    EXPECT_TRUE(inWindow) << "optical depth " << depth;
+    EXPECT_LT(var, expected * (1 - expected)) << "optical depth " << depth;
   }
 }
 

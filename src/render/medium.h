@@ -139,17 +139,21 @@ struct Medium {
     return hit;
   }
 
-  /// Ratio tracking with Russian roulette once the estimate drops below 0.1.
+  /// Ratio tracking (Novak et al. 2014) with Russian roulette in a weight window: once the
+  /// estimate T falls below kShadowWindow it goes on with probability T / kShadowWindow at
+  /// kShadowWindow, else ends at 0 (unbiased: the expectation stays T). 1 would be delta
+  /// tracking (every real collision ends the ray), 0 plain ratio tracking.
+  static constexpr float kShadowWindow = 0.5f;
   float transmittance(FiberVolume::Sampler& vol, const Ray& ray, float tMax, Rng& rng) const {
     float T = 1;
     track(vol, ray, tMax, rng, [&](float, float st, float maj, const Vec3&) {
       T *= 1 - std::min(st / maj, 1.f);
-      if (T < 0.1f) {
-        if (rng.uniformF() < 0.5f) {
+      if (T < kShadowWindow) {
+        if (rng.uniformF() * kShadowWindow >= T) {
           T = 0;
           return false;
         }
-        T *= 2;
+        T = kShadowWindow;
       }
       return true;
     });
