@@ -119,6 +119,29 @@ TEST(ShadowRays, TransmittanceIsBeerLambertAndNoNoisierThanDeltaTracking) {
   }
 }
 
+TEST(Majorants, CellsAreTheFinestWhoseGridTheMediumAffords) {
+  // A compact box of fibers gets cells of 2 voxels; the same few fibers spread along the
+  // diagonal of a box 40 mm wide (a bounding box of 800^3 voxels, 4 bytes a cell of it) would
+  // need a cell grid larger than an eighth of the medium at cells of 2 and of 4, and gets 8.
+  const FiberVolume compact = FiberVolume::uniformBox(0.05, Eigen::Vector3f(-1, -1, -0.5f), Eigen::Vector3f(1, 1, 0.5f), 0.02f,
+                                                      Eigen::Vector3f(1, 0, 0));
+  EXPECT_EQ(majorantBlock(compact, 0), 2);
+  EXPECT_EQ(majorantBlock(compact, 8), 8);  // a side asked for is kept
+  FiberSet f(3);
+  for (int i = 0; i < 3; ++i) {
+    f[i].radiusX = f[i].radiusY = 0.02f;
+    for (int k = 0; k <= 10; ++k) f[i].points.emplace_back(20.f * i + 0.1f * k, 20.f * i, 20.f * i);
+  }
+  FiberVolume sparse(0.05);
+  sparse.addFibers(f);
+  sparse.finalize();
+  for (int side : {2, 4}) EXPECT_GT(4.0 * double(sparse.majorantCellCount(side)), double(sparse.memoryBytes()) / 8) << side;
+  EXPECT_EQ(majorantBlock(sparse, 0), 8);
+  // The count is the cell grid's own.
+  const MajorantGrid g = compact.majorants(2);
+  EXPECT_EQ(compact.majorantCellCount(2), size_t(g.dims.x()) * g.dims.y() * g.dims.z());
+}
+
 namespace {
 // The furnace: an albedo-1 box of fibers (6 x 6 x 2 mm) under the scene's environment of
 // radiance 1; the image's mean must be 1 within 4 standard errors.

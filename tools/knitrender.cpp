@@ -313,11 +313,12 @@ int main(int argc, char** argv) {
       // collision (the rest are null collisions under the majorant).
       std::fprintf(stderr,
                    "%s: %dx%d stitches (%s), %zu fibers (%zu flyaways), voxel %.3f mm, %zu voxels (%.1f MiB), build %.2f s, "
-                   "render %.2f s (%.2f Msamples/s, %.1f medium lookups a sample, %.0f%% of them real collisions)\nwrote %s and %s\n",
+                   "render %.2f s (%.2f Msamples/s, %.1f medium lookups a sample, %.0f%% of them real collisions, majorant "
+                   "cells of %d voxels)\nwrote %s and %s\n",
                    scenePath.c_str(), ps.cols, ps.rows, scene.object.patternName.c_str(), ps.fibers, ps.flyaways, ps.voxelSizeMm,
                    volume->activeVoxelCount(), volume->memoryBytes() / 1048576.0, buildSeconds, rs.seconds,
                    rs.paths / rs.seconds * 1e-6, double(rs.mediumLookups) / double(std::max<uint64_t>(1, rs.paths)),
-                   100 * rs.realCollisionShare, outPath.c_str(), pngPath.c_str());
+                   100 * rs.realCollisionShare, majorantBlock(*volume, 0), outPath.c_str(), pngPath.c_str());
     }
     if (!quiet && rs.nonFinite > 0)
       std::fprintf(stderr, "%s: %llu of %llu samples were not finite and were left out of their pixels' means (knit:nonfinite_samples)\n",

@@ -288,6 +288,13 @@ Rgb tracePath(const Context& C, FiberVolume::Sampler* vol, Ray ray, Rng& rng, ui
 
 float meanProjectedArea(const FiberMaterial& m) { return PhaseFunction(m.phase, m.roughness).mean(); }
 
+int majorantBlock(const FiberVolume& volume, int requested) {
+  if (requested > 0) return requested;
+  for (int side : {2, 4})
+    if (4.0 * double(volume.majorantCellCount(side)) <= double(volume.memoryBytes()) / 8) return side;
+  return 8;
+}
+
 namespace {
 
 // Runs body(item) for every item in [0, count) through TBB on the options' threads (at most
@@ -494,7 +501,7 @@ Film renderWith(const RenderSpec& spec, const Context& C, const FiberVolume* vol
 
 Film renderScene(const RenderSpec& spec, const FiberVolume& volume, const RenderOptions& opt, RenderStats* stats,
                  const std::vector<const BtfSurface*>& surfaces) {
-  const MajorantGrid grid = volume.majorants(opt.blockVoxels);
+  const MajorantGrid grid = volume.majorants(majorantBlock(volume, opt.blockVoxels));
   Context C = makeContext(spec, grid);
   for (const BtfSurface* s : surfaces) {
     if (!s || !s->evaluate) throw std::invalid_argument("renderScene: a surface has no BTF");
@@ -537,7 +544,7 @@ std::vector<Rgb> renderBtfView(const RenderSpec& spec, const FiberVolume& volume
   auto start = std::chrono::steady_clock::now();
   for (const LightSpec& l : spec.lights)
     if (l.type != LightSpec::Type::Sun) throw std::invalid_argument("renderBtfView: every light must be a sun");
-  const MajorantGrid grid = volume.majorants(opt.blockVoxels);
+  const MajorantGrid grid = volume.majorants(majorantBlock(volume, opt.blockVoxels));
   const Context C = makeContext(spec, grid);
   const int nl = int(spec.lights.size()), nx = view.nx, ny = view.ny;
   const int spp = opt.spp > 0 ? opt.spp : spec.integrator.spp;

@@ -24,10 +24,19 @@ struct Film {
 struct RenderOptions {
   int threads = 0;          ///< 0 = all hardware threads
   int spp = 0;              ///< 0 = the scene's integrator.spp
-  int blockVoxels = 4;      ///< side of a majorant-grid cell, in voxels (docs/PERFORMANCE.md, "Tracking cost")
+  /// Side of a majorant-grid cell, in voxels; 0: majorantBlock's choice (docs/PERFORMANCE.md,
+  /// "Tracking cost").
+  int blockVoxels = 0;
   ProgressFn progress;      ///< called from the calling thread only
   Film* variance = nullptr; ///< if set: per pixel and channel, the variance of the pixel's mean
 };
+
+/// The majorant cells' side for this medium: `requested` where it is positive, else the finest
+/// of 2, 4 and 8 voxels whose grid (dense over the active voxels' bounding box, 4 bytes a cell)
+/// takes at most an eighth of the medium's own memory. Cells of 2 are the most efficient on
+/// both scenes measured, but their grid grows with the bounding box, not the voxels: 301 MiB for
+/// the close-up's 2 GiB medium, whose cells of 4 take 38 MiB.
+int majorantBlock(const FiberVolume& volume, int requested);
 
 struct RenderStats {
   double seconds = 0;

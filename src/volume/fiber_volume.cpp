@@ -483,6 +483,14 @@ void FiberVolume::worldBounds(Eigen::Vector3f& lo, Eigen::Vector3f& hi) const {
   hi = Eigen::Vector3f(bb.max().x() + 0.5f, bb.max().y() + 0.5f, bb.max().z() + 0.5f) * h;
 }
 
+size_t FiberVolume::majorantCellCount(int block) const {
+  if (!impl_->density || impl_->density->activeVoxelCount() == 0) return 0;
+  const openvdb::CoordBBox bb = impl_->density->evalActiveVoxelBoundingBox();
+  size_t n = 1;
+  for (int a = 0; a < 3; ++a) n *= size_t(floorDiv(bb.max()[a], block) - floorDiv(bb.min()[a], block) + 1);
+  return n;
+}
+
 MajorantGrid FiberVolume::majorants(int block) const {
   MajorantGrid m;
   if (!impl_->density || impl_->density->activeVoxelCount() == 0) return m;

@@ -83,6 +83,8 @@ class FiberVolume {
   void worldBounds(Eigen::Vector3f& lo, Eigen::Vector3f& hi) const;
   /// Maximum of density over blocks of `block` voxels.
   MajorantGrid majorants(int block) const;
+  /// The number of cells majorants(block) holds (dense over the active voxels' bounding box).
+  size_t majorantCellCount(int block) const;
 
   /// A box of constant density and fiber direction over the voxels whose centres lie in
   /// [lo, hi] (mm): the homogeneous medium of validation scenes (Beer-Lambert, furnace).
