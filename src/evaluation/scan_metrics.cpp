@@ -52,32 +52,28 @@ GridMetrics compareGrid(const RecoveredGrid& g, const std::vector<TruthStitch>& 
   m.rowsMiscounted = g.rows < m.rowsTruthMin || g.rows > m.rowsTruthMax;
   m.colsMiscounted = g.cols < m.colsTruthMin || g.cols > m.colsTruthMax;
 
-  // Nearest true centre of every point, within half a stitch (in stitch units).
+  // Nearest true centre of every point (in stitch units): its match where it lies within half a
+  // stitch, and along each axis whether it lies more than a quarter of a stitch away.
   const int n = g.rows * g.cols;
   std::vector<int> match(n, -1);
   std::map<std::pair<int, int>, int> offsets;
+  int across = 0, up = 0;
   for (int k = 0; k < n; ++k) {
-    double best = 0.25;  // (half a stitch)^2
+    double best = std::numeric_limits<double>::infinity(), bx = 0, by = 0;
+    int nearest = -1;
     for (size_t j = 0; j < truth.size(); ++j) {
       const double dx = (g.centres[k].x - truth[j].centre.x) / px.width, dy = (g.centres[k].y - truth[j].centre.y) / px.height;
       const double d2 = dx * dx + dy * dy;
-      if (d2 < best) best = d2, match[k] = int(j);
+      if (d2 < best) best = d2, nearest = int(j), bx = dx, by = dy;
     }
-    if (match[k] >= 0) ++offsets[{truth[match[k]].row - k / g.cols, truth[match[k]].col - k % g.cols}];
-  }
-  // How far each point lies from its nearest true centre, along each axis (any distance).
-  if (!truth.empty()) {
-    int across = 0, up = 0;
-    for (int k = 0; k < n; ++k) {
-      double best = std::numeric_limits<double>::infinity(), bx = 0, by = 0;
-      for (const TruthStitch& t : truth) {
-        const double dx = (g.centres[k].x - t.centre.x) / px.width, dy = (g.centres[k].y - t.centre.y) / px.height;
-        if (dx * dx + dy * dy < best) best = dx * dx + dy * dy, bx = dx, by = dy;
-      }
-      across += std::abs(bx) > 0.25, up += std::abs(by) > 0.25;
+    if (nearest < 0) continue;
+    across += std::abs(bx) > 0.25, up += std::abs(by) > 0.25;
+    if (best < 0.25) {  // (half a stitch)^2
+      match[k] = nearest;
+      ++offsets[{truth[nearest].row - k / g.cols, truth[nearest].col - k % g.cols}];
     }
-    m.offAcross = double(across) / n, m.offUp = double(up) / n;
   }
+  if (!truth.empty()) m.offAcross = double(across) / n, m.offUp = double(up) / n;
   std::pair<int, int> offset{0, 0};
   int votes = -1;
   for (const auto& [o, v] : offsets)

@@ -483,12 +483,20 @@ void FiberVolume::worldBounds(Eigen::Vector3f& lo, Eigen::Vector3f& hi) const {
   hi = Eigen::Vector3f(bb.max().x() + 0.5f, bb.max().y() + 0.5f, bb.max().z() + 0.5f) * h;
 }
 
+namespace {
+// The majorant grid's first and last cells (in cells of `block` voxels) over these voxels.
+void majorantCellBounds(const openvdb::CoordBBox& bb, int block, openvdb::Coord& b0, openvdb::Coord& b1) {
+  auto bdiv = [&](int c) { return int(floorDiv(c, block)); };
+  b0 = openvdb::Coord(bdiv(bb.min().x()), bdiv(bb.min().y()), bdiv(bb.min().z()));
+  b1 = openvdb::Coord(bdiv(bb.max().x()), bdiv(bb.max().y()), bdiv(bb.max().z()));
+}
+}  // namespace
+
 size_t FiberVolume::majorantCellCount(int block) const {
   if (!impl_->density || impl_->density->activeVoxelCount() == 0) return 0;
-  const openvdb::CoordBBox bb = impl_->density->evalActiveVoxelBoundingBox();
-  size_t n = 1;
-  for (int a = 0; a < 3; ++a) n *= size_t(floorDiv(bb.max()[a], block) - floorDiv(bb.min()[a], block) + 1);
-  return n;
+  openvdb::Coord b0, b1;
+  majorantCellBounds(impl_->density->evalActiveVoxelBoundingBox(), block, b0, b1);
+  return size_t(b1.x() - b0.x() + 1) * size_t(b1.y() - b0.y() + 1) * size_t(b1.z() - b0.z() + 1);
 }
 
 MajorantGrid FiberVolume::majorants(int block) const {
@@ -496,8 +504,8 @@ MajorantGrid FiberVolume::majorants(int block) const {
   if (!impl_->density || impl_->density->activeVoxelCount() == 0) return m;
   openvdb::CoordBBox bb = impl_->density->evalActiveVoxelBoundingBox();
   auto bdiv = [&](int c) { return int(floorDiv(c, block)); };
-  openvdb::Coord b0(bdiv(bb.min().x()), bdiv(bb.min().y()), bdiv(bb.min().z()));
-  openvdb::Coord b1(bdiv(bb.max().x()), bdiv(bb.max().y()), bdiv(bb.max().z()));
+  openvdb::Coord b0, b1;
+  majorantCellBounds(bb, block, b0, b1);
   m.dims = Eigen::Vector3i(b1.x() - b0.x() + 1, b1.y() - b0.y() + 1, b1.z() - b0.z() + 1);
   m.cellSize = float(block * voxelSize_);
   // Voxel i covers [i - 0.5, i + 0.5) * h, so block b covers [b*block - 0.5, (b+1)*block - 0.5).
