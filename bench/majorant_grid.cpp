@@ -21,10 +21,14 @@ int main(int argc, char** argv) {
   std::string scenePath;
   int spp = 8, threads = 2;
   std::vector<int> cells{8, 4, 2};
+  std::vector<int> roulette{1};
   app.add_option("scene", scenePath, "scene file")->required();
   app.add_option("--spp", spp, "samples per pixel")->check(CLI::Range(2, 1 << 16));
   app.add_option("--threads", threads, "render threads")->check(CLI::Range(1, 256));
   app.add_option("--cells", cells, "majorant cell sides, voxels")->delimiter(',')->check(CLI::Range(1, 64));
+  app.add_option("--shadow-roulette", roulette, "shadow-ray roulette off (0) or on (1), each in turn per cell side")
+      ->delimiter(',')
+      ->check(CLI::Range(0, 1));
   CLI11_PARSE(app, argc, argv);
   try {
     const Scene scene = loadScene(scenePath);
@@ -33,10 +37,12 @@ int main(int argc, char** argv) {
     const FiberVolume volume = buildFiberVolume(scene, {}, &bs);
     std::fprintf(stderr, "%s: %zu voxels of %.4g mm, built in %.1f s\n", scenePath.c_str(), volume.activeVoxelCount(),
                  bs.voxelSizeMm, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-    std::printf("cells,lookups_per_path,real_share,seconds,mean_variance,efficiency_vs_first\n");
+    std::printf("cells,shadow_roulette,reference,lookups_per_path,real_share,seconds,mean_variance,efficiency_vs_first\n");
     double first = 0;
-    for (int c : cells) {
+    for (int c : cells)
+    for (int r : roulette) {
       RenderOptions o;
+      o.shadowRoulette = r != 0;
       o.spp = spp;
       o.threads = threads;
       o.blockVoxels = c;
@@ -49,7 +55,8 @@ int main(int argc, char** argv) {
       v /= 3.0 * double(var.pixels.size());
       const double eff = 1 / (rs.seconds * v);
       if (first == 0) first = eff;
-      std::printf("%d,%.1f,%.4f,%.2f,%.4g,%.3f\n", c, double(rs.mediumLookups) / double(rs.paths), rs.realCollisionShare,
+      std::printf("%d,%d,%.4g,%.1f,%.4f,%.2f,%.4g,%.3f\n", c, r, rs.shadowReference, double(rs.mediumLookups) / double(rs.paths),
+                  rs.realCollisionShare,
                   rs.seconds, v, eff / first);
       std::fflush(stdout);
     }

@@ -157,8 +157,9 @@ TEST(EndToEnd, RelaxedPatchKeepsItsYarnApart) {
 
 TEST(EndToEnd, CurveReferenceAgreesWithTheMedium) {
   // The same fibers as explicit curves: bit-identical with 1 and 2 threads, and the patch
-  // as bright as the voxel medium's within 10% (the models differ by a few percent, see
-  // docs/PERFORMANCE.md), both brighter than the background below.
+  // as bright as the voxel medium's within 10% (the models differ by 5% at 256 spp, see
+  // docs/PERFORMANCE.md), both brighter than the background below. The two are compared at
+  // 64 spp: at the scene's 4 each patch mean carries 2-4% of noise.
   const Rendered& vox = tiny();
   Scene sc = loadScene("data/tiny.json");
   BuildStats st;
@@ -170,9 +171,12 @@ TEST(EndToEnd, CurveReferenceAgreesWithTheMedium) {
   o.threads = 2;
   const Film b = renderCurves(sc.renderSpec(), curves, o);
   for (size_t i = 0; i < a.pixels.size(); ++i) ASSERT_TRUE((a.pixels[i] == b.pixels[i]).all()) << "pixel " << i;
-  const double patchCurves = meanLuminance(a, 16, 16, 48, 48), patchVoxels = meanLuminance(vox.film1, 16, 16, 48, 48);
+  o.spp = 64;
+  const Film curves64 = renderCurves(sc.renderSpec(), curves, o);
+  const Film voxels64 = renderScene(sc.renderSpec(), buildFiberVolume(sc), o);
+  const double patchCurves = meanLuminance(curves64, 16, 16, 48, 48), patchVoxels = meanLuminance(voxels64, 16, 16, 48, 48);
   EXPECT_NEAR(patchCurves, patchVoxels, 0.1 * patchVoxels);
-  EXPECT_GT(patchCurves, 1.5 * meanLuminance(a, 0, 60, 64, 64));
+  EXPECT_GT(patchCurves, 1.5 * meanLuminance(curves64, 0, 60, 64, 64));
 }
 
 TEST(EndToEnd, StripesColourTheirRowsInBothRepresentations) {

@@ -202,7 +202,9 @@ TEST(Truth, TheEvaluationSetDrawsItsChartFamilies) {
       EXPECT_EQ(c.repeat.rows, 1);
       wide += c.repeat.cols > 5 && std::count(c.repeat.cells.begin(), c.repeat.cells.end(), Stitch::Knit) > 4;
     }
-    if (family == "welt") EXPECT_EQ(c.repeat.cols, 1);
+    if (family == "welt") {
+      EXPECT_EQ(c.repeat.cols, 1);
+    }
     EXPECT_GT(std::count(c.repeat.cells.begin(), c.repeat.cells.end(), Stitch::Knit), 0);
     EXPECT_GT(std::count(c.repeat.cells.begin(), c.repeat.cells.end(), Stitch::Purl), 0);
     EXPECT_LT(c.extraX, std::max(1, c.repeat.cols));

@@ -260,7 +260,9 @@ TEST(PhaseFamily, EveryKindIsNormalizedSamplesWhatItEvaluatesAndAgreesWithItsPro
       const float sampled = transport::samplePhase(p, wi, rng, wo);
       const float value = transport::evalPhase(p, wi, wo, rng, pdf);
       EXPECT_FLOAT_EQ(sampled, pdf);
-      if (kind != Kind::SggxDiffuse) EXPECT_FLOAT_EQ(value, pdf);
+      if (kind != Kind::SggxDiffuse) {
+        EXPECT_FLOAT_EQ(value, pdf);
+      }
     }
     // Projected area: the point distribution's, with SGGX divided by pi.
     const float c = std::abs(wi.dot(f));

@@ -119,6 +119,56 @@ TEST(ShadowRays, TransmittanceIsBeerLambertAndNoNoisierThanDeltaTracking) {
   }
 }
 
+TEST(ShadowRays, RouletteOnSmallContributionsIsUnbiasedAndTracksLess) {
+  // A slab of fibers under a sun and an environment, seen from above: with the shadow-ray
+  // roulette (its reference from the pilot) and without, on independent seeds, the two images
+  // agree per pixel within their standard errors (mean z^2 near 1, no channel's mean off by 4
+  // of its standard errors), and the roulette spends fewer medium lookups, by more than its
+  // variance grows (here 0.91x the lookups at 1.03x the variance).
+  Scene sc = slabScene(0.8f, 16, 256, PhaseKind::FiberMicroflake);
+  LightSpec sun;
+  sun.direction = Eigen::Vector3d(0.4, -0.3, 0.8).normalized();
+  sun.color = Rgb(3.0f, 2.0f, 1.0f);
+  sc.lights.push_back(sun);
+  const FiberVolume v = FiberVolume::uniformBox(0.05, Eigen::Vector3f(-4, -4, -0.5f), Eigen::Vector3f(4, 4, 0.5f), 0.02f,
+                                                Eigen::Vector3f(1, 0.4f, 0.1f).normalized());
+  RenderOptions o;
+  o.threads = 2;
+  Film varOn, varOff;
+  RenderStats on, off;
+  o.variance = &varOn;
+  const Film imgOn = renderScene(sc.renderSpec(), v, o, &on);
+  sc.integrator.seed = 4;
+  o.variance = &varOff;
+  o.shadowRoulette = false;
+  const Film imgOff = renderScene(sc.renderSpec(), v, o, &off);
+  EXPECT_GT(on.shadowReference, 0.f);
+  EXPECT_EQ(off.shadowReference, 0.f);
+  // Fewer lookups, and less of what the reference minimizes: cost (in lookups) times variance.
+  EXPECT_LT(on.mediumLookups, off.mediumLookups);
+  double meanVarOn = 0, meanVarOff = 0;
+  for (size_t i = 0; i < varOn.pixels.size(); ++i) {
+    meanVarOn += varOn.pixels[i].sum();
+    meanVarOff += varOff.pixels[i].sum();
+  }
+  EXPECT_LT(double(on.mediumLookups) * meanVarOn, double(off.mediumLookups) * meanVarOff);
+  double z2 = 0;
+  for (int c = 0; c < 3; ++c) {
+    double d = 0, var = 0;
+    for (size_t i = 0; i < imgOn.pixels.size(); ++i) {
+      const double vi = double(varOn.pixels[i][c]) + varOff.pixels[i][c];
+      z2 += std::pow(imgOn.pixels[i][c] - imgOff.pixels[i][c], 2) / vi;
+      d += imgOn.pixels[i][c] - imgOff.pixels[i][c];
+      var += vi;
+    }
+    EXPECT_LT(std::abs(d), 4 * std::sqrt(var)) << "channel " << c;
+  }
+  z2 /= 3.0 * double(imgOn.pixels.size());
+  // 768 values of z^2, each about chi-square with one degree of freedom: their mean has a
+  // standard deviation near sqrt(2 / 768) = 0.05.
+  EXPECT_NEAR(z2, 1.0, 0.25);
+}
+
 TEST(Majorants, CellsAreTheFinestWhoseGridTheMediumAffords) {
   // A compact box of fibers gets cells of 2 voxels; the same few fibers spread along the
   // diagonal of a box 40 mm wide (a bounding box of 800^3 voxels, 4 bytes a cell of it) would

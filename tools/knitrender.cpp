@@ -53,6 +53,9 @@ int main(int argc, char** argv) {
   app.add_option("--variance", varPath, "also write each pixel's variance of the mean as EXR (for regression references)");
   bool curvesFlag = false;
   app.add_flag("--curves", curvesFlag, "render the fibers as explicit Embree curves (the reference representation) instead of voxels");
+  bool noShadowRoulette = false;
+  app.add_flag("--no-shadow-roulette", noShadowRoulette,
+               "trace every light sample's shadow ray (no Russian roulette on small contributions; docs/PERFORMANCE.md)");
   app.add_flag("-q,--quiet", quiet, "no progress output");
   addMemoryBudgetOption(app);
   if (auto rc = parseCommandLine(app, argc, argv)) return *rc;
@@ -247,6 +250,7 @@ int main(int argc, char** argv) {
     RenderOptions ro;
     ro.threads = threads;
     ro.progress = progress;
+    ro.shadowRoulette = !noShadowRoulette;
     RenderStats rs;
     Film varianceFilm;
     if (!varPath.empty()) ro.variance = &varianceFilm;
@@ -265,6 +269,7 @@ int main(int argc, char** argv) {
         {"knit:render_time_s", std::to_string(rs.seconds)},
         {"knit:voxel_size_mm", curves ? std::string("curves") : surface ? std::string("BTF surface") : std::to_string(ps.voxelSizeMm)},
         {"knit:nonfinite_samples", std::to_string(rs.nonFinite)},
+        {"knit:shadow_reference", std::to_string(rs.shadowReference)},
         {"Software", "knitrender"},
     };
     // Write everything to temporaries first, then rename, so no half file is ever visible.
@@ -314,11 +319,11 @@ int main(int argc, char** argv) {
       std::fprintf(stderr,
                    "%s: %dx%d stitches (%s), %zu fibers (%zu flyaways), voxel %.3f mm, %zu voxels (%.1f MiB), build %.2f s, "
                    "render %.2f s (%.2f Msamples/s, %.1f medium lookups a sample, %.0f%% of them real collisions, majorant "
-                   "cells of %d voxels)\nwrote %s and %s\n",
+                   "cells of %d voxels, shadow-ray roulette below %.3g)\nwrote %s and %s\n",
                    scenePath.c_str(), ps.cols, ps.rows, scene.object.patternName.c_str(), ps.fibers, ps.flyaways, ps.voxelSizeMm,
                    volume->activeVoxelCount(), volume->memoryBytes() / 1048576.0, buildSeconds, rs.seconds,
                    rs.paths / rs.seconds * 1e-6, double(rs.mediumLookups) / double(std::max<uint64_t>(1, rs.paths)),
-                   100 * rs.realCollisionShare, majorantBlock(*volume, 0), outPath.c_str(), pngPath.c_str());
+                   100 * rs.realCollisionShare, majorantBlock(*volume, 0), rs.shadowReference, outPath.c_str(), pngPath.c_str());
     }
     if (!quiet && rs.nonFinite > 0)
       std::fprintf(stderr, "%s: %llu of %llu samples were not finite and were left out of their pixels' means (knit:nonfinite_samples)\n",

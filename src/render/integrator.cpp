@@ -49,6 +49,21 @@ struct Context {
   const FiberCurves* curves = nullptr;  // set: fibers are explicit curves, not the medium
   RoughSpecular fiberBrdf{0.25f};
   std::vector<const BtfSurface*> surfaces = {};  // patches drawn as BTF surfaces
+  // Shadow-ray roulette (nextEvent): a light sample whose contribution before its
+  // transmittance is below this radiance is traced with probability contribution / reference;
+  // 0: every light sample is traced. Set from a pilot (shadowReference).
+  float shadowReference = 0;
+};
+
+// A pilot's tallies of the shadow rays through the medium, while the pilot runs on a thread.
+struct ShadowTally {
+  uint64_t rays = 0, lookups = 0;
+  double t2 = 0;  // sum of the transmittance's square
+};
+thread_local ShadowTally* tShadowTally = nullptr;
+
+struct PilotStats {
+  uint64_t paths = 0;
 };
 
 /// The BTF queries of a batch of samples, per surface: each with the weight its value is
@@ -129,11 +144,37 @@ Rgb nextEvent(const Context& C, FiberVolume::Sampler* vol, const Vertex& v, Rng&
               const Rgb& beta = Rgb::Ones(), bool environment = true) {
   Rgb L = Rgb::Zero();
   const Vec3 offset = v.surface ? Vec3(v.n * 1e-3f) : v.fiberSurface ? Vec3(v.n * kFiberOffset) : Vec3::Zero();
-  auto shadow = [&](const Vec3& wl, float dist) -> float {
+  // Russian roulette on the light sample, before its shadow ray: unbiased (the expectation
+  // stays the contribution), and it spends no tracking on samples that could add little. The
+  // contribution's size is its root mean square over the channels, the measure of what its
+  // roulette adds to the variance averaged over them (shadowReference). Returns the sample's
+  // weight, 0 where it is not traced.
+  auto roulette = [&](const Rgb& contribution) -> float {
+    const float ref = C.shadowReference;
+    if (ref <= 0 || perSun) return 1.f;
+    const float c = std::sqrt((beta * contribution).square().mean());
+    if (c >= ref) return 1.f;
+    if (rng.uniformF() * ref >= c) return 0.f;
+    return ref / c;
+  };
+  // The light sample's transmittance toward the light, times the roulette's weight. Where the
+  // shadow ray crosses no medium (or is blocked before it) its test costs nearly nothing and
+  // it is always traced; the roulette plays only for the others.
+  auto shadow = [&](const Vec3& wl, float dist, const Rgb& contribution) -> float {
     Ray r{v.x + offset, wl};
     if (intersectGround(C, r) < dist || intersectSurface(C, r) < dist) return 0.f;
     if (C.curves) return C.curves->occluded(r.o, r.d, 0.f, dist) ? 0.f : 1.f;
-    return vol ? C.medium.transmittance(*vol, r, dist, rng) : 1.f;
+    if (!vol || !C.medium.crosses(r, dist)) return 1.f;
+    const float weight = roulette(contribution);
+    if (weight == 0) return 0.f;
+    const uint64_t lookups0 = tLookups;
+    const float T = C.medium.transmittance(*vol, r, dist, rng);
+    if (tShadowTally) {
+      ++tShadowTally->rays;
+      tShadowTally->lookups += tLookups - lookups0;
+      tShadowTally->t2 += double(T) * T;
+    }
+    return weight * T;
   };
   for (size_t i = 0; i < C.spec.lights.size(); ++i) {
     const LightSpec& l = C.spec.lights[i];
@@ -141,21 +182,26 @@ Rgb nextEvent(const Context& C, FiberVolume::Sampler* vol, const Vertex& v, Rng&
       Vec3 wl = l.direction.cast<float>();
       float pdf, f = v.f(C, wl, pdf, rng);
       if (f <= 0) continue;
+      const float T = shadow(wl, kInf, f * l.color);
       if (perSun)
-        perSun[i] += beta * (f * shadow(wl, kInf)) * l.color;
+        perSun[i] += beta * (f * T) * l.color;
       else
-        L += f * shadow(wl, kInf) * l.color;
+        L += f * T * l.color;
     } else if (l.type == LightSpec::Type::Environment && environment) {
       Vec3 wl = uniformSphere(rng);
       float pdf, f = v.f(C, wl, pdf, rng);
-      if (f > 0) L += f * shadow(wl, kInf) * powerHeuristic(kInv4Pi, pdf) / kInv4Pi * l.color;
+      if (f <= 0) continue;
+      const Rgb c = f * powerHeuristic(kInv4Pi, pdf) / kInv4Pi * l.color;
+      L += shadow(wl, kInf, c) * c;
     }
   }
   for (const SphereLight& s : C.spheres) {
     Vec3 wl;
     float dist, pl = s.sample(v.x, rng, wl, dist);
     float pdf, f = v.f(C, wl, pdf, rng);
-    if (f > 0) L += f * shadow(wl, dist) * powerHeuristic(pl, pdf) / pl * s.L;
+    if (f <= 0) continue;
+    const Rgb c = f * powerHeuristic(pl, pdf) / pl * s.L;
+    L += shadow(wl, dist, c) * c;
   }
   return L;
 }
@@ -361,6 +407,84 @@ Context makeContext(const RenderSpec& spec, const MajorantGrid& grid) {
   return C;
 }
 
+// The reference radiance of the shadow-ray roulette (nextEvent), from a pilot of kPilotSpp
+// samples at every kPilotStride-th pixel across and down, traced with every light sample's
+// shadow ray on random streams of their own. A light sample of contribution c (root mean
+// square over the channels) before its transmittance T, traced with probability p, adds
+// c^2 E[T^2] (1/p - 1) to a sample's variance V (mean over the channels) and saves (1 - p)
+// of a shadow ray's cost k out of a sample's cost t. The product t V, which equal error
+// costs time in proportion to, is least where its derivative in p vanishes,
+// k V = t c^2 E[T^2] / p^2, at p = c sqrt(t E[T^2] / (k V)): the reference is
+// sqrt(k V / (t E[T^2])). V is the pilot's per-sample variance (mean over pixels and
+// channels), k and t are counted in medium lookups (what dominates the profile,
+// docs/PERFORMANCE.md), and k and E[T^2] are taken over the pilot's shadow rays that cross
+// the medium's box (the only ones played). A stride of 4 and 4 samples cost 1/4 of a sample
+// per pixel. The pilot is the same for any thread count, so the render is too.
+constexpr int kPilotStride = 4, kPilotSpp = 4;
+float shadowReference(const RenderSpec& spec, const Context& C, const FiberVolume& volume, const RenderOptions& opt,
+                      PilotStats& pilot) {
+  const int W = spec.camera.width, H = spec.camera.height;
+  const int nx = (W + kPilotStride - 1) / kPilotStride, ny = (H + kPilotStride - 1) / kPilotStride;
+  struct Row {
+    ShadowTally shadows;
+    uint64_t lookups = 0, paths = 0;
+    double variance = 0;  // sum over the row's pixels of the per-sample variance, channel mean
+  };
+  std::vector<Row> rows(ny);
+  tbb::enumerable_thread_specific<std::unique_ptr<FiberVolume::Sampler>> samplers;
+  std::atomic<bool> stop{false};
+  RenderOptions quiet = opt;
+  quiet.progress = nullptr;
+  parallelItems(
+      quiet, ny,
+      [&](int j) {
+        std::unique_ptr<FiberVolume::Sampler>& vol = samplers.local();
+        if (!vol) vol = std::make_unique<FiberVolume::Sampler>(volume);
+        Row& row = rows[j];
+        tShadowTally = &row.shadows;
+        const uint64_t lookups0 = tLookups;
+        const double share0 = tRealShare;
+        uint64_t events = 0;
+        const int y = std::min(H - 1, j * kPilotStride + kPilotStride / 2);
+        for (int i = 0; i < nx; ++i) {
+          const int x = std::min(W - 1, i * kPilotStride + kPilotStride / 2);
+          Rng rng(spec.integrator.seed, uint64_t(W) * H + uint64_t(j) * nx + i);
+          Eigen::Array3d sum = Eigen::Array3d::Zero(), sum2 = Eigen::Array3d::Zero();
+          int n = 0;
+          for (int s = 0; s < kPilotSpp; ++s) {
+            const Rgb L = tracePath(C, vol.get(), C.camera.generate(x + rng.uniformF(), y + rng.uniformF()), rng, events);
+            if (!L.allFinite()) continue;
+            ++n;
+            sum += L.cast<double>();
+            sum2 += L.cast<double>().square();
+          }
+          row.paths += uint64_t(n);
+          if (n > 1) row.variance += ((sum2 - sum.square() / n).max(0.0) / (n - 1)).mean();
+        }
+        row.lookups = tLookups - lookups0;
+        tLookups = lookups0;  // the pilot's lookups are not the render's
+        tRealShare = share0;
+        tShadowTally = nullptr;
+      },
+      stop, 100);
+  ShadowTally shadows;
+  uint64_t lookups = 0, paths = 0;
+  double variance = 0;
+  for (const Row& r : rows) {
+    shadows.rays += r.shadows.rays;
+    shadows.lookups += r.shadows.lookups;
+    shadows.t2 += r.shadows.t2;
+    lookups += r.lookups;
+    paths += r.paths;
+    variance += r.variance;
+  }
+  pilot.paths = paths;
+  if (paths == 0 || shadows.rays == 0 || shadows.lookups == 0 || shadows.t2 <= 0) return 0;
+  const double V = variance / (double(nx) * ny), t = double(lookups) / double(paths);
+  const double k = double(shadows.lookups) / double(shadows.rays), t2 = shadows.t2 / double(shadows.rays);
+  return float(std::sqrt(k * V / (t * t2)));
+}
+
 Film renderWith(const RenderSpec& spec, const Context& C, const FiberVolume* volume, const RenderOptions& opt, RenderStats* stats) {
   auto start = std::chrono::steady_clock::now();
 
@@ -507,7 +631,17 @@ Film renderScene(const RenderSpec& spec, const FiberVolume& volume, const Render
     if (!s || !s->evaluate) throw std::invalid_argument("renderScene: a surface has no BTF");
     C.surfaces.push_back(s);
   }
-  return renderWith(spec, C, &volume, opt, stats);
+  PilotStats pilot;
+  const auto start = std::chrono::steady_clock::now();
+  if (opt.shadowRoulette && C.surfaces.empty()) C.shadowReference = shadowReference(spec, C, volume, opt, pilot);
+  const double pilotSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  Film film = renderWith(spec, C, &volume, opt, stats);
+  if (stats) {
+    stats->seconds += pilotSeconds;  // the render's time includes its pilot's
+    stats->shadowReference = C.shadowReference;
+    stats->pilotPaths = pilot.paths;
+  }
+  return film;
 }
 
 int BtfSurface::texelAt(double x, double y) const {

@@ -29,6 +29,10 @@ struct RenderOptions {
   int blockVoxels = 0;
   ProgressFn progress;      ///< called from the calling thread only
   Film* variance = nullptr; ///< if set: per pixel and channel, the variance of the pixel's mean
+  /// Russian roulette on light samples of small contribution before their shadow rays, with a
+  /// reference radiance from a pilot (renderScene without BTF surfaces; docs/PERFORMANCE.md,
+  /// "Shadow-ray roulette"). Unbiased either way.
+  bool shadowRoulette = true;
 };
 
 /// The majorant cells' side for this medium: `requested` where it is positive, else the finest
@@ -48,6 +52,9 @@ struct RenderStats {
   /// raises (renderScene only).
   uint64_t mediumLookups = 0;
   double realCollisionShare = 0;
+  /// The shadow-ray roulette's reference radiance (0: off) and the pilot's paths it came from.
+  float shadowReference = 0;
+  uint64_t pilotPaths = 0;
 };
 
 /// The fibers' projected area averaged over all directions, under the material's phase

@@ -91,6 +91,22 @@ struct Medium {
 
   bool isotropic;
 
+  /// Whether the ray meets the majorant grid's box between 0 and tMax (else tracking along it
+  /// costs nothing and finds no medium).
+  bool crosses(const Ray& ray, float tMax) const {
+    if (grid.maxDensity.empty()) return false;
+    float t0 = 0, t1 = tMax;
+    for (int a = 0; a < 3; ++a) {
+      const float inv = 1.0f / ray.d[a];
+      float ta = (lo[a] - ray.o[a]) * inv, tb = (hi[a] - ray.o[a]) * inv;
+      if (ta > tb) std::swap(ta, tb);
+      t0 = std::max(t0, ta);
+      t1 = std::min(t1, tb);
+      if (t0 > t1) return false;
+    }
+    return true;
+  }
+
   float sigmaT(FiberVolume::Sampler& vol, const Vec3& p, const Vec3& d, Vec3& fdir) const {
     float rho = vol.lookup(p, fdir);
     if (rho <= 0) return 0.f;

@@ -18,6 +18,8 @@ double absCosIntegral(double A, double B) {
 
 FiberMicroflake::FiberMicroflake(double roughness) : g_(roughness) {
   norm_ = 1.0 / (std::pow(2 * M_PI, 1.5) * g_ * std::erf(1.0 / (std::sqrt(2.0) * g_)));
+  normF_ = float(norm_);
+  expScaleF_ = float(-1.0 / (2 * g_ * g_));
   // sigma(w) = 1/2 integral |w.m| D(m) dm; with u = m.f and phi around f:
   // w.m = c u + s sqrt(1 - u^2) cos(phi), c = |w.f|, s = sqrt(1 - c^2).
   table_.resize(kTable);
@@ -48,19 +50,36 @@ float FiberMicroflake::eval(const Eigen::Vector3f& wi, const Eigen::Vector3f& wo
   float len = h.norm();
   if (len < 1e-7f) return 0;
   h /= len;
-  return float(D(h.dot(f))) / (4.0f * sigma(std::abs(wi.dot(f))));
+  const float c = h.dot(f);
+  return normF_ * std::exp(c * c * expScaleF_) / (4.0f * sigma(std::abs(wi.dot(f))));
 }
 
 float FiberMicroflake::sample(const Eigen::Vector3f& wi, const Eigen::Vector3f& f, Rng& rng, Eigen::Vector3f& wo) const {
   Eigen::Vector3f t, b;
   orthonormalBasis(f, t, b);
   // Visible normals: m ~ D(m) |wi.m| by drawing m ~ D and accepting with probability |wi.m|.
+  // m.f ~ N(0, g^2) truncated to [-1, 1] (Box-Muller, both deviates used), its azimuth about
+  // f uniform; in single precision, as the rest of the path is.
+  const float g = float(g_);
+  float spare = 0;
+  bool hasSpare = false;
+  auto normal = [&]() -> float {
+    if (hasSpare) {
+      hasSpare = false;
+      return spare;
+    }
+    const float u1 = 1.0f - rng.uniformF(), u2 = rng.uniformF();  // u1 in (0, 1]
+    const float r = std::sqrt(-2.0f * std::log(u1)), a = float(2 * M_PI) * u2;
+    spare = r * std::sin(a);
+    hasSpare = true;
+    return r * std::cos(a);
+  };
   for (;;) {
-    double u;
-    do u = g_ * rng.normal(); while (std::abs(u) > 1.0);
-    double phi = 2 * M_PI * rng.uniform();
-    double r = std::sqrt(std::max(0.0, 1 - u * u));
-    Eigen::Vector3f m = float(u) * f + float(r * std::cos(phi)) * t + float(r * std::sin(phi)) * b;
+    float u;
+    do u = g * normal(); while (std::abs(u) > 1.0f);
+    const float phi = float(2 * M_PI) * rng.uniformF();
+    const float r = std::sqrt(std::max(0.0f, 1 - u * u));
+    Eigen::Vector3f m = u * f + (r * std::cos(phi)) * t + (r * std::sin(phi)) * b;
     float c = wi.dot(m);
     if (rng.uniformF() >= std::abs(c)) continue;
     if (c < 0) { m = -m; c = -c; }

@@ -38,6 +38,7 @@ class FiberMicroflake {
 
  private:
   double g_, norm_;
+  float normF_, expScaleF_;  // norm_ and -1 / (2 g^2), for eval's single-precision D
   std::vector<float> table_;  // sigma at |cos| = k / (N-1)
 };
 
