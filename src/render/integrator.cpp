@@ -433,10 +433,12 @@ float shadowReference(const RenderSpec& spec, const Context& C, const FiberVolum
   std::vector<Row> rows(ny);
   tbb::enumerable_thread_specific<std::unique_ptr<FiberVolume::Sampler>> samplers;
   std::atomic<bool> stop{false};
-  RenderOptions quiet = opt;
-  quiet.progress = nullptr;
+  // The pilot is the render's first part: it reports the render at 0 (its own share is too
+  // small to move the bar), so that a stop asked meanwhile is heard.
+  RenderOptions pilotOptions = opt;
+  if (opt.progress) pilotOptions.progress = [&](const std::string& stage, double) { return opt.progress(stage, 0.0); };
   parallelItems(
-      quiet, ny,
+      pilotOptions, ny,
       [&](int j) {
         std::unique_ptr<FiberVolume::Sampler>& vol = samplers.local();
         if (!vol) vol = std::make_unique<FiberVolume::Sampler>(volume);
