@@ -1,6 +1,7 @@
 // The majorant grid's cell size against the render's efficiency: for each --cells (side of a
-// majorant cell, in voxels) the scene's medium rendered at --spp, with the tentative
-// collisions per path, the share of them that are real (mean sigma_t / majorant), the time,
+// majorant cell, in voxels; and each --shadow-roulette setting) the scene's medium rendered
+// at --spp, with the roulette's reference, the tentative collisions per path, the DDA's steps
+// per path, the share of the collisions that are real (mean sigma_t / majorant), the time,
 // the mean over pixels and channels of the variance of the pixel's mean, and the efficiency
 // 1 / (time x variance) relative to the first size (work-normalized variance, as pbrt-v4's
 // and Mitsuba's tracking papers compare estimators: equal error costs time in that ratio).
@@ -37,7 +38,7 @@ int main(int argc, char** argv) {
     const FiberVolume volume = buildFiberVolume(scene, {}, &bs);
     std::fprintf(stderr, "%s: %zu voxels of %.4g mm, built in %.1f s\n", scenePath.c_str(), volume.activeVoxelCount(),
                  bs.voxelSizeMm, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-    std::printf("cells,shadow_roulette,reference,lookups_per_path,real_share,seconds,mean_variance,efficiency_vs_first\n");
+    std::printf("cells,shadow_roulette,reference,lookups_per_path,steps_per_path,real_share,seconds,mean_variance,efficiency_vs_first\n");
     double first = 0;
     for (int c : cells)
     for (int r : roulette) {
@@ -55,7 +56,8 @@ int main(int argc, char** argv) {
       v /= 3.0 * double(var.pixels.size());
       const double eff = 1 / (rs.seconds * v);
       if (first == 0) first = eff;
-      std::printf("%d,%d,%.4g,%.1f,%.4f,%.2f,%.4g,%.3f\n", c, r, rs.shadowReference, double(rs.mediumLookups) / double(rs.paths),
+      std::printf("%d,%d,%.4g,%.1f,%.1f,%.4f,%.2f,%.4g,%.3f\n", c, r, rs.shadowReference, double(rs.mediumLookups) / double(rs.paths),
+                  double(rs.majorantSteps) / double(rs.paths),
                   rs.realCollisionShare,
                   rs.seconds, v, eff / first);
       std::fflush(stdout);

@@ -513,7 +513,7 @@ Film renderWith(const RenderSpec& spec, const Context& C, const FiberVolume* vol
     std::optional<FiberVolume::Sampler> vol;
     SurfaceBatch batch;
     std::vector<Rgb> samples, values;
-    uint64_t events = 0, nonFinite = 0, lookups = 0;
+    uint64_t events = 0, nonFinite = 0, lookups = 0, steps = 0;
     double realShare = 0;
   };
   tbb::enumerable_thread_specific<std::unique_ptr<ThreadState>> threadStates;
@@ -538,7 +538,7 @@ Film renderWith(const RenderSpec& spec, const Context& C, const FiberVolume* vol
       if (volume) st->vol.emplace(*volume);
     }
     FiberVolume::Sampler* vol = st->vol ? &*st->vol : nullptr;
-    const uint64_t lookups0 = tLookups;
+    const uint64_t lookups0 = tLookups, steps0 = tSteps;
     const double share0 = tRealShare;
     auto store = [&](int x, int y, const PixelSum& p) {
       const int n = p.n;
@@ -599,16 +599,18 @@ Film renderWith(const RenderSpec& spec, const Context& C, const FiberVolume* vol
         }
     }
     st->lookups += tLookups - lookups0;
+    st->steps += tSteps - steps0;
     st->realShare += tRealShare - share0;
   };
   parallelItems(opt, tiles, renderTile, stop, 100);
-  uint64_t events = 0, nonFinite = 0, lookups = 0;
+  uint64_t events = 0, nonFinite = 0, lookups = 0, steps = 0;
   double realShare = 0;
   for (const std::unique_ptr<ThreadState>& st : threadStates)
     if (st) {
       events += st->events;
       nonFinite += st->nonFinite;
       lookups += st->lookups;
+      steps += st->steps;
       realShare += st->realShare;
     }
   if (opt.progress) opt.progress("render", 1.0);
@@ -618,6 +620,7 @@ Film renderWith(const RenderSpec& spec, const Context& C, const FiberVolume* vol
     stats->scatterEvents = events;
     stats->nonFinite = nonFinite;
     stats->mediumLookups = lookups;
+    stats->majorantSteps = steps;
     stats->realCollisionShare = lookups > 0 ? realShare / double(lookups) : 0;
   }
   return film;

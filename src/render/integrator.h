@@ -31,7 +31,7 @@ struct RenderOptions {
   Film* variance = nullptr; ///< if set: per pixel and channel, the variance of the pixel's mean
   /// Russian roulette on light samples of small contribution before their shadow rays, with a
   /// reference radiance from a pilot (renderScene without BTF surfaces; docs/PERFORMANCE.md,
-  /// "Shadow-ray roulette"). Unbiased either way.
+  /// "Tracking cost"). Unbiased either way.
   bool shadowRoulette = true;
 };
 
@@ -52,6 +52,8 @@ struct RenderStats {
   /// raises (renderScene only).
   uint64_t mediumLookups = 0;
   double realCollisionShare = 0;
+  /// The majorant cells the DDA stepped through, empty ones included (renderScene only).
+  uint64_t majorantSteps = 0;
   /// The shadow-ray roulette's reference radiance (0: off) and the pilot's paths it came from.
   float shadowReference = 0;
   uint64_t pilotPaths = 0;

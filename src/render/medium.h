@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 
 #include "core/random.h"
@@ -20,6 +21,8 @@ namespace knit::transport {
 // sigma_t / majorant, the chance that a tentative collision is real (RenderStats).
 inline thread_local uint64_t tLookups = 0;
 inline thread_local double tRealShare = 0;
+// Per thread: the majorant cells the DDA has stepped through (RenderStats::majorantSteps).
+inline thread_local uint64_t tSteps = 0;
 
 /// The fiber medium: density and direction from the voxel grid, extinction
 /// sigma_t(x, w) = k rho(x) sigma(|w . f(x)|) (Jakob et al. 2010, Eq. 5 with fiber flakes).
@@ -75,16 +78,22 @@ struct Medium {
         end[a] = -1;
       }
     }
+    // The cell's index in the grid's array, kept as the walk steps (x fastest).
+    const ptrdiff_t stride[3] = {1, grid.dims[0], ptrdiff_t(grid.dims[0]) * grid.dims[1]};
+    const float* cells = grid.maxDensity.data();
+    ptrdiff_t index = cell[0] + stride[1] * cell[1] + stride[2] * cell[2];
     float t = t0;
     for (;;) {
       int axis = next[0] < next[1] ? (next[0] < next[2] ? 0 : 2) : (next[1] < next[2] ? 1 : 2);
       float tNext = std::min(next[axis], t1);
-      float m = grid.at(cell[0], cell[1], cell[2]);
+      float m = cells[index];
+      ++tSteps;
       if (m > 0 && tNext > t && !fn(t, tNext, m * majScale)) return;
       if (next[axis] >= t1) return;
       t = next[axis];
       cell[axis] += step[axis];
       if (cell[axis] == end[axis]) return;
+      index += step[axis] * stride[axis];
       next[axis] += delta[axis];
     }
   }
