@@ -62,8 +62,19 @@ struct ShadowTally {
 };
 thread_local ShadowTally* tShadowTally = nullptr;
 
-struct PilotStats {
-  uint64_t paths = 0;
+// A pixel's samples: their sum and sum of squares over the n finite ones (a non-finite sample
+// is left out of both and counted by the caller).
+struct PixelSum {
+  Eigen::Array3d sum = Eigen::Array3d::Zero(), sum2 = Eigen::Array3d::Zero();
+  int n = 0;
+  void add(const Rgb& L) {
+    if (!L.allFinite()) return;
+    ++n;
+    sum += L.cast<double>();
+    sum2 += L.cast<double>().square();
+  }
+  /// The unbiased per-sample variance, per channel (n > 1).
+  Eigen::Array3d sampleVariance() const { return (sum2 / n - (sum / n).square()).max(0.0) * (double(n) / (n - 1)); }
 };
 
 /// The BTF queries of a batch of samples, per surface: each with the weight its value is
@@ -421,8 +432,7 @@ Context makeContext(const RenderSpec& spec, const MajorantGrid& grid) {
 // the medium's box (the only ones played). A stride of 4 and 4 samples cost 1/4 of a sample
 // per pixel. The pilot is the same for any thread count, so the render is too.
 constexpr int kPilotStride = 4, kPilotSpp = 4;
-float shadowReference(const RenderSpec& spec, const Context& C, const FiberVolume& volume, const RenderOptions& opt,
-                      PilotStats& pilot) {
+float shadowReference(const RenderSpec& spec, const Context& C, const FiberVolume& volume, const RenderOptions& opt) {
   const int W = spec.camera.width, H = spec.camera.height;
   const int nx = (W + kPilotStride - 1) / kPilotStride, ny = (H + kPilotStride - 1) / kPilotStride;
   struct Row {
@@ -445,27 +455,18 @@ float shadowReference(const RenderSpec& spec, const Context& C, const FiberVolum
         Row& row = rows[j];
         tShadowTally = &row.shadows;
         const uint64_t lookups0 = tLookups;
-        const double share0 = tRealShare;
         uint64_t events = 0;
         const int y = std::min(H - 1, j * kPilotStride + kPilotStride / 2);
         for (int i = 0; i < nx; ++i) {
           const int x = std::min(W - 1, i * kPilotStride + kPilotStride / 2);
           Rng rng(spec.integrator.seed, uint64_t(W) * H + uint64_t(j) * nx + i);
-          Eigen::Array3d sum = Eigen::Array3d::Zero(), sum2 = Eigen::Array3d::Zero();
-          int n = 0;
-          for (int s = 0; s < kPilotSpp; ++s) {
-            const Rgb L = tracePath(C, vol.get(), C.camera.generate(x + rng.uniformF(), y + rng.uniformF()), rng, events);
-            if (!L.allFinite()) continue;
-            ++n;
-            sum += L.cast<double>();
-            sum2 += L.cast<double>().square();
-          }
-          row.paths += uint64_t(n);
-          if (n > 1) row.variance += ((sum2 - sum.square() / n).max(0.0) / (n - 1)).mean();
+          PixelSum p;
+          for (int s = 0; s < kPilotSpp; ++s)
+            p.add(tracePath(C, vol.get(), C.camera.generate(x + rng.uniformF(), y + rng.uniformF()), rng, events));
+          row.paths += uint64_t(p.n);
+          if (p.n > 1) row.variance += p.sampleVariance().mean();
         }
-        row.lookups = tLookups - lookups0;
-        tLookups = lookups0;  // the pilot's lookups are not the render's
-        tRealShare = share0;
+        row.lookups = tLookups - lookups0;  // the render counts its own lookups from where these end
         tShadowTally = nullptr;
       },
       stop, 100);
@@ -480,7 +481,6 @@ float shadowReference(const RenderSpec& spec, const Context& C, const FiberVolum
     paths += r.paths;
     variance += r.variance;
   }
-  pilot.paths = paths;
   if (paths == 0 || shadows.rays == 0 || shadows.lookups == 0 || shadows.t2 <= 0) return 0;
   const double V = variance / (double(nx) * ny), t = double(lookups) / double(paths);
   const double k = double(shadows.lookups) / double(shadows.rays), t2 = shadows.t2 / double(shadows.rays);
@@ -521,16 +521,6 @@ Film renderWith(const RenderSpec& spec, const Context& C, const FiberVolume* vol
   // sample variance over n, divided by n. A non-finite sample is left out of both sum and
   // count (dividing by spp instead would darken the pixel by the fraction left out), and
   // counted; a pixel with no finite sample stays black.
-  struct PixelSum {
-    Eigen::Array3d sum = Eigen::Array3d::Zero(), sum2 = Eigen::Array3d::Zero();
-    int n = 0;
-    void add(const Rgb& L) {
-      if (!L.allFinite()) return;
-      ++n;
-      sum += L.cast<double>();
-      sum2 += L.cast<double>().square();
-    }
-  };
   auto renderTile = [&](int tile) {
     std::unique_ptr<ThreadState>& st = threadStates.local();
     if (!st) {
@@ -546,8 +536,7 @@ Film renderWith(const RenderSpec& spec, const Context& C, const FiberVolume* vol
       if (n == 0) return;
       const Eigen::Array3d mean = p.sum / n;
       film.at(x, y) = mean.cast<float>();
-      if (variance && n > 1)
-        variance->at(x, y) = ((p.sum2 / n - mean.square()).max(0.0) * (double(n) / (n - 1)) / n).cast<float>();
+      if (variance && n > 1) variance->at(x, y) = (p.sampleVariance() / n).cast<float>();
     };
     const int x0 = (tile % tilesX) * kTile, y0 = (tile / tilesX) * kTile;
     if (!C.surfaces.empty()) {
@@ -636,15 +625,13 @@ Film renderScene(const RenderSpec& spec, const FiberVolume& volume, const Render
     if (!s || !s->evaluate) throw std::invalid_argument("renderScene: a surface has no BTF");
     C.surfaces.push_back(s);
   }
-  PilotStats pilot;
   const auto start = std::chrono::steady_clock::now();
-  if (opt.shadowRoulette && C.surfaces.empty()) C.shadowReference = shadowReference(spec, C, volume, opt, pilot);
+  if (opt.shadowRoulette && C.surfaces.empty()) C.shadowReference = shadowReference(spec, C, volume, opt);
   const double pilotSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   Film film = renderWith(spec, C, &volume, opt, stats);
   if (stats) {
     stats->seconds += pilotSeconds;  // the render's time includes its pilot's
     stats->shadowReference = C.shadowReference;
-    stats->pilotPaths = pilot.paths;
   }
   return film;
 }

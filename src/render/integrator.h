@@ -54,9 +54,8 @@ struct RenderStats {
   double realCollisionShare = 0;
   /// The majorant cells the DDA stepped through, empty ones included (renderScene only).
   uint64_t majorantSteps = 0;
-  /// The shadow-ray roulette's reference radiance (0: off) and the pilot's paths it came from.
+  /// The shadow-ray roulette's reference radiance (0: off).
   float shadowReference = 0;
-  uint64_t pilotPaths = 0;
 };
 
 /// The fibers' projected area averaged over all directions, under the material's phase

@@ -43,18 +43,24 @@ struct Medium {
 
   /// 3D DDA over the majorant grid between tMin and tMax; fn(tA, tB, majorant) per cell,
   /// returning false to stop.
-  template <class F>
-  void march(const Ray& ray, float tMin, float tMax, F&& fn) const {
-    if (grid.maxDensity.empty()) return;
-    float t0 = tMin, t1 = tMax;
+  /// Clips [t0, t1] to the ray's span inside the majorant grid's box; false if it misses.
+  bool clip(const Ray& ray, float& t0, float& t1) const {
+    if (grid.maxDensity.empty()) return false;
     for (int a = 0; a < 3; ++a) {
-      float inv = 1.0f / ray.d[a];
+      const float inv = 1.0f / ray.d[a];
       float ta = (lo[a] - ray.o[a]) * inv, tb = (hi[a] - ray.o[a]) * inv;
       if (ta > tb) std::swap(ta, tb);
       t0 = std::max(t0, ta);
       t1 = std::min(t1, tb);
-      if (t0 > t1) return;
+      if (t0 > t1) return false;
     }
+    return true;
+  }
+
+  template <class F>
+  void march(const Ray& ray, float tMin, float tMax, F&& fn) const {
+    float t0 = tMin, t1 = tMax;
+    if (!clip(ray, t0, t1)) return;
     Vec3 g = (ray.at(t0) - lo) / grid.cellSize;
     int cell[3], step[3], end[3];
     float next[3], delta[3];
@@ -103,17 +109,8 @@ struct Medium {
   /// Whether the ray meets the majorant grid's box between 0 and tMax (else tracking along it
   /// costs nothing and finds no medium).
   bool crosses(const Ray& ray, float tMax) const {
-    if (grid.maxDensity.empty()) return false;
     float t0 = 0, t1 = tMax;
-    for (int a = 0; a < 3; ++a) {
-      const float inv = 1.0f / ray.d[a];
-      float ta = (lo[a] - ray.o[a]) * inv, tb = (hi[a] - ray.o[a]) * inv;
-      if (ta > tb) std::swap(ta, tb);
-      t0 = std::max(t0, ta);
-      t1 = std::min(t1, tb);
-      if (t0 > t1) return false;
-    }
-    return true;
+    return clip(ray, t0, t1);
   }
 
   float sigmaT(FiberVolume::Sampler& vol, const Vec3& p, const Vec3& d, Vec3& fdir) const {
