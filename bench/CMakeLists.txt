@@ -36,3 +36,7 @@ target_link_libraries(btf_lod PRIVATE knit_scene knit_neural knit_evaluation CLI
 # The majorant grid's cell size against lookups, time and variance (docs/PERFORMANCE.md).
 add_executable(majorant_grid majorant_grid.cpp)
 target_link_libraries(majorant_grid PRIVATE knit_scene CLI11::CLI11)
+
+# The fiber flakes' sampler against rejection from D: distribution and time (docs/PERFORMANCE.md).
+add_executable(flake_sampling flake_sampling.cpp)
+target_link_libraries(flake_sampling PRIVATE knit_render CLI11::CLI11)

@@ -125,14 +125,34 @@ TEST(Microflake, PhaseFunctionIntegratesToOne) {
   }
 }
 
+// Sampling draws from an envelope of two parts whose shares depend on wi's angle to the fiber
+// (FiberMicroflake::sample): wi across the fiber (the second part alone), along it (the first
+// alone, and the basis across it taken from f), and oblique, at a smooth and a rough lobe. The
+// sample's returned pdf must be eval()'s. Ten cases: each p-value above 0.001, a chance of
+// about 1 % that a right sampler fails one. (At lobes of 0.1 and below the expected counts,
+// from eval()'s tabulated projected area, are not accurate to the noise of 400000 samples;
+// docs/PERFORMANCE.md has the sampler compared there with plain rejection from D by a
+// two-sample test.)
 TEST(Microflake, SamplingMatchesPdfChiSquare) {
-  FiberMicroflake mf(0.3);
   const Eigen::Vector3f f = Eigen::Vector3f(0.2f, 0.3f, 0.93f).normalized();
-  const Eigen::Vector3f wi = Eigen::Vector3f(0.8f, 0.0f, 0.6f).normalized();
-  Rng rng(17);
-  double p = chiSquarePValue([&] { Eigen::Vector3f wo; mf.sample(wi, f, rng, wo); return wo; },
-                             [&](const Eigen::Vector3f& wo) { return mf.eval(wi, wo, f); }, 400000);
-  EXPECT_GT(p, 0.01);
+  Eigen::Vector3f across = f.unitOrthogonal();
+  int seed = 17;
+  for (double g : {0.2, 0.3}) {
+    FiberMicroflake mf(g);
+    for (const Eigen::Vector3f& wi : {Eigen::Vector3f(Eigen::Vector3f(0.8f, 0.0f, 0.6f).normalized()), across, f,
+                                      Eigen::Vector3f(-f), Eigen::Vector3f((0.3f * across + f).normalized())}) {
+      Rng rng(seed++);
+      double p = chiSquarePValue(
+          [&] {
+            Eigen::Vector3f wo;
+            const float pdf = mf.sample(wi, f, rng, wo);
+            EXPECT_EQ(pdf, mf.eval(wi, wo, f));
+            return wo;
+          },
+          [&](const Eigen::Vector3f& wo) { return mf.eval(wi, wo, f); }, 400000);
+      EXPECT_GT(p, 0.001) << "g " << g << " wi " << wi.transpose();
+    }
+  }
 }
 
 TEST(Sggx, ProjectedAreaIsTheIntegralOfTheVisibleFlakes) {

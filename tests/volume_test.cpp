@@ -221,7 +221,9 @@ TEST(Volume, BlocksFinalizedOnceUnreachedGiveTheSameGrids) {
         Eigen::Matrix3f ta, tb;
         const bool ha = a.directionTensor(p, ta), hb = b.directionTensor(p, tb);
         ASSERT_EQ(ha, hb);
-        if (ha) ASSERT_EQ(ta, tb);
+        if (ha) {
+          ASSERT_EQ(ta, tb);
+        }
         ASSERT_TRUE(a.albedo(p, ca) && b.albedo(p, cb));
         ASSERT_EQ(ca, cb);
       }

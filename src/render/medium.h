@@ -41,8 +41,6 @@ struct Medium {
     hi = g.origin + g.cellSize * g.dims.cast<float>();
   }
 
-  /// 3D DDA over the majorant grid between tMin and tMax; fn(tA, tB, majorant) per cell,
-  /// returning false to stop.
   /// Clips [t0, t1] to the ray's span inside the majorant grid's box; false if it misses.
   bool clip(const Ray& ray, float& t0, float& t1) const {
     if (grid.maxDensity.empty()) return false;
@@ -57,51 +55,53 @@ struct Medium {
     return true;
   }
 
+  /// 3D DDA over the majorant grid between tMin and tMax; fn(tA, tB, majorant) per cell,
+  /// returning false to stop.
   template <class F>
   void march(const Ray& ray, float tMin, float tMax, F&& fn) const {
     float t0 = tMin, t1 = tMax;
     if (!clip(ray, t0, t1)) return;
-    Vec3 g = (ray.at(t0) - lo) / grid.cellSize;
-    int cell[3], step[3], end[3];
-    float next[3], delta[3];
-    for (int a = 0; a < 3; ++a) {
-      cell[a] = std::clamp(int(std::floor(g[a])), 0, grid.dims[a] - 1);
-      float da = ray.d[a] / grid.cellSize;
-      if (da == 0) {
-        next[a] = kInf;
-        delta[a] = kInf;
-        step[a] = 0;
-        end[a] = -2;
-      } else if (da > 0) {
-        next[a] = t0 + (cell[a] + 1 - g[a]) / da;
-        delta[a] = 1 / da;
-        step[a] = 1;
-        end[a] = grid.dims[a];
-      } else {
-        next[a] = t0 + (cell[a] - g[a]) / da;
-        delta[a] = -1 / da;
-        step[a] = -1;
-        end[a] = -1;
-      }
-    }
-    // The cell's index in the grid's array, kept as the walk steps (x fastest).
-    const ptrdiff_t stride[3] = {1, grid.dims[0], ptrdiff_t(grid.dims[0]) * grid.dims[1]};
+    const Vec3 g = (ray.at(t0) - lo) / grid.cellSize;
+    // Per axis: the cell, its step (+1, -1 or 0), the cell index that ends the walk, the ray
+    // parameter of the next boundary, the parameter across one cell and the step in the
+    // grid's array. Kept in named scalars rather than arrays indexed by the axis, so that
+    // they stay in registers as the loop runs.
+    struct Axis {
+      int cell, step, end;
+      float next, delta;
+      ptrdiff_t stride;
+    };
+    auto axis = [&](int a, ptrdiff_t stride) {
+      const int cell = std::clamp(int(std::floor(g[a])), 0, grid.dims[a] - 1);
+      const float da = ray.d[a] / grid.cellSize;
+      if (da == 0) return Axis{cell, 0, -2, kInf, kInf, 0};
+      if (da > 0) return Axis{cell, 1, grid.dims[a], t0 + (cell + 1 - g[a]) / da, 1 / da, stride};
+      return Axis{cell, -1, -1, t0 + (cell - g[a]) / da, -1 / da, -stride};
+    };
+    // The cell's index in the grid's array (x fastest), kept as the walk steps.
+    const ptrdiff_t sy = grid.dims[0], sz = ptrdiff_t(grid.dims[0]) * grid.dims[1];
+    Axis x = axis(0, 1), y = axis(1, sy), z = axis(2, sz);
     const float* cells = grid.maxDensity.data();
-    ptrdiff_t index = cell[0] + stride[1] * cell[1] + stride[2] * cell[2];
-    float t = t0;
-    for (;;) {
-      int axis = next[0] < next[1] ? (next[0] < next[2] ? 0 : 2) : (next[1] < next[2] ? 1 : 2);
-      float tNext = std::min(next[axis], t1);
-      float m = cells[index];
-      ++tSteps;
-      if (m > 0 && tNext > t && !fn(t, tNext, m * majScale)) return;
-      if (next[axis] >= t1) return;
-      t = next[axis];
-      cell[axis] += step[axis];
-      if (cell[axis] == end[axis]) return;
-      index += step[axis] * stride[axis];
-      next[axis] += delta[axis];
+    ptrdiff_t index = x.cell + sy * y.cell + sz * z.cell;
+    uint64_t steps = 0;
+    auto advance = [&](Axis& w) {
+      w.cell += w.step;
+      index += w.stride;
+      w.next += w.delta;
+      return w.cell != w.end;
+    };
+    for (float t = t0;;) {
+      const int a = x.next < y.next ? (x.next < z.next ? 0 : 2) : (y.next < z.next ? 1 : 2);
+      const float tBoundary = a == 0 ? x.next : a == 1 ? y.next : z.next;
+      const float tNext = std::min(tBoundary, t1);
+      const float m = cells[index];
+      ++steps;
+      if (m > 0 && tNext > t && !fn(t, tNext, m * majScale)) break;
+      if (tBoundary >= t1) break;
+      t = tBoundary;
+      if (!(a == 0 ? advance(x) : a == 1 ? advance(y) : advance(z))) break;
     }
+    tSteps += steps;
   }
 
   bool isotropic;
@@ -131,21 +131,27 @@ struct Medium {
   void track(FiberVolume::Sampler& vol, const Ray& ray, float tMax, Rng& rng, F&& fn) const {
     Vec3 fdir;
     float tau = -std::log(1 - rng.uniformF());
+    uint64_t lookups = 0;
+    double realShare = 0;
     march(ray, 0.f, tMax, [&](float a, float b, float maj) {
       for (float t = a;;) {
-        const float dt = tau / maj;
-        if (dt >= b - t) {
-          tau -= (b - t) * maj;
+        // The cell's optical depth left against the free path's (a product: most cells are
+        // crossed without a collision, and a division costs more).
+        const float depth = (b - t) * maj;
+        if (tau >= depth) {
+          tau -= depth;
           return true;
         }
-        t += dt;
+        t += tau / maj;
         const float st = sigmaT(vol, ray.at(t), ray.d, fdir);
-        ++tLookups;
-        tRealShare += st / maj;
+        ++lookups;
+        realShare += st / maj;
         if (!fn(t, st, maj, fdir)) return false;
         tau = -std::log(1 - rng.uniformF());
       }
     });
+    tLookups += lookups;
+    tRealShare += realShare;
   }
 
   /// Delta tracking: the first real collision before tMax, if any.

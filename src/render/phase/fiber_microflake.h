@@ -39,6 +39,8 @@ class FiberMicroflake {
  private:
   double g_, norm_;
   float normF_, expScaleF_;  // norm_ and -1 / (2 g^2), for eval's single-precision D
+  // sample()'s envelope: 1 - exp(-1 / (2 g^2)), and the masses of its two parts.
+  float rayleighTail_, rayleighMass_, normalMass_;
   std::vector<float> table_;  // sigma at |cos| = k / (N-1)
 };
 
