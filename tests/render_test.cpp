@@ -135,7 +135,7 @@ TEST(Microflake, PhaseFunctionIntegratesToOne) {
 // two-sample test.)
 TEST(Microflake, SamplingMatchesPdfChiSquare) {
   const Eigen::Vector3f f = Eigen::Vector3f(0.2f, 0.3f, 0.93f).normalized();
-  Eigen::Vector3f across = f.unitOrthogonal();
+  const Eigen::Vector3f across = f.unitOrthogonal();
   int seed = 17;
   for (double g : {0.2, 0.3}) {
     FiberMicroflake mf(g);

@@ -22,7 +22,7 @@ FiberMicroflake::FiberMicroflake(double roughness) : g_(roughness) {
   expScaleF_ = float(-1.0 / (2 * g_ * g_));
   // The masses of sample()'s two envelope densities, up to their common factors.
   rayleighTail_ = float(-std::expm1(-1.0 / (2 * g_ * g_)));
-  rayleighMass_ = float(2 * M_PI * 2 * g_ * g_ * -std::expm1(-1.0 / (2 * g_ * g_)));
+  rayleighMass_ = float(2 * M_PI * 2 * g_ * g_) * rayleighTail_;
   normalMass_ = float(4 * g_ * std::sqrt(2 * M_PI) * std::erf(1.0 / (std::sqrt(2.0) * g_)));
   // sigma(w) = 1/2 integral |w.m| D(m) dm; with u = m.f and phi around f:
   // w.m = c u + s sqrt(1 - u^2) cos(phi), c = |w.f|, s = sqrt(1 - c^2).
